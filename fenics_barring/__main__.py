@@ -1,0 +1,3 @@
+from fenics_barring.cli import main
+
+raise SystemExit(main())
