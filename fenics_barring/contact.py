@@ -1,0 +1,60 @@
+"""Kinematic node-to-rigid-circle contact with the lower cylinder (SPEC §4).
+
+The lower cylinder is a rigid, fixed, massless circle of radius R_l whose centre stays in
+the lab at c = (0, -(R_u + R_l)): the cylinders touch at one point when the core is at
+y = 0. Each step (predictor/corrector, as ABAQUS/Explicit's kinematic contact):
+
+1. every node is predicted to x* without contact;
+2. an outer-surface (slave) node with gap g = |x* - c| - R_l < 0 penetrates;
+3. it is moved back onto the circle along the normal n = (x^n - c)/|x^n - c| at its
+   position at the start of the step: x^{n+1} = x* + s n with s ≥ 0 the root of
+   |x* - c + s n| = R_l (s = -g to first order). That is the displacement the force
+   f_c = m s n / Δt² would have caused had it been applied at step n; the normal at x^n
+   keeps f_c orthogonal to the sliding velocity at time n (frictionless to second order);
+4. the velocity is made consistent with the corrected position: v⁺ += s n / Δt;
+5. the rigid master needs no correction; f_c's reaction goes to the lab support. The
+   contact work is f_c·(v⁻ + v⁺)Δt/2, the work that the central-difference identity
+   ½m|v⁺|² - ½m|v⁻|² = Σ f·(v⁺ + v⁻)Δt/2 assigns to it.
+
+The compiled step (:func:`fenics_barring.kernels.advance_nodes`) implements these formulas;
+:func:`correct` is the readable version a test holds it equal to.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def lower_centre(outer_radius: float, lower_radius: float) -> np.ndarray:
+    """Lab position (m) of the lower cylinder's centre: touching at the origin's bottom point at y = 0."""
+    return np.array([0.0, -(outer_radius + lower_radius)])
+
+
+def gap(x: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
+    """Signed gap (m) of points x (n, 2) to the circle: negative = penetration."""
+    return np.linalg.norm(x - centre, axis=1) - radius
+
+
+def correct(x_now: np.ndarray, x_pred: np.ndarray, centre: np.ndarray, radius: float):
+    """Kinematic correction of predicted positions that penetrate the circle.
+
+    Args:
+        x_now: (n, 2) positions at the start of the step (define the normals).
+        x_pred: (n, 2) predicted positions.
+    Returns:
+        (x_corr, shift, active): corrected positions, the correction vectors s n (n, 2) (m),
+        and the boolean mask of penetrating nodes.
+    """
+    d = x_pred - centre
+    active = np.einsum("ij,ij->i", d, d) < radius**2
+    n = x_now - centre
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    pn = np.einsum("ij,ij->i", d, n)
+    s = -pn + np.sqrt(np.maximum(pn**2 + radius**2 - np.einsum("ij,ij->i", d, d), 0.0))
+    shift = np.where(active[:, None], s[:, None] * n, 0.0)
+    return x_pred + shift, shift, active
+
+
+def contact_force(mass: np.ndarray, shift: np.ndarray, dt: float) -> np.ndarray:
+    """Force (N/m per width) that would have produced the correction in one step: m s n / Δt²."""
+    return mass[:, None] * shift / dt**2

@@ -1,0 +1,147 @@
+"""Discrete operators of the P1 cover, defined once in UFL and compiled once per run.
+
+Everything here is per unit axial width (plane strain): masses in kg/m, forces in N/m.
+
+* :func:`lumped_mass`: vertex-quadrature mass ∫ ρ 1·v dx, which for P1 equals the row-sum
+  lumped mass; one value per node (both components are equal).
+* :class:`StrainOperator`: the matrix B of ∫ ε_v(u)·τ dx with τ in a DG0 vector space
+  (dim 3) and ε_v = (ε_xx, ε_yy, 2 ε_xy). For P1, B u is the cell area times the cell's
+  (constant) strain, and Bᵀ s maps cell stresses s = (σ_xx, σ_yy, σ_xy) to the nodal
+  internal forces of ∫ σ : ε(v) dx. The fast path reads its CSR arrays.
+* :class:`InternalForceForm`: the readable reference (the oracle): interpolate the cell
+  strains of ε_v(u) into DG0, and assemble ∫ σ_v·ε_v(v) dx from a DG0 stress Function
+  with dolfinx every step.
+
+Index conventions: nodes are the dofs of the blocked P1 space V (block size 2), local
+numbering with ghosts last (``V.dofmap.index_map``); cells are the dofs of the DG0 space
+(local owned ones, ``W.dofmap.index_map.size_local``). Ghost cells are never assembled.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+import dolfinx.fem.petsc  # noqa: F401  (registers fem.petsc)
+
+
+def eps_v(w):
+    """Engineering strain vector (ε_xx, ε_yy, 2 ε_xy) of a displacement field."""
+    e = ufl.sym(ufl.grad(w))
+    return ufl.as_vector([e[0, 0], e[1, 1], 2 * e[0, 1]])
+
+
+def ghost_accumulate(vec: PETSc.Vec) -> None:
+    """Add ghost contributions to their owners, then copy the owners' sums back to the ghosts."""
+    vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+    vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+
+class Spaces:
+    """The function spaces of the cover: V (P1 vector), W (DG0, 3 strain/stress components)."""
+
+    def __init__(self, msh):
+        self.mesh = msh
+        self.V = fem.VectorFunctionSpace(msh, ("CG", 1))
+        self.W = fem.VectorFunctionSpace(msh, ("DG", 0), dim=3)
+        imap = self.V.dofmap.index_map
+        self.n_owned = imap.size_local
+        self.n_local = imap.size_local + imap.num_ghosts
+        self.n_cells = self.W.dofmap.index_map.size_local
+
+    def node_coordinates(self) -> np.ndarray:
+        """(n_local, 2) reference coordinates X of the nodes (m)."""
+        return self.V.tabulate_dof_coordinates()[:, :2].copy()
+
+    def cell_areas(self) -> np.ndarray:
+        """(n_cells,) cell areas (m²) in DG0 dof order, from the UFL form ∫ τ_0 dx."""
+        tau = ufl.TestFunction(self.W)
+        vec = fem.petsc.assemble_vector(fem.form(tau[0] * ufl.dx))
+        return vec.array.reshape(-1, 3)[:, 0].copy()
+
+
+def lumped_mass(spaces: Spaces, density: float) -> np.ndarray:
+    """(n_local,) lumped nodal mass per unit width (kg/m), owners and ghosts complete."""
+    V = spaces.V
+    v = ufl.TestFunction(V)
+    one = ufl.as_vector([1.0, 1.0])
+    dxv = ufl.dx(metadata={"quadrature_rule": "vertex"})
+    vec = fem.petsc.assemble_vector(fem.form(density * ufl.inner(one, v) * dxv))
+    ghost_accumulate(vec)
+    with vec.localForm() as loc:
+        return loc.array.reshape(-1, 2)[:, 0].copy()
+
+
+class StrainOperator:
+    """B of ∫ ε_v(u)·τ dx as local CSR arrays: rows 3*cell+comp, columns 2*node+comp (local)."""
+
+    def __init__(self, spaces: Spaces):
+        V, W = spaces.V, spaces.W
+        du, tau = ufl.TrialFunction(V), ufl.TestFunction(W)
+        mat = fem.petsc.assemble_matrix(fem.form(ufl.inner(eps_v(du), tau) * ufl.dx))
+        mat.assemble()
+        indptr, cols_global, vals = mat.getValuesCSR()
+        self.indptr = indptr.astype(np.int64)
+        self.indices = _global_to_local_dofs(V, cols_global)
+        self.data = vals.copy()
+        mat.destroy()
+
+
+def _global_to_local_dofs(V, cols: np.ndarray) -> np.ndarray:
+    """Map unblocked global column indices of V to unblocked local ones (ghosts after owners)."""
+    imap, bs = V.dofmap.index_map, V.dofmap.index_map_bs
+    start = imap.local_range[0]
+    node, comp = np.divmod(cols.astype(np.int64), bs)
+    local = node - start
+    ghost = (local < 0) | (local >= imap.size_local)
+    if ghost.any():
+        ghosts = np.asarray(imap.ghosts, dtype=np.int64)
+        order = np.argsort(ghosts)
+        pos = np.searchsorted(ghosts, node[ghost], sorter=order)
+        local[ghost] = imap.size_local + order[pos]
+    return (local * bs + comp).astype(np.int64)
+
+
+class InternalForceForm:
+    """Reference internal force: dolfinx interpolation of strains and assembly of ∫ σ_v·ε_v(v) dx.
+
+    ``strains(u_flat)`` returns the cell strain tensors (n_cells, 3) = (ε_xx, ε_yy, ε_xy);
+    ``forces(stress)`` takes cell stresses (n_cells, 3) = (σ_xx, σ_yy, σ_xy) and returns
+    the nodal forces (n_local*2,) with ghost contributions accumulated. Nothing is compiled
+    after construction.
+    """
+
+    def __init__(self, spaces: Spaces):
+        V, W = spaces.V, spaces.W
+        self.n_cells = spaces.n_cells
+        self.u = fem.Function(V)
+        self.eps = fem.Function(W)
+        self.sigma = fem.Function(W)
+        self._eps_expr = fem.Expression(eps_v(self.u), W.element.interpolation_points())
+        self._form = fem.form(ufl.inner(self.sigma, eps_v(ufl.TestFunction(V))) * ufl.dx)
+        self._vec = fem.petsc.create_vector(self._form)
+
+    def strains(self, u_flat: np.ndarray) -> np.ndarray:
+        self.u.x.array[:] = u_flat
+        self.eps.interpolate(self._eps_expr)
+        e = self.eps.x.array.reshape(-1, 3)[: self.n_cells].copy()
+        e[:, 2] *= 0.5
+        return e
+
+    def forces(self, stress: np.ndarray) -> np.ndarray:
+        arr = self.sigma.x.array.reshape(-1, 3)
+        arr[: self.n_cells] = stress
+        with self._vec.localForm() as loc:
+            loc.set(0.0)
+        fem.petsc.assemble_vector(self._vec, self._form)
+        ghost_accumulate(self._vec)
+        with self._vec.localForm() as loc:
+            return loc.array.copy()
+
+
+def global_sum(comm: MPI.Comm, value):
+    """Sum over ranks of a scalar or numpy array (owned contributions only)."""
+    return comm.allreduce(value, op=MPI.SUM)
