@@ -51,7 +51,7 @@ class Prony:
     def from_material(cls, material) -> "Prony":
         """Build from a :class:`fenics_barring.config.Material` (E0, nu, g, k, tau, tau_bulk)."""
         E0, nu = material.E0, material.nu
-        tau_k = material.tau_bulk if material.tau_bulk is not None else material.tau
+        tau_k = material.tau if material.tau_bulk is None else material.tau_bulk
         return cls(G0=E0 / (2.0 * (1.0 + nu)), K0=E0 / (3.0 * (1.0 - 2.0 * nu)),
                    g=np.asarray(material.g, float), tau_g=np.asarray(material.tau, float),
                    k=np.asarray(material.k, float), tau_k=np.asarray(tau_k, float))

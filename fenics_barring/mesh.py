@@ -1,0 +1,405 @@
+"""Mesh of the roll cover: a 2D annulus centred at the origin, built with gmsh, loaded into dolfinx.
+
+Conventions
+-----------
+* Units are SI (m). Outer radius R = ``outer_radius``, inner radius r = R - ``thickness``.
+* Linear (P1) triangles. Physical-group tags: :data:`COVER` (the surface), :data:`INNER_EDGE`
+  (curve |x| = r, bonded to the core) and :data:`OUTER_SURFACE` (curve |x| = R, the contact side).
+  Boundary nodes lie exactly on their circles (to round-off).
+* Unstructured meshes (Frontal-Delaunay) have a target element size graded linearly in radius
+  from ``size_inner`` at r to ``size_outer`` at R. The structured variant has ``layers`` element
+  layers, nodes on ``layers + 1`` concentric circles at equal angular steps (about
+  ``size_outer`` at R), each quadrilateral cell split into two triangles with alternating diagonals.
+* Meshes are cached as gmsh MSH 4.1 files ``cover-<key>.msh``; :func:`load_mesh` reads the file
+  on rank 0 and distributes it with :func:`dolfinx.io.gmshio.model_to_mesh`.
+* "Node" means a mesh-geometry node (a row of ``mesh.geometry.x``); for this P1 mesh nodes and
+  vertices are in one-to-one correspondence but are numbered differently by dolfinx 0.5.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import os
+import signal
+import tempfile
+import threading
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+import dolfinx
+import dolfinx.cpp
+import dolfinx.io
+import dolfinx.mesh
+
+from .errors import InputError
+
+COVER, INNER_EDGE, OUTER_SURFACE = 1, 2, 3  # gmsh physical-group tags (surface, inner curve, outer curve)
+
+#: bump when the mesh generator changes, so that cached files are rebuilt (part of the key)
+GENERATOR_VERSION = 1
+
+
+@dataclass(frozen=True)
+class MeshParams:
+    """Parameters of the cover mesh (units m).
+
+    size_outer / size_inner: target element size at the outer surface / inner edge, linear grading
+    in radius between them (unstructured). structured=True: a layered variant with ``layers``
+    element layers through the thickness, nodes on concentric circles, element size ``size_outer``
+    along the outer circumference (``size_inner`` is then unused); ``layers = 0`` chooses
+    ``max(3, round(thickness / size_outer))``. ``layers`` is ignored for unstructured meshes.
+    """
+
+    outer_radius: float = 0.21
+    thickness: float = 0.007
+    size_outer: float = 7.5e-4
+    size_inner: float = 1.0e-3
+    structured: bool = False
+    layers: int = 0
+
+    def __post_init__(self):
+        def bad(field, value, rule):
+            raise InputError(f"mesh.{field} = {value!r} {rule}")
+
+        for name in ("outer_radius", "thickness", "size_outer", "size_inner", "layers"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                bad(name, value, "must be a number")
+        if not self.outer_radius > 0:
+            bad("outer_radius", self.outer_radius, "must be > 0")
+        if not self.thickness > 0:
+            bad("thickness", self.thickness, "must be > 0")
+        if not self.thickness < self.outer_radius:
+            bad("thickness", self.thickness, f"must be < outer_radius {self.outer_radius!r}")
+        for name in ("size_outer", "size_inner"):
+            value = getattr(self, name)
+            if not value > 0:
+                bad(name, value, "must be > 0")
+            if value > self.thickness:
+                bad(name, value, f"must not exceed geometry thickness {self.thickness!r}")
+        if not float(self.layers).is_integer():
+            bad("layers", self.layers, "must be an integer >= 0")
+        if self.layers < 0:
+            bad("layers", self.layers, "must be >= 0 (0 = automatic)")
+        if self.structured and 0 < self.layers < 3:
+            bad("layers", self.layers, "must be >= 3 for a structured mesh (or 0 = automatic)")
+
+    @property
+    def inner_radius(self) -> float:
+        """r = R - t (m)."""
+        return self.outer_radius - self.thickness
+
+    @property
+    def n_layers(self) -> int:
+        """Element layers of the structured variant (the resolved value of ``layers``)."""
+        return int(self.layers) or max(3, round(self.thickness / self.size_outer))
+
+    def key(self) -> str:
+        """Short stable hash (10 hex digits) of the parameters that define the mesh."""
+        d = {k: (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v)
+             for k, v in asdict(self).items()}
+        d["layers"] = self.n_layers if self.structured else 0
+        if self.structured:
+            d["size_inner"] = 0.0
+        d["generator"] = GENERATOR_VERSION
+        text = json.dumps(d, sort_keys=True)
+        return hashlib.sha1(text.encode()).hexdigest()[:10]
+
+
+PRESETS: dict[str, MeshParams] = {
+    # the paper's mesh: 27160 elements / 15103 nodes
+    "paper": MeshParams(size_outer=0.75e-3, size_inner=1.0e-3),
+    # about 4x fewer elements than "paper"
+    "medium": MeshParams(size_outer=1.5e-3, size_inner=2.0e-3),
+    # a few thousand elements, >= 3 element layers through the thickness; builds in well under 1 s
+    "coarse": MeshParams(size_outer=2.2e-3, size_inner=2.2e-3),
+}
+
+
+# --------------------------------------------------------------------------------------- gmsh
+def _import_gmsh():
+    """Import gmsh, undoing its import-time ``signal(SIGINT, SIG_DFL)`` (so Ctrl-C still raises)."""
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGINT) if main else None
+    import gmsh
+    if main and previous is not None:
+        signal.signal(signal.SIGINT, previous)
+    return gmsh
+
+
+def _gmsh_initialized(gmsh) -> bool:
+    if hasattr(gmsh, "isInitialized"):  # gmsh >= 4.9
+        return bool(gmsh.isInitialized())
+    # gmsh 4.8: option queries return "" before the first initialize() and raise (after printing an
+    # error on fd 2) once finalized; silence that probe.
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            try:
+                return gmsh.option.getString("General.Version") != ""
+            except Exception:
+                return False
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+@contextlib.contextmanager
+def _gmsh_model(name: str):
+    """A fresh current gmsh model; initialises (and then finalises) gmsh unless already running."""
+    gmsh = _import_gmsh()
+    owner = not _gmsh_initialized(gmsh)
+    if owner:
+        gmsh.initialize(readConfigFiles=False)
+    terminal = gmsh.option.getNumber("General.Terminal")
+    gmsh.option.setNumber("General.Terminal", 0)
+    previous = gmsh.model.getCurrent()
+    gmsh.model.add(name)
+    try:
+        yield gmsh
+    finally:
+        gmsh.model.setCurrent(name)
+        gmsh.model.remove()
+        gmsh.option.setNumber("General.Terminal", terminal)
+        if owner:
+            gmsh.finalize()
+        else:
+            with contextlib.suppress(Exception):
+                gmsh.model.setCurrent(previous)
+
+
+def _build_unstructured(gmsh, p: MeshParams) -> None:
+    R, r, t = p.outer_radius, p.inner_radius, p.thickness
+    occ = gmsh.model.occ
+    c_out = occ.addCircle(0.0, 0.0, 0.0, R)
+    c_in = occ.addCircle(0.0, 0.0, 0.0, r)
+    surface = occ.addPlaneSurface([occ.addCurveLoop([c_out]), occ.addCurveLoop([c_in])])
+    occ.synchronize()
+    gmsh.model.addPhysicalGroup(2, [surface], COVER)
+    gmsh.model.addPhysicalGroup(1, [c_in], INNER_EDGE)
+    gmsh.model.addPhysicalGroup(1, [c_out], OUTER_SURFACE)
+    field = gmsh.model.mesh.field
+    f = field.add("MathEval")
+    field.setString(f, "F", f"{p.size_inner!r} + ({p.size_outer - p.size_inner!r})"
+                            f" * (Sqrt(x*x + y*y) - {r!r}) / {t!r}")
+    field.setAsBackgroundMesh(f)
+    for opt, value in (("Mesh.MeshSizeFromPoints", 0), ("Mesh.MeshSizeFromCurvature", 0),
+                       ("Mesh.MeshSizeExtendFromBoundary", 0), ("Mesh.Algorithm", 6),
+                       ("Mesh.ElementOrder", 1), ("General.NumThreads", 1)):
+        gmsh.option.setNumber(opt, value)
+    gmsh.model.mesh.generate(2)
+
+
+def _build_structured(gmsh, p: MeshParams) -> None:
+    """Discrete gmsh model: nodes on concentric circles, quads split into two triangles."""
+    R, r = p.outer_radius, p.inner_radius
+    n = max(8, round(2.0 * math.pi * R / p.size_outer))  # nodes per circle
+    L = p.n_layers
+    radii = r + (R - r) * np.arange(L + 1) / L
+    radii[-1] = R
+    theta = 2.0 * math.pi * np.arange(n) / n
+    xy = np.stack([np.outer(radii, np.cos(theta)), np.outer(radii, np.sin(theta))], axis=-1)
+    coords = np.concatenate([xy, np.zeros((L + 1, n, 1))], axis=-1)          # (L+1, n, 3)
+    tags = 1 + np.arange((L + 1) * n).reshape(L + 1, n)                       # gmsh node tags
+
+    model = gmsh.model
+    model.addDiscreteEntity(1, INNER_EDGE)
+    model.addDiscreteEntity(1, OUTER_SURFACE)
+    model.addDiscreteEntity(2, COVER, [INNER_EDGE, OUTER_SURFACE])
+    model.mesh.addNodes(1, INNER_EDGE, tags[0], coords[0].ravel())
+    model.mesh.addNodes(1, OUTER_SURFACE, tags[L], coords[L].ravel())
+    model.mesh.addNodes(2, COVER, tags[1:L].ravel(), coords[1:L].ravel())
+
+    nxt = np.roll(tags, -1, axis=1)
+    a, b, c, d = tags[:-1], nxt[:-1], nxt[1:], tags[1:]       # quad corners, counter-clockwise
+    alt = ((np.arange(L)[:, None] + np.arange(n)[None, :]) % 2).astype(bool)
+    t1 = np.where(alt[..., None], np.stack([a, b, c], -1), np.stack([a, b, d], -1))
+    t2 = np.where(alt[..., None], np.stack([a, c, d], -1), np.stack([b, c, d], -1))
+    tris = np.concatenate([t1.reshape(-1, 3), t2.reshape(-1, 3)])
+    lines_in = np.stack([tags[0], nxt[0]], -1).ravel()
+    lines_out = np.stack([tags[L], nxt[L]], -1).ravel()
+    model.mesh.addElementsByType(INNER_EDGE, 1, 1 + np.arange(n), lines_in)
+    model.mesh.addElementsByType(OUTER_SURFACE, 1, 1 + n + np.arange(n), lines_out)
+    model.mesh.addElementsByType(COVER, 2, 1 + 2 * n + np.arange(len(tris)), tris.ravel())
+    model.addPhysicalGroup(2, [COVER], COVER)
+    model.addPhysicalGroup(1, [INNER_EDGE], INNER_EDGE)
+    model.addPhysicalGroup(1, [OUTER_SURFACE], OUTER_SURFACE)
+
+
+def _cache_dirs() -> list[Path]:
+    """Default cache directories, preferred first: <repo>/meshes, ~/.cache/fenics_barring/meshes."""
+    return [Path(__file__).resolve().parents[1] / "meshes",
+            Path.home() / ".cache" / "fenics_barring" / "meshes"]
+
+
+def _writable(directory: Path) -> bool:
+    with contextlib.suppress(OSError):
+        directory.mkdir(parents=True, exist_ok=True)
+    return directory.is_dir() and os.access(directory, os.W_OK | os.X_OK)
+
+
+def mesh_file(params: MeshParams, cache_dir: Path | None = None) -> Path:
+    """Path of the cached gmsh MSH 4.1 file ``cover-<key>.msh``, building it first if missing.
+
+    ``cache_dir`` defaults to ``<repo>/meshes`` (or ``~/.cache/fenics_barring/meshes`` when that is
+    not writable; an existing file in either is used). The file is written to a temporary name in
+    the same directory and moved into place atomically (``os.replace``). Call on ONE rank only.
+    """
+    name = f"cover-{params.key()}.msh"
+    if cache_dir is not None:
+        candidates = [Path(cache_dir)]
+    else:
+        candidates = _cache_dirs()
+    for directory in candidates:
+        if (directory / name).is_file():
+            return directory / name
+    cache = next((d for d in candidates if _writable(d)), candidates[-1])
+    path = cache / name
+    cache.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".cover-{params.key()}-", suffix=".msh", dir=cache)
+    os.close(fd)
+    try:
+        with _gmsh_model(f"cover-{params.key()}") as gmsh:
+            if params.structured:
+                _build_structured(gmsh, params)
+            else:
+                _build_unstructured(gmsh, params)
+            gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+            gmsh.option.setNumber("Mesh.Binary", 0)
+            gmsh.option.setNumber("Mesh.SaveAll", 0)
+            gmsh.write(tmp)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+    return path
+
+
+# ------------------------------------------------------------------------------------ dolfinx
+@dataclass
+class CoverMesh:
+    """Distributed cover mesh with its cell tags (:data:`COVER`) and facet tags
+    (:data:`INNER_EDGE`, :data:`OUTER_SURFACE`)."""
+
+    mesh: dolfinx.mesh.Mesh
+    cell_tags: dolfinx.mesh.MeshTagsMetaClass
+    facet_tags: dolfinx.mesh.MeshTagsMetaClass
+    params: MeshParams
+
+
+def load_mesh(params: MeshParams, comm=MPI.COMM_WORLD, cache_dir=None) -> CoverMesh:
+    """Collective: rank 0 gets/builds the cached .msh and reads it; all ranks get the distributed mesh."""
+    _import_gmsh()  # before gmshio, which imports gmsh too
+    from dolfinx.io import gmshio
+    error = None
+    if comm.rank == 0:
+        try:
+            path = mesh_file(params, cache_dir)
+        except Exception as exc:  # tell the other ranks before they block in model_to_mesh
+            error = exc
+    failed = comm.bcast(error is not None, root=0)
+    if failed:
+        if error is not None:
+            raise error
+        raise RuntimeError("load_mesh: building the mesh failed on rank 0")
+    if comm.rank == 0:
+        with _gmsh_model("cover-load") as gmsh:
+            gmsh.merge(str(path))
+            mesh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=2)
+    else:
+        mesh, cell_tags, facet_tags = gmshio.model_to_mesh(None, comm, 0, gdim=2)
+    mesh.name = "cover"
+    return CoverMesh(mesh, cell_tags, facet_tags, params)
+
+
+def tagged_vertices(cm: CoverMesh, tag: int) -> np.ndarray:
+    """Sorted unique local geometry-node indices (rows of ``mesh.geometry.x``, owned and ghost) of
+    the vertices of the facets carrying ``tag``.
+
+    Facet -> vertex via topology connectivity (1, 0), vertex -> geometry node via
+    ``dolfinx.cpp.mesh.entities_to_geometry(mesh, 0, vertices, False)``.
+    """
+    mesh = cm.mesh
+    mesh.topology.create_connectivity(1, 0)
+    f2v = mesh.topology.connectivity(1, 0)
+    facets = cm.facet_tags.indices[cm.facet_tags.values == tag]
+    if len(facets) == 0:
+        return np.empty(0, dtype=np.int32)
+    vertices = np.unique(np.concatenate([f2v.links(f) for f in facets])).astype(np.int32)
+    nodes = dolfinx.cpp.mesh.entities_to_geometry(mesh._mesh, 0, vertices, False)
+    return np.unique(nodes.ravel()).astype(np.int32)
+
+
+def mesh_stats(cm: CoverMesh) -> dict:
+    """Global mesh statistics (collective; MPI reductions, ghosts counted once). Lengths in m, area m².
+
+    Keys: elements, nodes, h_min / h_max (shortest / longest edge), min_altitude (smallest triangle
+    altitude 2 A / longest edge), area (sum of cell areas), inner_nodes / outer_nodes (distinct
+    nodes on the facets tagged :data:`INNER_EDGE` / :data:`OUTER_SURFACE`).
+    """
+    mesh, comm = cm.mesh, cm.mesh.comm
+    tdim = mesh.topology.dim
+    x = mesh.geometry.x[:, :2]
+    cells = mesh.geometry.dofmap.array.reshape(-1, 3)  # P1 triangles: 3 nodes per cell
+    n_owned = mesh.topology.index_map(tdim).size_local
+    p0, p1, p2 = x[cells[:, 0]], x[cells[:, 1]], x[cells[:, 2]]
+    edges = np.stack([np.linalg.norm(p1 - p0, axis=1), np.linalg.norm(p2 - p1, axis=1),
+                      np.linalg.norm(p0 - p2, axis=1)], axis=1)
+    e1, e2 = p1 - p0, p2 - p0
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    altitude = 2.0 * area / edges.max(axis=1)
+    inf = math.inf
+    h_min = comm.allreduce(edges.min() if len(edges) else inf, op=MPI.MIN)
+    h_max = comm.allreduce(edges.max() if len(edges) else -inf, op=MPI.MAX)
+    alt_min = comm.allreduce(altitude.min() if len(altitude) else inf, op=MPI.MIN)
+    total_area = comm.allreduce(float(area[:n_owned].sum()), op=MPI.SUM)
+
+    imap = mesh.geometry.index_map()
+    local_to_global = np.asarray(imap.local_to_global(np.arange(imap.size_local + imap.num_ghosts,
+                                                                dtype=np.int32)))
+    counts = {}
+    for name, tag in (("inner_nodes", INNER_EDGE), ("outer_nodes", OUTER_SURFACE)):
+        gathered = comm.allgather(local_to_global[tagged_vertices(cm, tag)])
+        counts[name] = int(len(np.unique(np.concatenate(gathered))))
+    return {"elements": int(mesh.topology.index_map(tdim).size_global),
+            "nodes": int(imap.size_global),
+            "h_min": float(h_min), "h_max": float(h_max), "min_altitude": float(alt_min),
+            "area": float(total_area), **counts}
+
+
+def stable_dt_estimate(min_altitude: float, E0: float, nu: float, density: float) -> float:
+    """Critical explicit time step (s), paper Eq. 6/7: dt = L_min / c_d.
+
+    c_d = sqrt((lam + 2 mu) / rho) is the dilatational wave speed with the 3D Lamé constants
+    lam = E0 nu / ((1 + nu)(1 - 2 nu)), mu = E0 / (2 (1 + nu)) (plane strain). Units: m, Pa, kg/m³.
+    """
+    if not min_altitude > 0:
+        raise InputError(f"min_altitude = {min_altitude!r} must be > 0")
+    if not E0 > 0:
+        raise InputError(f"material.E0 = {E0!r} must be > 0")
+    if not -1.0 < nu < 0.5:
+        raise InputError(f"material.nu = {nu!r} must be in (-1, 0.5)")
+    if not density > 0:
+        raise InputError(f"material.density = {density!r} must be > 0")
+    lam = E0 * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
+    mu = E0 / (2.0 * (1.0 + nu))
+    return float(min_altitude / math.sqrt((lam + 2.0 * mu) / density))
+
+
+def write_xdmf(cm: CoverMesh, path: Path) -> None:
+    """Write the mesh, cell tags and facet tags to one XDMF file (collective)."""
+    mesh = cm.mesh
+    mesh.topology.create_connectivity(mesh.topology.dim - 1, mesh.topology.dim)
+    with dolfinx.io.XDMFFile(mesh.comm, str(path), "w") as xdmf:
+        xdmf.write_mesh(mesh)
+        geometry = f"/Xdmf/Domain/Grid[@Name='{mesh.name}']/Geometry"
+        xdmf.write_meshtags(cm.cell_tags, geometry)
+        xdmf.write_meshtags(cm.facet_tags, geometry)

@@ -1,0 +1,254 @@
+"""Tests of fenics_barring.mesh: preset counts, tags, area, parallel consistency, cache, validation."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from fenics_barring.mesh import (COVER, INNER_EDGE, OUTER_SURFACE, PRESETS, MeshParams, load_mesh,
+                                 mesh_file, mesh_stats, stable_dt_estimate, tagged_vertices,
+                                 write_xdmf)
+
+PAPER_ELEMENTS, PAPER_NODES = 27160, 15103
+STRUCTURED = MeshParams(structured=True, layers=5)
+
+
+@pytest.fixture(scope="session")
+def cache_dir(tmp_path_factory):
+    """A fresh mesh cache, so that every run also exercises the gmsh build."""
+    return tmp_path_factory.mktemp("meshes")
+
+
+@pytest.fixture(scope="session")
+def build_times(cache_dir):
+    """Seconds taken by mesh_file to build each preset (built once per session)."""
+    times = {}
+    for name, params in PRESETS.items():
+        t0 = time.perf_counter()
+        mesh_file(params, cache_dir)
+        times[name] = time.perf_counter() - t0
+    return times
+
+
+@pytest.fixture(scope="session")
+def loaded(cache_dir, build_times):
+    """name -> (CoverMesh, stats) for every preset and the structured variant, loaded on COMM_SELF."""
+    out = {}
+    for name, params in [*PRESETS.items(), ("structured", STRUCTURED)]:
+        cm = load_mesh(params, MPI.COMM_SELF, cache_dir)
+        out[name] = (cm, mesh_stats(cm))
+    return out
+
+
+def radial_cell_crossings(cm, n_angles=720):
+    """Cells crossed by the radial segment r..R at each of n_angles angles (serial mesh).
+
+    A triangle away from the origin meets the ray at angle theta iff its angular extent contains
+    theta, so this count is exact.
+    """
+    x = cm.mesh.geometry.x[:, :2]
+    cells = cm.mesh.geometry.dofmap.array.reshape(-1, 3)
+    phi = np.arctan2(x[:, 1], x[:, 0])[cells]
+    counts = []
+    for theta in np.linspace(0.0, 2.0 * np.pi, n_angles, endpoint=False) + 1.234e-4:
+        d = np.angle(np.exp(1j * (phi - theta)))
+        lo, hi = d.min(axis=1), d.max(axis=1)
+        counts.append(int(np.sum((lo <= 0) & (hi >= 0) & (hi - lo < np.pi))))
+    return np.array(counts)
+
+
+# ------------------------------------------------------------------------------- presets
+def test_paper_counts(loaded):
+    s = loaded["paper"][1]
+    assert abs(s["elements"] / PAPER_ELEMENTS - 1) < 0.10, s
+    assert abs(s["nodes"] / PAPER_NODES - 1) < 0.10, s
+
+
+def test_medium_about_quarter_of_paper(loaded):
+    ratio = loaded["paper"][1]["elements"] / loaded["medium"][1]["elements"]
+    assert 3.0 < ratio < 5.0, ratio
+
+
+def test_coarse_size_layers_and_speed(loaded, build_times):
+    cm, s = loaded["coarse"]
+    assert 2000 <= s["elements"] <= 6000, s
+    p = cm.params
+    assert max(p.size_inner, p.size_outer) <= p.thickness / 3
+    # a radial segment crosses two triangles per element layer: >= 3 layers means >= 6 cells
+    assert radial_cell_crossings(cm).min() >= 6
+    assert build_times["coarse"] < 2.0, build_times
+
+
+@pytest.mark.parametrize("name", [*PRESETS, "structured"])
+def test_area_tags_and_circles(loaded, name):
+    cm, s = loaded[name]
+    p = cm.params
+    R, r = p.outer_radius, p.inner_radius
+    assert s["area"] == pytest.approx(math.pi * (R**2 - r**2), rel=1e-3)
+    assert set(np.unique(cm.cell_tags.values)) == {COVER}
+    assert len(cm.cell_tags.indices) == s["elements"]
+    assert set(np.unique(cm.facet_tags.values)) == {INNER_EDGE, OUTER_SURFACE}
+    x = cm.mesh.geometry.x
+    for tag, radius, key in ((INNER_EDGE, r, "inner_nodes"), (OUTER_SURFACE, R, "outer_nodes")):
+        nodes = tagged_vertices(cm, tag)
+        assert len(nodes) == s[key] > 100
+        assert np.all(np.diff(nodes) > 0)
+        np.testing.assert_allclose(np.linalg.norm(x[nodes, :2], axis=1), radius, rtol=0, atol=1e-9)
+    # every node on the circles is tagged (no untagged boundary nodes)
+    radii = np.linalg.norm(x[:, :2], axis=1)
+    assert np.sum(np.abs(radii - r) < 1e-9) == s["inner_nodes"]
+    assert np.sum(np.abs(radii - R) < 1e-9) == s["outer_nodes"]
+    assert np.all((radii > r - 1e-9) & (radii < R + 1e-9))
+    # boundary spacing follows the target sizes (structured: n equal steps on every circle)
+    if not p.structured:
+        assert s["inner_nodes"] == pytest.approx(2 * math.pi * r / p.size_inner, rel=0.02)
+    assert s["outer_nodes"] == pytest.approx(2 * math.pi * R / p.size_outer, rel=0.02)
+    assert 0 < s["min_altitude"] <= s["h_min"] <= s["h_max"]
+
+
+def test_structured_layers(loaded):
+    cm, s = loaded["structured"]
+    L = STRUCTURED.n_layers
+    assert L == 5
+    radii = np.linalg.norm(cm.mesh.geometry.x[:, :2], axis=1)
+    levels = np.unique(np.round(radii, 9))
+    assert len(levels) == L + 1
+    np.testing.assert_allclose(np.diff(levels), STRUCTURED.thickness / L, atol=1e-9)
+    n = s["outer_nodes"]
+    assert s["inner_nodes"] == n and s["nodes"] == n * (L + 1) and s["elements"] == 2 * n * L
+    assert np.all(radial_cell_crossings(cm, n_angles=90) == 2 * L)
+
+
+def test_structured_auto_layers():
+    assert MeshParams(structured=True).n_layers == round(0.007 / 7.5e-4)
+    assert MeshParams(structured=True, size_outer=0.005).n_layers == 3
+
+
+def test_tagged_vertices_are_geometry_nodes(loaded):
+    """tagged_vertices returns rows of geometry.x, consistent with the facet-geometry map."""
+    from dolfinx.cpp.mesh import entities_to_geometry
+    cm = loaded["medium"][0]
+    facets = cm.facet_tags.indices[cm.facet_tags.values == OUTER_SURFACE]
+    via_facets = np.unique(entities_to_geometry(cm.mesh._mesh, 1, facets, False))
+    np.testing.assert_array_equal(tagged_vertices(cm, OUTER_SURFACE), via_facets)
+
+
+# ------------------------------------------------------------------------------- parallel
+@pytest.mark.mpi
+def test_two_ranks_match_serial(loaded, cache_dir):
+    script = Path(__file__).with_name("mpi_mesh_stats.py")
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1")
+    for name in ("medium", "coarse"):
+        proc = subprocess.run(["mpirun", "-n", "2", sys.executable, str(script), name, str(cache_dir)],
+                              capture_output=True, text=True, env=env, timeout=300,
+                              cwd=Path(__file__).parents[1])
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        par = json.loads(proc.stdout.strip().splitlines()[-1])
+        ser = loaded[name][1]
+        assert par["ranks"] == 2 and par["radius_error"] < 1e-9
+        for key in ("elements", "nodes", "inner_nodes", "outer_nodes"):
+            assert par[key] == ser[key], (name, key, par, ser)
+        for key in ("area", "h_min", "h_max", "min_altitude"):
+            assert par[key] == pytest.approx(ser[key], rel=1e-12), (name, key)
+
+
+# ------------------------------------------------------------------------------- cache / io
+def test_cache_reuses_file(tmp_path):
+    params = PRESETS["coarse"]
+    path = mesh_file(params, tmp_path)
+    assert path == tmp_path / f"cover-{params.key()}.msh" and path.is_file()
+    assert path.read_text().startswith("$MeshFormat\n4.1 ")
+    mtime = path.stat().st_mtime_ns
+    time.sleep(0.05)
+    assert mesh_file(params, tmp_path) == path
+    assert path.stat().st_mtime_ns == mtime
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # no temp files left
+
+
+def test_key_is_stable_and_distinguishes():
+    a = MeshParams()
+    assert a.key() == MeshParams(outer_radius=0.21, thickness=0.007).key()
+    assert len(a.key()) == 10 and int(a.key(), 16) >= 0
+    assert len({p.key() for p in PRESETS.values()} | {STRUCTURED.key(), a.key()}) == 4
+    assert MeshParams(layers=4).key() == a.key()  # layers is irrelevant when unstructured
+    assert MeshParams(structured=True, layers=9).key() == MeshParams(structured=True).key()
+
+
+def test_write_xdmf(loaded, tmp_path):
+    from dolfinx.io import XDMFFile
+    cm, s = loaded["coarse"]
+    path = tmp_path / "cover.xdmf"
+    write_xdmf(cm, path)
+    assert path.is_file() and path.with_suffix(".h5").is_file()
+    with XDMFFile(MPI.COMM_SELF, str(path), "r") as f:
+        mesh = f.read_mesh(name="cover")
+        mesh.topology.create_connectivity(1, 2)
+        facets = f.read_meshtags(mesh, name="Facet tags")
+    assert mesh.topology.index_map(2).size_global == s["elements"]
+    assert np.sum(facets.values == OUTER_SURFACE) == np.sum(cm.facet_tags.values == OUTER_SURFACE)
+
+
+# ------------------------------------------------------------------------------- validation
+@pytest.mark.parametrize("kwargs, field", [
+    ({"size_outer": -1.0}, "mesh.size_outer"),
+    ({"size_outer": 0.01}, "mesh.size_outer"),
+    ({"size_inner": 0.0}, "mesh.size_inner"),
+    ({"size_inner": 0.02}, "mesh.size_inner"),
+    ({"thickness": 0.0}, "mesh.thickness"),
+    ({"thickness": 0.3}, "mesh.thickness"),
+    ({"outer_radius": -0.21}, "mesh.outer_radius"),
+    ({"layers": -1}, "mesh.layers"),
+    ({"layers": 2.5}, "mesh.layers"),
+    ({"structured": True, "layers": 2}, "mesh.layers"),
+    ({"size_outer": float("nan")}, "mesh.size_outer"),
+    ({"size_inner": "1e-3"}, "mesh.size_inner"),
+    ({"layers": float("inf")}, "mesh.layers"),
+])
+def test_bad_parameters(kwargs, field):
+    with pytest.raises(ValueError) as info:
+        MeshParams(**kwargs)
+    message = str(info.value)
+    assert message.startswith(field + " = ") and "\n" not in message
+
+
+def test_size_message_text():
+    with pytest.raises(ValueError, match=r"^mesh\.size_outer = -1 must be > 0$"):
+        MeshParams(size_outer=-1)
+    with pytest.raises(ValueError, match=r"^mesh\.size_outer = 0\.01 must not exceed geometry thickness 0\.007$"):
+        MeshParams(size_outer=0.01)
+
+
+def test_stable_dt_estimate():
+    # nu = 0.25: lam + 2 mu = E (1 - nu) / ((1 + nu)(1 - 2 nu)) = 1.2 E
+    assert stable_dt_estimate(1e-3, 1e6, 0.25, 1200.0) == pytest.approx(1e-3 / math.sqrt(1.2e6 / 1200))
+    assert stable_dt_estimate(2e-3, 1e6, 0.25, 1200.0) == pytest.approx(2 * stable_dt_estimate(1e-3, 1e6, 0.25, 1200.0))
+    for bad in [(0.0, 1e6, 0.3, 1e3), (1e-3, -1.0, 0.3, 1e3), (1e-3, 1e6, 0.5, 1e3), (1e-3, 1e6, 0.3, 0.0)]:
+        with pytest.raises(ValueError):
+            stable_dt_estimate(*bad)
+
+
+def test_gmsh_session_handling(tmp_path):
+    """An already running gmsh session is left running (and its current model current); gmsh's
+    import-time SIGINT override is undone."""
+    import signal
+
+    import gmsh
+    handler = signal.getsignal(signal.SIGINT)
+    gmsh.initialize()
+    try:
+        gmsh.model.add("caller")
+        mesh_file(MeshParams(size_outer=3e-3, size_inner=3e-3), tmp_path)
+        assert gmsh.model.getCurrent() == "caller"
+        assert "caller" in gmsh.model.list()
+    finally:
+        gmsh.finalize()
+    load_mesh(MeshParams(size_outer=3e-3, size_inner=3e-3), MPI.COMM_SELF, tmp_path)
+    assert signal.getsignal(signal.SIGINT) is handler
