@@ -51,14 +51,16 @@ def cell_forces(indptr, indices, data, area, u, eps, h, v, G0, K0, g, k,
     mk = k.shape[0]
     diss = 0.0
     for c in range(area.shape[0]):
-        e = np.zeros(3)
-        for r in range(3):
-            row = 3 * c + r
-            acc = 0.0
-            for j in range(indptr[row], indptr[row + 1]):
-                acc += data[j] * u[indices[j]]
-            e[r] = acc / area[c]
-        exx, eyy, exy = e[0], e[1], 0.5 * e[2]
+        r0 = 3 * c
+        e0, e1, e2 = 0.0, 0.0, 0.0
+        for j in range(indptr[r0], indptr[r0 + 1]):
+            e0 += data[j] * u[indices[j]]
+        for j in range(indptr[r0 + 1], indptr[r0 + 2]):
+            e1 += data[j] * u[indices[j]]
+        for j in range(indptr[r0 + 2], indptr[r0 + 3]):
+            e2 += data[j] * u[indices[j]]
+        inv_a = 1.0 / area[c]
+        exx, eyy, exy = e0 * inv_a, e1 * inv_a, 0.5 * e2 * inv_a
         phi = exx + eyy
         dxx, dyy = exx - phi / 3.0, eyy - phi / 3.0
         pxx = eps[c, 0] - (eps[c, 0] + eps[c, 1]) / 3.0
@@ -95,11 +97,12 @@ def cell_forces(indptr, indices, data, area, u, eps, h, v, G0, K0, g, k,
         s2 = 2.0 * G0 * (exy - sxy)
         diss += dcell * area[c]
         eps[c, 0], eps[c, 1], eps[c, 2] = exx, eyy, exy
-        sig = (s0, s1, s2)
-        for r in range(3):
-            row = 3 * c + r
-            for j in range(indptr[row], indptr[row + 1]):
-                f[indices[j]] += data[j] * sig[r]
+        for j in range(indptr[r0], indptr[r0 + 1]):
+            f[indices[j]] += data[j] * s0
+        for j in range(indptr[r0 + 1], indptr[r0 + 2]):
+            f[indices[j]] += data[j] * s1
+        for j in range(indptr[r0 + 2], indptr[r0 + 3]):
+            f[indices[j]] += data[j] * s2
     return diss
 
 

@@ -1,0 +1,216 @@
+"""Command line: ``python -m fenics_barring [run|mesh|cases|info] ...``.
+
+Without arguments it runs the shipped ``default`` case. Messages go through
+:mod:`logging` and are printed by MPI rank 0 only, so ``mpirun -n 8`` prints them once:
+information to stdout, warnings and errors to stderr. Bad input (an invalid case, an
+unknown preset, a bad flag value) is reported as one line and exits with status 2.
+"""
+
+import argparse
+import logging
+import platform
+import shutil
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+from fenics_barring import config
+from fenics_barring.errors import InputError
+
+logger = logging.getLogger("fenics_barring")
+
+#: Exit status for bad input, as argparse uses for bad flags.
+EXIT_INPUT_ERROR = 2
+
+
+class RankZeroFilter(logging.Filter):
+    """Drop every log record on MPI ranks other than 0."""
+
+    def __init__(self, rank):
+        super().__init__()
+        self.rank = rank
+
+    def filter(self, record):
+        return self.rank == 0
+
+
+class _LevelPrefixFormatter(logging.Formatter):
+    """``error: message``, ``warning: message``."""
+
+    def format(self, record):
+        return f"{record.levelname.lower()}: {super().format(record)}"
+
+
+def setup_logging(comm, verbose=False):
+    """Log to stdout (below WARNING) and stderr (WARNING and above), on rank 0 of ``comm`` only.
+
+    The package's loggers log at INFO, or DEBUG with ``verbose``; other libraries at WARNING.
+    """
+    rank_filter = RankZeroFilter(comm.rank)
+    out = logging.StreamHandler(sys.stdout)
+    out.addFilter(lambda record: record.levelno < logging.WARNING)
+    err = logging.StreamHandler(sys.stderr)
+    err.setLevel(logging.WARNING)
+    err.setFormatter(_LevelPrefixFormatter("%(message)s"))
+    for handler in (out, err):
+        handler.addFilter(rank_filter)
+    logging.basicConfig(level=logging.WARNING, format="%(message)s", handlers=[out, err], force=True)
+    logger.setLevel(logging.DEBUG if verbose else logging.INFO)
+
+
+def _key_value(text):
+    """argparse type of ``--set``: ``section.key=value``."""
+    key, sep, _ = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected section.key=value, got {text!r}")
+    return text
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are printed by MPI rank 0 only (all ranks exit 2)."""
+
+    def error(self, message):
+        if MPI.COMM_WORLD.rank != 0:
+            self.exit(EXIT_INPUT_ERROR)
+        super().error(message)
+
+
+def build_parser():
+    """The argument parser with the subcommands ``run``, ``mesh``, ``cases`` and ``info``."""
+    verbose = _Parser(add_help=False)
+    verbose.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                         help="log debug messages")
+    parser = _Parser(prog="python -m fenics_barring", parents=[verbose], description=(
+        "Explicit FE model of barring in a viscoelastically covered roll. Without a command: run --case default."))
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    run = sub.add_parser("run", parents=[verbose], help="run a case")
+    run.add_argument("--case", default="default", metavar="NAME|PATH",
+                     help="a shipped case (see `cases`) or a TOML case file (default: %(default)s)")
+    run.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
+                     help="override a case value, e.g. --set material.nu=0.3 (repeatable)")
+    run.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/<case name>)")
+    run.add_argument("--force", action="store_true", help="overwrite a finished run in the output directory")
+
+    mesh = sub.add_parser("mesh", parents=[verbose], help="build a cover mesh, write it as XDMF, print its statistics")
+    which = mesh.add_mutually_exclusive_group(required=True)
+    which.add_argument("--preset", metavar="NAME", help=f"mesh preset: {', '.join(config.MESH_PRESETS)}")
+    which.add_argument("--case", metavar="NAME|PATH", help="take the mesh (and material) of a case")
+    mesh.add_argument("--out", type=Path, metavar="FILE",
+                      help="XDMF file (default: meshes/<preset or case name>.xdmf)")
+
+    sub.add_parser("cases", parents=[verbose], help="list the shipped cases")
+    sub.add_parser("info", parents=[verbose], help="print library versions and the MPI rank count")
+    return parser
+
+
+def _bcast_from_root(comm, fn):
+    """Evaluate ``fn()`` on rank 0 and return its value on every rank."""
+    return comm.bcast(fn() if comm.rank == 0 else None, root=0)
+
+
+def cmd_run(args, comm):
+    """Load the case, check the output directory and run the solver."""
+    case = config.load_case(args.case, args.set)
+    out_dir = args.out if args.out is not None else Path("results") / case.name
+    summary_file = out_dir / "summary.json"
+    existed, finished = _bcast_from_root(comm, lambda: (out_dir.exists(), summary_file.exists()))
+    if finished and not args.force:
+        raise InputError(f"{out_dir} holds a finished run; use --force to overwrite")
+    if finished and comm.rank == 0:
+        summary_file.unlink()  # a run that fails now must not look finished
+    comm.Barrier()
+
+    from fenics_barring.solver import run_case  # lazy: the solver pulls in dolfinx and numba
+
+    logger.info("case %s (%s) -> %s", case.name, case.source, out_dir)
+    try:
+        summary = run_case(case, out_dir, comm)
+    except InputError:
+        # run_case raises InputError collectively (on every rank), so the barrier is safe.
+        comm.Barrier()
+        if not existed and comm.rank == 0:
+            shutil.rmtree(out_dir, ignore_errors=True)
+        raise
+    for key, value in summary.items():
+        if isinstance(value, (str, int, float, bool)):
+            logger.info("%s: %s", key, value)
+    logger.info("results in %s", out_dir)
+    return 0
+
+
+def cmd_mesh(args, comm):
+    """Build a mesh from a preset or a case, write it as XDMF and print its statistics."""
+    if args.case is not None:
+        case = config.load_case(args.case)
+        params, material, default_name = case.mesh_params(), case.material, case.name
+    else:
+        spec = config.MeshSpec(preset=args.preset)
+        params, material, default_name = spec.params(config.Geometry()), config.Material(), args.preset
+
+    from fenics_barring import mesh  # lazy: gmsh and dolfinx
+
+    path = args.out if args.out is not None else Path("meshes") / f"{default_name}.xdmf"
+    cm = mesh.load_mesh(params, comm)
+    if comm.rank == 0:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    comm.Barrier()
+    mesh.write_xdmf(cm, path)
+    stats = mesh.mesh_stats(cm)
+    dt = mesh.stable_dt_estimate(stats["min_altitude"], material.E0, material.nu, material.density)
+    logger.info("%s", params)
+    logger.info("elements: %d", stats["elements"])
+    logger.info("nodes: %d", stats["nodes"])
+    logger.info("element size: min %.4g mm, max %.4g mm", 1e3 * stats["h_min"], 1e3 * stats["h_max"])
+    logger.info("smallest altitude: %.4g mm", 1e3 * stats["min_altitude"])
+    logger.info("stable time step estimate: %.4g s (c_d = %.4g m/s, E0 = %.4g Pa, nu = %g, density = %g kg/m^3)",
+                dt, material.c_d, material.E0, material.nu, material.density)
+    logger.info("wrote %s", path)
+    return 0
+
+
+def cmd_cases(args, comm):
+    """List the shipped cases: name, end time, mesh preset, description."""
+    for name in config.shipped_cases():
+        case = config.load_case(name)
+        preset = case.mesh.preset + (" (modified)" if case.mesh.overrides() else "")
+        logger.info("%-12s end_time=%-6g s  mesh=%-8s %s", name, case.end_time, preset, case.description)
+    return 0
+
+
+def _version(module_name):
+    try:
+        module = __import__(module_name)
+    except ImportError:
+        return "not installed"
+    return getattr(module, "__version__", "unknown")
+
+
+def cmd_info(args, comm):
+    """Print the versions of the libraries the model runs on and the MPI rank count."""
+    for name in ("dolfinx", "petsc4py", "mpi4py", "gmsh", "numpy", "numba"):
+        logger.info("%s: %s", name, _version(name))
+    logger.info("python: %s", platform.python_version())
+    logger.info("MPI: %s", MPI.Get_library_version().splitlines()[0].split(",")[0])
+    logger.info("MPI ranks: %d", comm.size)
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "mesh": cmd_mesh, "cases": cmd_cases, "info": cmd_info}
+
+
+def main(argv=None):
+    """Parse ``argv`` (default: ``sys.argv[1:]``), run the command, return the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        args = parser.parse_args([*argv, "run"])
+    comm = MPI.COMM_WORLD
+    setup_logging(comm, getattr(args, "verbose", False))
+    try:
+        return COMMANDS[args.command](args, comm)
+    except InputError as err:
+        logger.error("%s", err)
+        return EXIT_INPUT_ERROR

@@ -1,0 +1,683 @@
+"""Case files: TOML → frozen, validated dataclasses.
+
+A case file holds every parameter of a run in SI units (m, s, kg, N, Pa, rad/s); a key
+left out takes the paper's value (SPEC §1). The sections and keys are the dataclasses
+below, one per TOML table, one field per key. Everything is checked when a dataclass is
+built, so a bad value fails at load time with one line that names the dotted field, the
+value and what is allowed::
+
+    material.nu = 0.6 is outside the allowed range (-1, 0.5)
+
+Command-line overrides (``material.nu=0.3``) are applied to the raw TOML data before
+validation, so they pass the same checks.
+"""
+
+import copy
+import dataclasses
+import difflib
+import json
+import math
+import re
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+from fenics_barring import schedule
+from fenics_barring.errors import InputError
+
+#: Directory of the case files shipped with the package.
+CASES_DIR = Path(__file__).parent / "cases"
+
+#: Mesh presets known to :mod:`fenics_barring.mesh` (its ``PRESETS`` dict).
+MESH_PRESETS = ("paper", "medium", "coarse")
+
+#: Prony weights of the paper, shear and bulk alike (one term per decade of τ).
+PAPER_PRONY_WEIGHTS = (0.0291, 0.0292, 0.0329, 0.0341, 0.0365, 0.0397, 0.0363, 0.0410, 0.0423, 0.0408)
+#: Prony relaxation times of the paper, s.
+PAPER_PRONY_TAU = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0, 10000.0)
+
+ROTATION_SCHEDULES = ("table", "constant", *schedule.NAMED_SCHEDULES)
+SOLVER_PATHS = ("fast", "reference")
+
+
+class CaseError(InputError):
+    """An invalid case file, case value or override; the message is one line."""
+
+
+# --- value formatting and checks ------------------------------------------------------
+
+
+def _fmt(value):
+    """Format ``value`` for a message the way it would be written in TOML."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "a table"
+    return repr(value)
+
+
+def _one_of(label, value, allowed):
+    if value not in allowed:
+        raise CaseError(f"{label} = {_fmt(value)} must be one of {', '.join(_fmt(a) for a in allowed)}")
+
+
+def _positive(label, value):
+    if not value > 0.0:
+        raise CaseError(f"{label} = {_fmt(value)} must be > 0")
+
+
+def _non_negative(label, value):
+    if not value >= 0.0:
+        raise CaseError(f"{label} = {_fmt(value)} must be >= 0")
+
+
+def _coerce(label, value, annotation):
+    """Check ``value`` against a field's type annotation; return it with ints as floats, lists as tuples.
+
+    Handles ``float``, ``int``, ``bool``, ``str``, ``tuple[float, ...]`` and unions of those
+    with ``None`` (an optional key) or with each other.
+    """
+    if isinstance(annotation, types.UnionType):
+        options = typing.get_args(annotation)
+        if value is None and type(None) in options:
+            return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _coerce(label, value, option)
+            except CaseError as err:
+                errors.append(str(err).split(" must be ", 1)[1])
+        raise CaseError(f"{label} = {_fmt(value)} must be " + " or ".join(errors))
+    if annotation is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise CaseError(f"{label} = {_fmt(value)} must be a finite number")
+        return float(value)
+    if annotation is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise CaseError(f"{label} = {_fmt(value)} must be an integer")
+        return value
+    if annotation is bool:
+        if not isinstance(value, bool):
+            raise CaseError(f"{label} = {_fmt(value)} must be true or false")
+        return value
+    if annotation is str:
+        if not isinstance(value, str):
+            raise CaseError(f"{label} = {_fmt(value)} must be a string")
+        return value
+    if typing.get_origin(annotation) is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise CaseError(f"{label} = {_fmt(value)} must be a list of numbers")
+        return tuple(_coerce(f"{label}[{i}]", v, float) for i, v in enumerate(value))
+    raise TypeError(f"unsupported field annotation {annotation!r}")
+
+
+def _coerce_fields(obj, prefix):
+    """Coerce every field of the frozen dataclass ``obj`` in place; ``prefix`` names its section."""
+    for f in dataclasses.fields(obj):
+        object.__setattr__(obj, f.name, _coerce(f"{prefix}{f.name}", getattr(obj, f.name), f.type))
+
+
+class _Section:
+    """Base of the case-file tables: ``SECTION`` is the TOML table name."""
+
+    SECTION: ClassVar[str]
+
+    def __post_init__(self):
+        _coerce_fields(self, f"{self.SECTION}.")
+        self._validate()
+
+    def _validate(self):
+        raise NotImplementedError
+
+
+# --- sections ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Geometry(_Section):
+    """Cross-section of the rolls, m.
+
+    Attributes:
+        outer_radius: outer radius of the upper roll including the cover, m.
+        thickness: cover thickness, m (0 < thickness < outer_radius).
+        width: axial length of the rolls, m: the plane-strain width that turns per-width
+            quantities of the 2D model into forces, masses and energies.
+        lower_radius: radius of the rigid lower cylinder, m.
+    """
+
+    SECTION: ClassVar[str] = "geometry"
+    outer_radius: float = 0.21
+    thickness: float = 0.007
+    width: float = 0.15
+    lower_radius: float = 0.4
+
+    def _validate(self):
+        for name in ("outer_radius", "thickness", "width", "lower_radius"):
+            _positive(f"{self.SECTION}.{name}", getattr(self, name))
+        if self.thickness >= self.outer_radius:
+            raise CaseError(f"geometry.thickness = {_fmt(self.thickness)} must be < "
+                            f"geometry.outer_radius = {_fmt(self.outer_radius)}")
+
+    @property
+    def inner_radius(self):
+        """Radius of the cover's inner edge, bonded to the core, m."""
+        return self.outer_radius - self.thickness
+
+    @property
+    def cover_area(self):
+        """Cross-section area of the cover, m²."""
+        return math.pi * (self.outer_radius**2 - self.inner_radius**2)
+
+
+@dataclass(frozen=True)
+class MeshSpec(_Section):
+    """Cover mesh: a preset of :mod:`fenics_barring.mesh`, optionally with some values replaced.
+
+    Attributes:
+        preset: ``"paper"``, ``"medium"`` or ``"coarse"``; supplies every value not given here.
+        size_outer: element size at the outer surface, m (> 0, at most the cover thickness).
+        size_inner: element size at the inner edge, m (> 0, at most the cover thickness).
+        structured: layered (structured) mesh instead of an unstructured one.
+        layers: number of element layers through the thickness (>= 0).
+    """
+
+    SECTION: ClassVar[str] = "mesh"
+    preset: str = "coarse"
+    size_outer: float | None = None
+    size_inner: float | None = None
+    structured: bool | None = None
+    layers: int | None = None
+
+    def _validate(self):
+        _one_of("mesh.preset", self.preset, MESH_PRESETS)
+        for name in ("size_outer", "size_inner"):
+            if getattr(self, name) is not None:
+                _positive(f"{self.SECTION}.{name}", getattr(self, name))
+        if self.layers is not None:
+            _non_negative("mesh.layers", self.layers)
+
+    def overrides(self):
+        """The values given explicitly, replacing the preset's: {name: value}."""
+        names = ("size_outer", "size_inner", "structured", "layers")
+        return {name: getattr(self, name) for name in names if getattr(self, name) is not None}
+
+    def params(self, geometry):
+        """The mesher's parameters: the preset's, with ``geometry``'s radius and thickness and the overrides.
+
+        Args:
+            geometry: the case's :class:`Geometry`.
+
+        Returns:
+            A ``fenics_barring.mesh.MeshParams``.
+        """
+        from fenics_barring.mesh import PRESETS  # lazy: mesh needs gmsh and dolfinx
+
+        return dataclasses.replace(PRESETS[self.preset], outer_radius=geometry.outer_radius,
+                                   thickness=geometry.thickness, **self.overrides())
+
+
+@dataclass(frozen=True)
+class Material(_Section):
+    """Linear viscoelastic cover: generalized Maxwell (Prony) model, SPEC §3.
+
+    G(t) = G0 [1 − Σ g_i (1 − exp(−t/τ_i))] and K(t) = K0 [1 − Σ k_i (1 − exp(−t/τ_bulk,i))].
+
+    Attributes:
+        E0: instantaneous Young's modulus, Pa.
+        nu: Poisson's ratio, in (−1, 0.5).
+        density: mass density, kg/m³ (the paper scales 1500 up to 9000).
+        g: shear Prony weights, each >= 0, sum < 1 (empty: elastic).
+        k: bulk Prony weights, each >= 0, sum < 1.
+        tau: shear relaxation times, s, > 0, one per entry of ``g``.
+        tau_bulk: bulk relaxation times, s, > 0, one per entry of ``k``; defaults to ``tau``.
+    """
+
+    SECTION: ClassVar[str] = "material"
+    E0: float = 3.5166e9
+    nu: float = 0.35
+    density: float = 9000.0
+    g: tuple[float, ...] = PAPER_PRONY_WEIGHTS
+    k: tuple[float, ...] = PAPER_PRONY_WEIGHTS
+    tau: tuple[float, ...] = PAPER_PRONY_TAU
+    tau_bulk: tuple[float, ...] | None = None
+
+    def _validate(self):
+        if self.tau_bulk is None:
+            object.__setattr__(self, "tau_bulk", self.tau)
+        _positive("material.E0", self.E0)
+        if not -1.0 < self.nu < 0.5:
+            raise CaseError(f"material.nu = {_fmt(self.nu)} is outside the allowed range (-1, 0.5)")
+        _positive("material.density", self.density)
+        for weights, times in (("g", "tau"), ("k", "tau_bulk")):
+            w, t = getattr(self, weights), getattr(self, times)
+            if len(w) != len(t):
+                raise CaseError(f"material.{weights} has {len(w)} entries but material.{times} has {len(t)}: "
+                                f"they must have the same length")
+            for i, value in enumerate(w):
+                _non_negative(f"material.{weights}[{i}]", value)
+            for i, value in enumerate(t):
+                _positive(f"material.{times}[{i}]", value)
+            if sum(w) >= 1.0:
+                raise CaseError(f"material.prony: sum of {weights} = {sum(w):.6g} must be < 1")
+
+    @property
+    def G0(self):
+        """Instantaneous shear modulus μ, Pa."""
+        return self.E0 / (2.0 * (1.0 + self.nu))
+
+    @property
+    def K0(self):
+        """Instantaneous (3D) bulk modulus E0 / (3 (1 − 2ν)), Pa."""
+        return self.E0 / (3.0 * (1.0 - 2.0 * self.nu))
+
+    @property
+    def lam(self):
+        """Instantaneous Lamé constant λ, Pa."""
+        return self.E0 * self.nu / ((1.0 + self.nu) * (1.0 - 2.0 * self.nu))
+
+    @property
+    def c_d(self):
+        """Dilatational wave speed sqrt((λ + 2μ) / ρ) with the instantaneous moduli, m/s."""
+        return math.sqrt((self.lam + 2.0 * self.G0) / self.density)
+
+
+@dataclass(frozen=True)
+class Core(_Section):
+    """Rigid core of the upper roll on its vertical support, for the full roll width.
+
+    Attributes:
+        total_mass: mass of the whole upper roll, core + cover, kg (the solver subtracts the
+            cover's mass, which must therefore be smaller).
+        stiffness: support spring, N/m.
+        damping: support dashpot, N s/m.
+    """
+
+    SECTION: ClassVar[str] = "core"
+    total_mass: float = 572.0
+    stiffness: float = 51.8e6
+    damping: float = 84.0
+
+    def _validate(self):
+        _positive("core.total_mass", self.total_mass)
+        _non_negative("core.stiffness", self.stiffness)
+        _non_negative("core.damping", self.damping)
+
+
+@dataclass(frozen=True)
+class Load(_Section):
+    """Vertical force on the core centre, pushing the upper roll down onto the lower one.
+
+    Attributes:
+        force: final force for the full roll width, N (>= 0).
+        ramp_time: duration of the linear ramp from 0, s (0: applied at once).
+    """
+
+    SECTION: ClassVar[str] = "load"
+    force: float = 50e3
+    ramp_time: float = 2.0
+
+    def _validate(self):
+        _non_negative("load.force", self.force)
+        _non_negative("load.ramp_time", self.ramp_time)
+
+    def force_at(self, t):
+        """Force at time ``t`` (s), N, for the full roll width."""
+        return schedule.load(t, self.force, self.ramp_time)
+
+
+@dataclass(frozen=True)
+class Rotation(_Section):
+    """Prescribed rotation speed ω(t) of the core.
+
+    Attributes:
+        schedule: ``"table"`` (piecewise linear through ``times``/``omega``), ``"constant"``
+            (``omega`` a number), or a named schedule of the paper, ``"paper-fig3"`` or
+            ``"paper-fig6"`` (:data:`fenics_barring.schedule.NAMED_SCHEDULES`), which takes
+            neither ``times`` nor ``omega``.
+        times: breakpoints, s, strictly increasing from 0 (table only; default [0, 5]).
+        omega: ω at the breakpoints, rad/s (table; default [0, 146.1]) or the constant ω
+            (constant; default 146.1).
+    """
+
+    SECTION: ClassVar[str] = "rotation"
+    schedule: str = "table"
+    times: tuple[float, ...] | None = None
+    omega: float | tuple[float, ...] | None = None
+
+    def _validate(self):
+        _one_of("rotation.schedule", self.schedule, ROTATION_SCHEDULES)
+        if self.schedule == "table":
+            self._validate_table()
+            return
+        if self.times is not None:
+            raise CaseError(f"rotation.times is not used by schedule {_fmt(self.schedule)}: remove it")
+        if self.schedule == "constant":
+            omega = schedule.BARRING_OMEGA if self.omega is None else self.omega
+            if not isinstance(omega, float):
+                raise CaseError(f"rotation.omega = {_fmt(omega)} must be a number for schedule \"constant\"")
+            object.__setattr__(self, "omega", omega)
+        elif self.omega is not None:
+            raise CaseError(f"rotation.omega is not used by schedule {_fmt(self.schedule)}: remove it")
+
+    def _validate_table(self):
+        if self.times is None:
+            object.__setattr__(self, "times", (0.0, 5.0))
+        if self.omega is None:
+            object.__setattr__(self, "omega", (0.0, schedule.BARRING_OMEGA))
+        times, omega = self.times, self.omega
+        if not times or times[0] != 0.0 or any(b <= a for a, b in zip(times, times[1:])):
+            raise CaseError(f"rotation.times = {_fmt(times)} must be strictly increasing, starting at 0")
+        if not isinstance(omega, tuple) or len(omega) != len(times):
+            raise CaseError(f"rotation.omega = {_fmt(omega)} must be a list of {len(times)} numbers "
+                            f"(one per entry of rotation.times) for schedule \"table\"")
+
+    def to_schedule(self):
+        """The :class:`~fenics_barring.schedule.RotationSchedule` ω(t) described by this table.
+
+        (Named ``to_schedule`` because ``schedule`` is the TOML key holding the schedule's kind.)
+        """
+        if self.schedule == "table":
+            return schedule.RotationSchedule(self.times, self.omega)
+        if self.schedule == "constant":
+            return schedule.RotationSchedule.constant(self.omega)
+        return schedule.RotationSchedule.named(self.schedule)
+
+
+@dataclass(frozen=True)
+class Contact(_Section):
+    """Frictionless contact with the rigid lower cylinder.
+
+    Attributes:
+        enabled: whether the lower cylinder is there at all.
+        removal_time: time at which the lower cylinder is withdrawn, s (default: never).
+    """
+
+    SECTION: ClassVar[str] = "contact"
+    enabled: bool = True
+    removal_time: float | None = None
+
+    def _validate(self):
+        if self.removal_time is not None:
+            _non_negative("contact.removal_time", self.removal_time)
+
+
+@dataclass(frozen=True)
+class Solver(_Section):
+    """Explicit time integration.
+
+    Attributes:
+        safety_factor: time step as a fraction of the stable-step bound, in (0, 1].
+        path: ``"fast"`` (compiled element loop) or ``"reference"`` (readable dolfinx assembly).
+        prony_multirate: update slow Prony terms every m_i steps (SPEC §3).
+    """
+
+    SECTION: ClassVar[str] = "solver"
+    safety_factor: float = 0.9
+    path: str = "fast"
+    prony_multirate: bool = True
+
+    def _validate(self):
+        if not 0.0 < self.safety_factor <= 1.0:
+            raise CaseError(f"solver.safety_factor = {_fmt(self.safety_factor)} is outside the allowed range (0, 1]")
+        _one_of("solver.path", self.path, SOLVER_PATHS)
+
+
+@dataclass(frozen=True)
+class Output(_Section):
+    """What a run writes.
+
+    Attributes:
+        interval: sampling interval of the time series, s (> 0).
+        xdmf_interval: interval between XDMF snapshots of the cover, s (0: none).
+        progress: show a progress bar.
+    """
+
+    SECTION: ClassVar[str] = "output"
+    interval: float = 1e-4
+    xdmf_interval: float = 0.01
+    progress: bool = True
+
+    def _validate(self):
+        _positive("output.interval", self.interval)
+        _non_negative("output.xdmf_interval", self.xdmf_interval)
+
+
+#: The TOML tables of a case file and their dataclasses.
+SECTIONS = {cls.SECTION: cls for cls in (Geometry, MeshSpec, Material, Core, Load, Rotation, Contact,
+                                          Solver, Output)}
+#: Keys at the top level of a case file besides the tables.
+TOP_LEVEL_KEYS = ("name", "description", "end_time")
+
+
+@dataclass(frozen=True)
+class Case:
+    """A complete, validated run description.
+
+    Attributes:
+        name: short name, also the default output directory ``results/<name>``.
+        description: one line, shown by ``python -m fenics_barring cases``.
+        end_time: simulated time, s.
+        source: the case file it was read from, if any (not compared, not in :meth:`to_dict`).
+    """
+
+    name: str = "case"
+    description: str = ""
+    end_time: float = 1.0
+    geometry: Geometry = field(default_factory=Geometry)
+    mesh: MeshSpec = field(default_factory=MeshSpec)
+    material: Material = field(default_factory=Material)
+    core: Core = field(default_factory=Core)
+    load: Load = field(default_factory=Load)
+    rotation: Rotation = field(default_factory=Rotation)
+    contact: Contact = field(default_factory=Contact)
+    solver: Solver = field(default_factory=Solver)
+    output: Output = field(default_factory=Output)
+    source: Path | None = field(default=None, compare=False)
+
+    def __post_init__(self):
+        for name in TOP_LEVEL_KEYS:
+            object.__setattr__(self, name, _coerce(name, getattr(self, name), self.__dataclass_fields__[name].type))
+        if not self.name or self.name in (".", "..") or re.search(r"[/\\\s]", self.name):
+            raise CaseError(f"name = {_fmt(self.name)} must be a non-empty name without '/', '\\' or spaces")
+        if "\n" in self.description:
+            raise CaseError("description must be a single line")
+        _positive("end_time", self.end_time)
+        for size in ("size_outer", "size_inner"):
+            value = getattr(self.mesh, size)
+            if value is not None and value > self.geometry.thickness:
+                raise CaseError(f"mesh.{size} = {_fmt(value)} must not exceed "
+                                f"geometry.thickness = {_fmt(self.geometry.thickness)}")
+        cover_mass = self.material.density * self.geometry.cover_area * self.geometry.width
+        if self.core.total_mass <= cover_mass:
+            raise CaseError(f"core.total_mass = {_fmt(self.core.total_mass)} must exceed the cover's mass "
+                            f"{cover_mass:.4g} kg (material.density x cover area x geometry.width)")
+
+    def mesh_params(self):
+        """The mesher's parameters for this case: :meth:`MeshSpec.params` with this geometry."""
+        return self.mesh.params(self.geometry)
+
+    def core_per_width(self):
+        """The core's lumped quantities per unit axial width: (mass kg/m, stiffness N/m², damping N s/m²).
+
+        This is where the per-unit-width convention is applied. The 2D plane-strain cover
+        carries everything per metre of roll width (kg/m, N/m, J/m); the case file gives the
+        core's mass (core + cover, the whole roll), its support spring and dashpot and the
+        load (:meth:`force_per_width`) for the full width :attr:`Geometry.width`, and these
+        two methods divide them by it. Results leave the solver multiplied by the width.
+        """
+        width = self.geometry.width
+        return self.core.total_mass / width, self.core.stiffness / width, self.core.damping / width
+
+    def force_per_width(self, t):
+        """The load at time ``t`` (s) per unit axial width, N/m (see :meth:`core_per_width`)."""
+        return self.load.force_at(t) / self.geometry.width
+
+    def to_dict(self):
+        """The case as plain TOML-like data (lists, numbers, strings); :func:`case_from_dict` reads it back."""
+        data = {name: getattr(self, name) for name in TOP_LEVEL_KEYS}
+        for section in SECTIONS:
+            values = dataclasses.asdict(getattr(self, section))
+            data[section] = {key: list(v) if isinstance(v, tuple) else v for key, v in values.items() if v is not None}
+        return data
+
+
+# --- reading ------------------------------------------------------------------------------
+
+
+def _unknown_key(key, allowed, where, prefix=""):
+    """The error for ``prefix + key`` not in ``allowed`` (keys of one table, ``prefix`` its dotted name)."""
+    close = difflib.get_close_matches(key, list(allowed), n=1)
+    hint = f"did you mean '{prefix}{close[0]}'?" if close else "allowed: " + ", ".join(allowed)
+    return CaseError(f"unknown key '{prefix}{key}' {where} ({hint})")
+
+
+def _check_keys(data, where):
+    """Reject keys that are not in the schema, with a did-you-mean hint; ``where`` ends the message."""
+    for key, value in data.items():
+        if key not in TOP_LEVEL_KEYS and key not in SECTIONS:
+            raise _unknown_key(key, (*TOP_LEVEL_KEYS, *SECTIONS), where)
+        if key in SECTIONS:
+            if not isinstance(value, dict):
+                raise CaseError(f"{key} = {_fmt(value)} must be a table ([{key}])")
+            allowed = [f.name for f in dataclasses.fields(SECTIONS[key])]
+            for sub in value:
+                if sub not in allowed:
+                    raise _unknown_key(sub, allowed, where, prefix=f"{key}.")
+
+
+def case_from_dict(data, source=None):
+    """Build a validated :class:`Case` from TOML data (a dict of dicts).
+
+    Args:
+        data: the parsed case file; missing keys take their defaults, ``name`` that of
+            the file's stem.
+        source: the file it came from, named in error messages.
+
+    Raises:
+        CaseError: for an unknown key or an invalid value.
+    """
+    _check_keys(data, f"in case file {_display(source)}" if source else "in case data")
+    values = {key: data[key] for key in TOP_LEVEL_KEYS if key in data}
+    if source is not None:
+        values.setdefault("name", Path(source).stem)
+    sections = {name: cls(**data.get(name, {})) for name, cls in SECTIONS.items()}
+    return Case(**values, **sections, source=source)
+
+
+def shipped_cases():
+    """The case files shipped with the package: {name: path}, sorted by name."""
+    return {path.stem: path for path in sorted(CASES_DIR.glob("*.toml"))}
+
+
+def _display(path):
+    """How a case file is named in messages: shipped ones by file name, others as given."""
+    path = Path(path)
+    return path.name if path.parent == CASES_DIR else str(path)
+
+
+def _find_case(name_or_path):
+    shipped = shipped_cases()
+    if isinstance(name_or_path, str) and name_or_path in shipped:
+        return shipped[name_or_path]
+    path = Path(name_or_path).expanduser()
+    if not path.is_file():
+        raise CaseError(f"case {str(name_or_path)!r} not found: not a shipped case ({', '.join(shipped)}) nor a file")
+    return path
+
+
+def _read_toml(path):
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise CaseError(f"{_display(path)}: cannot read case file: {err}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        message = str(err)
+        match = re.search(r"\s*\(at line (\d+), column (\d+)\)$", message)
+        if match:
+            line, detail = match[1], f"{message[:match.start()]} (column {match[2]})"
+        else:  # "(at end of document)"
+            line, detail = len(text.splitlines()) or 1, re.sub(r"\s*\(at end of document\)$", "", message)
+        raise CaseError(f"{_display(path)}: invalid TOML at line {line}: {detail}") from None
+
+
+def _parse_value(text):
+    """An override's value: a TOML value if it parses as one, else the text itself as a string."""
+    text = text.strip()
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_overrides(data, overrides):
+    """Return a copy of the TOML data ``data`` with ``"section.key=value"`` / ``"key=value"`` overrides.
+
+    Values are TOML values (``0.3``, ``[0, 100]``, ``"medium"``, ``true``); text that is not
+    a TOML value is taken as a string, so ``mesh.preset=medium`` works. Overriding
+    ``rotation.schedule`` drops the file's ``rotation.times`` and ``rotation.omega``, which
+    belong to the file's schedule (set them again after it if the new schedule takes them).
+
+    Raises:
+        CaseError: for a malformed override or an unknown key (with a did-you-mean hint).
+    """
+    data = copy.deepcopy(data)
+    parsed = []
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        where = f"in override '{item}'"
+        parts = key.split(".")
+        if not sep or not key or len(parts) > 2:
+            raise CaseError(f"override '{item}' must have the form section.key=value or key=value")
+        if len(parts) == 1:
+            if key not in TOP_LEVEL_KEYS:
+                if key in SECTIONS:
+                    raise CaseError(f"override '{item}': '{key}' is a table; set its keys as {key}.KEY=VALUE")
+                raise _unknown_key(key, (*TOP_LEVEL_KEYS, *SECTIONS), where)
+        else:
+            section, sub = parts
+            if section not in SECTIONS:
+                raise _unknown_key(section, tuple(SECTIONS), where)
+            allowed = [f.name for f in dataclasses.fields(SECTIONS[section])]
+            if sub not in allowed:
+                raise _unknown_key(sub, allowed, where, prefix=f"{section}.")
+        parsed.append((parts, _parse_value(text)))
+    if any(parts == ["rotation", "schedule"] for parts, _ in parsed) and isinstance(data.get("rotation"), dict):
+        for name in ("times", "omega"):
+            data["rotation"].pop(name, None)
+    for parts, value in parsed:
+        if len(parts) == 1:
+            data[parts[0]] = value
+        else:
+            table = data.setdefault(parts[0], {})
+            if not isinstance(table, dict):
+                raise CaseError(f"{parts[0]} = {_fmt(table)} must be a table ([{parts[0]}])")
+            table[parts[1]] = value
+    return data
+
+
+def load_case(name_or_path, overrides=()):
+    """Read, override and validate a case.
+
+    Args:
+        name_or_path: a shipped case name (see :func:`shipped_cases`) or a path to a TOML file.
+        overrides: ``"section.key=value"`` strings, see :func:`apply_overrides`.
+
+    Raises:
+        CaseError: a one-line message for a missing file, invalid TOML, an unknown key or
+            an invalid value.
+    """
+    path = _find_case(name_or_path)
+    data = apply_overrides(_read_toml(path), overrides)
+    return case_from_dict(data, source=path)

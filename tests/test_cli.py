@@ -1,0 +1,146 @@
+"""The command line, run as ``python -m fenics_barring`` in a temporary directory."""
+
+import json
+import logging
+import sys
+import types
+
+import pytest
+
+from fenics_barring import cli
+from fenics_barring.errors import InputError
+
+
+def assert_one_line_error(result, *fragments):
+    """Exit status 2 and exactly one ``error: ...`` line on stderr, containing ``fragments``."""
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
+    for fragment in fragments:
+        assert fragment in lines[0]
+
+
+def test_cases(run_cli):
+    result = run_cli(["cases"])
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert [line.split()[0] for line in lines] == ["default", "paper-fig3", "paper-fig6"]
+    assert "end_time=0.5" in lines[0] and "mesh=coarse" in lines[0] and "barring growth" in lines[0]
+    assert "end_time=60.5" in lines[1] and "mesh=paper" in lines[1]
+
+
+def test_info(run_cli):
+    result = run_cli(["info"])
+    assert result.returncode == 0, result.stderr
+    for name in ("dolfinx", "petsc4py", "mpi4py", "gmsh", "numpy", "numba", "python"):
+        assert f"{name}: " in result.stdout
+    assert "dolfinx: 0.5." in result.stdout
+    assert "MPI ranks: 1" in result.stdout.splitlines()
+
+
+@pytest.mark.mpi
+def test_info_under_mpirun_prints_once(run_cli):
+    result = run_cli(["info"], nranks=2)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.count("dolfinx: ") == 1
+    assert "MPI ranks: 2" in result.stdout.splitlines()
+
+
+def test_missing_case_is_one_line_and_creates_nothing(run_cli, tmp_path):
+    result = run_cli(["run", "--case", "nonexistent"])
+    assert_one_line_error(result, "case 'nonexistent' not found", "default, paper-fig3, paper-fig6")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_invalid_override_is_one_line_and_creates_nothing(run_cli, tmp_path):
+    result = run_cli(["run", "--set", "material.nu=0.7"])
+    assert_one_line_error(result, "material.nu = 0.7", "(-1, 0.5)")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_malformed_toml_names_the_line(run_cli, tmp_path):
+    (tmp_path / "bad.toml").write_text('name = "bad"\n\n[material]\nnu = \n')
+    result = run_cli(["run", "--case", "bad.toml"])
+    assert_one_line_error(result, "bad.toml: invalid TOML at line 4")
+    assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize("args", [["run", "--set", "material.nu"], ["run", "--bogus"], ["frobnicate"]])
+def test_argparse_errors_exit_2_with_usage(run_cli, args):
+    result = run_cli(args)
+    assert result.returncode == 2
+    assert result.stderr.startswith("usage: ") and "Traceback" not in result.stderr
+
+
+def test_refuses_to_overwrite_a_finished_run(run_cli, tmp_path):
+    out = tmp_path / "results" / "default"
+    out.mkdir(parents=True)
+    (out / "summary.json").write_text("{}")
+    result = run_cli(["run"])
+    assert_one_line_error(result, "holds a finished run; use --force to overwrite")
+    assert (out / "summary.json").read_text() == "{}"
+
+
+def test_mesh(run_cli, tmp_path):
+    pytest.importorskip("fenics_barring.mesh")
+    result = run_cli(["mesh", "--preset", "coarse"])
+    assert result.returncode == 0, result.stderr
+    for label in ("elements: ", "nodes: ", "element size: min", "smallest altitude: ", "stable time step estimate: "):
+        assert label in result.stdout
+    assert (tmp_path / "meshes" / "coarse.xdmf").is_file()
+
+
+def test_mesh_unknown_preset(run_cli):
+    assert_one_line_error(run_cli(["mesh", "--preset", "fine"]), 'mesh.preset = "fine"', '"coarse"')
+
+
+# --- run, in-process with a stand-in solver ---------------------------------------------------------
+
+
+@pytest.fixture
+def fake_solver(monkeypatch, tmp_path):
+    """Stand in for fenics_barring.solver (run_case raises InputError if ``.fail``); cwd = tmp_path."""
+    calls = []
+
+    def run_case(case, out_dir, comm):
+        calls.append((case, out_dir))
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if fake.fail:
+            raise InputError("solver.something = 1 is not allowed")
+        (out_dir / "summary.json").write_text(json.dumps({"steps": 3}))
+        return {"steps": 3, "series": [1, 2, 3]}
+
+    fake = types.SimpleNamespace(fail=False, calls=calls)
+    monkeypatch.setitem(sys.modules, "fenics_barring.solver", types.SimpleNamespace(run_case=run_case))
+    monkeypatch.chdir(tmp_path)
+    root = logging.getLogger()
+    handlers, level = root.handlers[:], root.level
+    yield fake
+    root.handlers[:] = handlers
+    root.setLevel(level)
+
+
+def test_run_calls_the_solver(fake_solver, tmp_path, capsys):
+    assert cli.main(["run", "--set", "end_time=0.01"]) == 0
+    (case, out_dir), = fake_solver.calls
+    assert case.name == "default" and case.end_time == 0.01 and str(out_dir) == "results/default"
+    assert "steps: 3" in capsys.readouterr().out
+    assert cli.main(["run", "--set", "end_time=0.01"]) == 2  # finished run in the way
+    assert cli.main(["run", "--set", "end_time=0.01", "--force"]) == 0
+
+
+def test_no_arguments_runs_the_default_case(fake_solver):
+    assert cli.main([]) == 0
+    (case, out_dir), = fake_solver.calls
+    assert case.name == "default"
+
+
+def test_input_error_from_the_solver_removes_a_new_output_dir(fake_solver, tmp_path, capsys):
+    fake_solver.fail = True
+    assert cli.main(["run", "--out", "new"]) == 2
+    assert capsys.readouterr().err == "error: solver.something = 1 is not allowed\n"
+    assert not (tmp_path / "new").exists()
+    (tmp_path / "old").mkdir()
+    assert cli.main(["run", "--out", "old"]) == 2
+    assert (tmp_path / "old").is_dir()
