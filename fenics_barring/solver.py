@@ -210,11 +210,13 @@ class Solver:
         """State at t = 0: u = 0, rigid rotation at ω(0), core at rest at y = 0 (touching the lower cylinder)."""
         cv = self.cover
         w = float(self.schedule.omega(0.0))
+        self.theta_prev = -w * self.dt
+        c, s = math.cos(self.theta_prev), math.sin(self.theta_prev)
         self.x = cv.X.copy()
-        self.v = w * np.column_stack([-cv.X[:, 1], cv.X[:, 0]])
+        # central differences need v^{-1/2} = (x^0 - x^{-1})/Δt of the rigid rotation, not ω J X at t = 0
+        self.v = (cv.X - cv.X @ np.array([[c, -s], [s, c]]).T) / self.dt
         self.y, self.ydot = 0.0, 0.0
         self.n = 0
-        self.theta_prev = -w * self.dt
         self.material = MaterialState.zeros(cv.n_cells, cv.prony)
         self.work = energy.WorkAccumulators()
         self.E0 = None
