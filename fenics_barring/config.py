@@ -319,15 +319,25 @@ class Load(_Section):
     Attributes:
         force: final force for the full roll width, N (>= 0).
         ramp_time: duration of the linear ramp from 0, s (0: applied at once).
+        kick_impulse: downward impulse given to the core at ``kick_time`` to excite its free
+            vertical response (for the nipped eigenfrequency), N s (>= 0; 0: no kick).
+        kick_time: when the kick is given, s (>= 0; needed when kick_impulse > 0).
     """
 
     SECTION: ClassVar[str] = "load"
     force: float = 50e3
     ramp_time: float = 2.0
+    kick_impulse: float = 0.0
+    kick_time: float | None = None
 
     def _validate(self):
         _non_negative("load.force", self.force)
         _non_negative("load.ramp_time", self.ramp_time)
+        _non_negative("load.kick_impulse", self.kick_impulse)
+        if self.kick_time is not None:
+            _non_negative("load.kick_time", self.kick_time)
+        elif self.kick_impulse > 0:
+            raise CaseError(f"load.kick_impulse = {_fmt(self.kick_impulse)} needs load.kick_time (s, >= 0)")
 
     def force_at(self, t):
         """Force at time ``t`` (s), N, for the full roll width."""

@@ -233,8 +233,12 @@ class Solver:
         return float(self.schedule.omega(t))
 
     def load(self, t: float) -> float:
-        """Load per width (N/m) at time t."""
-        return self.case.force_per_width(t)
+        """Load per width (N/m) applied over the step [t, t + Δt): the ramp, plus the kick as a one-step force."""
+        ld = self.case.load
+        F = self.case.force_per_width(t)
+        if ld.kick_impulse > 0 and t <= ld.kick_time < t + self.dt:
+            F += ld.kick_impulse / self.case.geometry.width / self.dt
+        return F
 
     def contact_active(self, t: float) -> bool:
         ct = self.case.contact
