@@ -1,0 +1,206 @@
+"""fenics_barring.plots and the ``plot`` command on synthetic run and sweep directories."""
+
+import json
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from fenics_barring import analysis, config, io, plots
+
+R = 0.21
+L = 2 * np.pi * R
+OMEGA = 146.1
+FN = 210.0
+C_D = 792.0
+REMOVAL = 0.4  # s
+
+
+def make_case():
+    return config.load_case("default", [f"contact.removal_time={REMOVAL}"])
+
+
+def write_run(run_dir, omega=OMEGA, growth=3.0, end=0.5, dt=1e-4, profiles=True, fn=FN):
+    """A run directory like run_case writes: timeseries.h5, summary.json, and profiles.h5."""
+    case = make_case()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    t = np.arange(0.0, end, dt)
+    ramp = np.clip(t / case.load.ramp_time, 0.0, 1.0)
+    w = omega * ramp
+    nipped = t < REMOVAL
+    y = -70e-6 * ramp * nipped + 1e-7 * np.exp(growth * t) * np.sin(2 * np.pi * FN * t)
+    ee = 1.7 * ramp**2 * nipped + 1e-3 * np.sin(2 * np.pi * FN * t) ** 2
+    ecd = 0.05 * t
+    ew = ee + ecd
+    cols = {"t": t, "theta": np.cumsum(w) * dt, "omega": w, "y": y, "ydot": np.gradient(y, t),
+            "contact_force": 50e3 * ramp * nipped, "n_contact": np.where(nipped, 20, 0),
+            "nip_half_width": np.where(nipped, 3.2e-3, 0.0), "penetration": np.zeros_like(t),
+            "EE": ee, "ECD": ecd, "EV": 1e-4 * t, "EKE": 1e-3 * np.cos(2 * np.pi * FN * t) ** 2,
+            "EW": ew, "EW_load": ew, "EW_drive": 0 * t, "EPW": -1e-4 * t, "ETOT": 1e-5 * np.sin(t),
+            "rel_error": 1e-4 * (1 + np.sin(t))}
+    io.write_time_series(run_dir / "timeseries.h5", cols, case)
+    summary = {"case": case.name, "final_time": float(t[-1]), "max_rel_energy_error": 2e-4}
+    if fn is not None:
+        summary["vertical_frequency_hz"] = fn
+    io.write_json(run_dir / "summary.json", summary)
+    if profiles:
+        write_profiles(run_dir / "profiles.h5", lambda tq: np.interp(tq, t, y))
+    return case
+
+
+def write_profiles(path, core_y):
+    """A burst of nipped profiles around 0.3 s with nip waves at ±c_d, and two after contact removal.
+
+    Body-frame displacements as fenics_barring.io.ProfileWriter writes them: they include
+    the core's translation core_y(t) (m), which the plots subtract again.
+    """
+    rng = np.random.default_rng(0)
+    n = 1200
+    s = np.sort(np.mod(np.arange(n) * L / n + rng.uniform(-0.2, 0.2, n) * L / n, L))
+    per = lambda x: (x + 0.5 * L) % L - 0.5 * L  # noqa: E731
+    t_burst = 0.3 + np.arange(6) * 2e-5
+    rows = []
+    for t in t_burst:
+        s_nip = 0.5 - OMEGA * R * (t - 0.3)
+        u = 3e-6 - 60e-6 * np.exp(-(per(s - s_nip) / 3e-3) ** 2)
+        u += 2e-6 * np.exp(-(per(s - 0.5 - C_D * (t - 0.29995)) / 2e-3) ** 2)
+        u -= 1.5e-6 * np.exp(-(per(s - 0.5 + C_D * (t - 0.29995)) / 2e-3) ** 2)
+        rows.append(u)
+    t_after = np.array([0.42, 0.49])
+    for t in t_after:
+        rows.append(3.5e-6 - 0.1e-6 * (t - 0.42) + 1e-6 * np.cos(9 * s / R) + 0.05e-6 * rng.normal(size=n))
+    times = np.concatenate([t_burst, t_after])
+    omega = np.where(times < REMOVAL, OMEGA, 0.0)
+    # θ that puts the nip (s = R((-π/2 - θ) mod 2π)) where the profiles have it
+    theta = -0.5 * np.pi - (0.5 - OMEGA * R * (times - 0.3)) / R
+    rows = np.array(rows) + analysis.core_translation_radial(s, theta, core_y(times), R)
+    with h5py.File(path, "w") as h5:  # the layout of fenics_barring.io.ProfileWriter
+        h5["t"] = times
+        h5["s"] = s
+        h5["ur"] = np.array(rows)
+        h5["omega"] = omega
+        h5["theta"] = theta
+        h5.attrs["outer_radius"] = R
+
+
+def run_plot(*args):
+    return subprocess.run([sys.executable, "-m", "fenics_barring", "plot", *map(str, args)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def assert_files(out_dir, stems, formats=("png", "pdf")):
+    for stem in stems:
+        for fmt in formats:
+            path = out_dir / f"{stem}.{fmt}"
+            assert path.exists() and path.stat().st_size > 1000, path
+
+
+def test_plot_run_directory(tmp_path):
+    run = tmp_path / "run"
+    write_run(run)
+    result = run_plot(run)
+    assert result.returncode == 0, result.stderr
+    out = run / "plots"
+    assert_files(out, ["displacement", "waterfall", "energy", "profile", "fronts", "pattern"])
+    info = json.loads((out / "analysis.json").read_text())
+    assert info["dominant_frequency_hz"] == pytest.approx(FN, abs=1.0)
+    assert info["pattern"][0]["dominant"] == 9
+    assert info["pattern"][0]["amplitudes_um"][0] < 0.05  # the core's translation (n = 1) was subtracted
+    assert info["profile"]["nipped"] and info["profile"]["nip_s"] == pytest.approx(0.5, abs=0.01)
+    speeds = info["profile"]["front_speeds"]
+    for d in ("1", "-1"):
+        assert speeds[d]["speed_material"] == pytest.approx(C_D, rel=0.03)
+    assert "wrote" in result.stdout
+
+
+def test_plot_without_profiles_skips_with_a_message(tmp_path):
+    run = tmp_path / "run"
+    write_run(run, profiles=False, end=0.3)
+    out = tmp_path / "figs"
+    paths = plots.plot_dir(run, out, formats=["png"])
+    names = {p.name for p in paths}
+    assert names == {"displacement.png", "waterfall.png", "energy.png"}
+
+
+def test_plot_sweep_json_and_fn_marks(tmp_path):
+    sweep = tmp_path / "sweep"
+    omegas = [140.0, 143.0, 146.1, 149.0, 152.0]
+    for w in omegas:
+        write_run(sweep / f"omega_{w:.2f}", omega=w, profiles=False, end=0.1, dt=5e-4)
+    amp = {"12.0": [1e-6, 2e-6, 8e-6, 2.5e-6, 1e-6], "15.0": [1.5e-6, 3e-6, 12e-6, 3e-6, 1.2e-6]}
+    (sweep / "sweep.json").write_text(json.dumps({"omega": omegas, "amplitude": amp}))
+    result = run_plot(sweep, "--out", tmp_path / "out")
+    assert result.returncode == 0, result.stderr
+    assert_files(tmp_path / "out", ["sweep_amplitude"])
+    info = json.loads((tmp_path / "out" / "sweep_analysis.json").read_text())
+    assert info["fn_hz"] == FN and "9" in info["omega_N"]
+    assert info["omega_N"]["9"] == pytest.approx(2 * np.pi * FN / 9)
+
+
+def test_plot_sweep_from_run_directories(tmp_path):
+    sweep = tmp_path / "sweep"
+    for w, g in ((140.0, 1.0), (146.1, 5.0), (152.0, 1.5)):
+        write_run(sweep / f"omega_{w:.2f}", omega=w, growth=g, profiles=False, end=0.5, fn=None)
+    paths = plots.plot_dir(sweep, tmp_path / "out", formats=["png"], times=[0.2, 0.3], fn=205.0)
+    assert [p.name for p in paths] == ["sweep_amplitude.png"]
+    omega, amps, source = plots.read_sweep(sweep, times=[0.2, 0.3])
+    assert omega == pytest.approx([140.0, 146.1, 152.0]) and "run directories" in source
+    assert amps[0.3][1] == pytest.approx(1e-7 * np.exp(5.0 * 0.3), rel=0.05)
+
+
+def test_plot_sweep_csv(tmp_path):
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    (sweep / "sweep.csv").write_text("omega,amp_12s,amp_15s\n146.1,8e-6,1.2e-5\n140,1e-6,2e-6\n")
+    omega, amps, _ = plots.read_sweep(sweep)
+    assert omega.tolist() == [140.0, 146.1] and amps[15.0].tolist() == [2e-6, 1.2e-5]
+    paths = plots.plot_dir(sweep, None, formats=["png"], fn=210.0)
+    assert paths[0] == sweep / "plots" / "sweep_amplitude.png"
+
+
+def test_missing_directory_is_one_line_error(tmp_path):
+    result = run_plot(tmp_path / "nope")
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "no such run or sweep directory" in lines[0]
+
+
+def test_empty_directory_is_one_line_error(tmp_path):
+    with pytest.raises(plots.InputError, match="holds no timeseries.h5"):
+        plots.plot_dir(tmp_path)
+
+
+def annulus(r_in=0.203, r_out=0.21, n_theta=180, n_r=3):
+    """A structured annulus triangulation: points (n, 2) and triangles (m, 3)."""
+    th = np.linspace(0, 2 * np.pi, n_theta, endpoint=False)
+    r = np.linspace(r_in, r_out, n_r)
+    pts = np.array([(ri * np.cos(t), ri * np.sin(t)) for ri in r for t in th])
+    tris = []
+    for i in range(n_r - 1):
+        for j in range(n_theta):
+            a, b = i * n_theta + j, i * n_theta + (j + 1) % n_theta
+            c, d = a + n_theta, b + n_theta
+            tris += [(a, b, d), (a, d, c)]
+    return pts, np.array(tris)
+
+
+def test_render_cover(tmp_path):
+    pts, tris = annulus()
+    theta = np.arctan2(pts[:, 1], pts[:, 0])
+    e_r = pts / np.linalg.norm(pts, axis=1)[:, None]
+    disp = (5e-6 * np.cos(9 * theta))[:, None] * e_r
+    centroids = pts[tris].mean(axis=1)
+    vm = 1e6 * (1 + np.cos(9 * np.arctan2(centroids[:, 1], centroids[:, 0])))
+    path = plots.render_cover(pts, tris, disp, vm, tmp_path / "cover.png", magnify=500, window_size=(400, 300))
+    assert path.exists() and path.stat().st_size > 1000
+    zoom = plots.render_cover(pts, tris, disp, vm, tmp_path / "nip.png", magnify=500, focus=(0.0, -0.21, 0.01),
+                              window_size=(400, 300))
+    assert zoom.stat().st_size > 1000
+    # in a child process, as when dolfinx is already imported (VTK would abort in-process)
+    child = plots.render_cover(pts, tris, disp, vm, tmp_path / "child.png", magnify=500, window_size=(400, 300),
+                               isolate=True)
+    assert child.stat().st_size > 1000
+    with pytest.raises(ValueError):
+        plots.render_cover(pts, tris, disp, vm[:-1], tmp_path / "bad.png")
