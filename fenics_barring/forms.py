@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 import ufl
-from dolfinx import fem
+from dolfinx import fem, la
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -53,8 +53,20 @@ class Spaces:
         self.n_cells = self.W.dofmap.index_map.size_local
 
     def node_coordinates(self) -> np.ndarray:
-        """(n_local, 2) reference coordinates X of the nodes (m)."""
-        return self.V.tabulate_dof_coordinates()[:, :2].copy()
+        """(n_local, 2) reference coordinates X of the nodes (m), ghosts bitwise equal to their owners.
+
+        ``tabulate_dof_coordinates`` pushes reference points forward cell by cell, so a node
+        shared by two ranks can come out one ulp apart on each; the ranks then advance two
+        slightly different copies of the same node. The owners' values are copied to the ghosts.
+        """
+        vec = la.create_petsc_vector(self.V.dofmap.index_map, 2)
+        with vec.localForm() as loc:
+            loc.array[:] = self.V.tabulate_dof_coordinates()[:, :2].ravel()
+        vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        with vec.localForm() as loc:
+            X = loc.array.reshape(-1, 2).copy()
+        vec.destroy()
+        return X
 
     def cell_areas(self) -> np.ndarray:
         """(n_cells,) cell areas (m²) in DG0 dof order, from the UFL form ∫ τ_0 dx."""

@@ -310,14 +310,53 @@ def load_mesh(params: MeshParams, comm=MPI.COMM_WORLD, cache_dir=None) -> CoverM
         if error is not None:
             raise error
         raise RuntimeError("load_mesh: building the mesh failed on rank 0")
-    if comm.rank == 0:
-        with _gmsh_model("cover-load") as gmsh:
-            gmsh.merge(str(path))
-            mesh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=2)
-    else:
-        mesh, cell_tags, facet_tags = gmshio.model_to_mesh(None, comm, 0, gdim=2)
+    # dolfinx 0.5's model_to_mesh takes no partitioner; give its create_mesh the angular one
+    default_create = gmshio.create_mesh
+    gmshio.create_mesh = _create_mesh_in_sectors
+    try:
+        if comm.rank == 0:
+            with _gmsh_model("cover-load") as gmsh:
+                gmsh.merge(str(path))
+                mesh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=2)
+        else:
+            mesh, cell_tags, facet_tags = gmshio.model_to_mesh(None, comm, 0, gdim=2)
+    finally:
+        gmshio.create_mesh = default_create
     mesh.name = "cover"
     return CoverMesh(mesh, cell_tags, facet_tags, params)
+
+
+def sector_partition(cells: np.ndarray, x: np.ndarray, nparts: int) -> np.ndarray:
+    """Rank of each cell: the ring cut into ``nparts`` angular sectors of equal cell counts.
+
+    Deterministic (the graph partitioners' results vary from run to run, and with them the
+    rounding of every sum over a partition boundary) and natural for a ring: each rank holds
+    an arc, with 2 radial cuts of a few nodes each. Ties in angle are broken by cell index.
+    """
+    centroid = x[cells].mean(axis=1)
+    angle = np.arctan2(centroid[:, 1], centroid[:, 0])
+    order = np.lexsort((np.arange(len(cells)), angle))
+    dest = np.empty(len(cells), dtype=np.int32)
+    dest[order] = (np.arange(len(cells), dtype=np.int64) * nparts // max(len(cells), 1)).astype(np.int32)
+    return dest
+
+
+def _create_mesh_in_sectors(comm, cells, x, domain):
+    """dolfinx.mesh.create_mesh with :func:`sector_partition` (cells ghosted across shared facets)."""
+    def part(comm_, nparts, dual_graph, ghosting):
+        dest = sector_partition(cells[:, :3], x, nparts) if len(cells) else np.empty(0, dtype=np.int32)
+        if not ghosting:
+            return dolfinx.cpp.graph.AdjacencyList_int32(dest)
+        # owner first, then the ranks owning a facet neighbour (what GhostMode.shared_facet asks for)
+        nbrs, offs = dual_graph.array, dual_graph.offsets
+        data, offsets = [], [0]
+        for c in range(len(dest)):
+            ranks = [int(dest[c])] + sorted(set(int(r) for r in dest[nbrs[offs[c]:offs[c + 1]]]) - {int(dest[c])})
+            data.extend(ranks)
+            offsets.append(len(data))
+        return dolfinx.cpp.graph.AdjacencyList_int32(np.array(data, dtype=np.int32), np.array(offsets, dtype=np.int32))
+    return dolfinx.mesh.create_mesh(comm, cells, x, domain, ghost_mode=dolfinx.mesh.GhostMode.shared_facet,
+                                    partitioner=dolfinx.cpp.mesh.create_cell_partitioner(part))
 
 
 def tagged_vertices(cm: CoverMesh, tag: int) -> np.ndarray:

@@ -60,3 +60,22 @@ def test_paper_fig6_case_runs_half_a_second_on_two_ranks(run_cli, tmp_path):
     residual = ts["contact_force"][last] + 51.8e6 * ts["y"][last] - 50e3 * ts["t"][last] / 2.0
     assert abs(residual.mean()) < 0.05 * 50e3 * 0.5 / 2.0
     assert summary["max_rel_energy_error"] < 1e-3
+
+
+@pytest.mark.mpi
+def test_ghost_copies_stay_equal_to_their_owners(tmp_path):
+    """A node shared by two ranks is advanced on both: the copies must stay bitwise equal, or the
+    ranks integrate two different meshes (seen: 1 ulp in X grew to 0.1 µm in 0.2 s and then to a
+    blow-up). 2 ranks, 20 ms of rolling with contact."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    from tests.conftest import MPI_ENV
+    script = Path(__file__).parent / "mpi" / "ghost_consistency.py"
+    res = subprocess.run(["mpirun", "-n", "2", sys.executable, str(script)], capture_output=True, text=True,
+                         env={**os.environ, **MPI_ENV}, cwd=Path(__file__).parents[1], timeout=600)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["ghosts"] > 0 and out["contact"] > 0
+    assert out["X"] == 0.0 and out["x"] == 0.0 and out["v"] == 0.0
