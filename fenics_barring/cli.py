@@ -1,4 +1,4 @@
-"""Command line: ``python -m fenics_barring [run|mesh|cases|info] ...``.
+"""Command line: ``python -m fenics_barring [run|mesh|cases|info|bench|plot] ...``.
 
 Without arguments it runs the shipped ``default`` case. Messages go through
 :mod:`logging` and are printed by MPI rank 0 only, so ``mpirun -n 8`` prints them once:
@@ -59,6 +59,17 @@ def setup_logging(comm, verbose=False):
     logger.setLevel(logging.DEBUG if verbose else logging.INFO)
 
 
+def _positive_int(text):
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
 def _key_value(text):
     """argparse type of ``--set``: ``section.key=value``."""
     key, sep, _ = text.partition("=")
@@ -77,7 +88,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser():
-    """The argument parser with the subcommands ``run``, ``mesh``, ``cases`` and ``info``."""
+    """The argument parser with the subcommands ``run``, ``mesh``, ``cases``, ``info``, ``bench`` and ``plot``."""
     verbose = _Parser(add_help=False)
     verbose.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                          help="log debug messages")
@@ -102,6 +113,33 @@ def build_parser():
 
     sub.add_parser("cases", parents=[verbose], help="list the shipped cases")
     sub.add_parser("info", parents=[verbose], help="print library versions and the MPI rank count")
+
+    bench = sub.add_parser("bench", parents=[verbose],
+                           help="time the fast step against the naive dolfinx loop on one mesh")
+    bench.add_argument("--preset", default="paper", choices=config.MESH_PRESETS,
+                       help="mesh preset (default: %(default)s)")
+    bench.add_argument("--steps", type=_positive_int, default=8192, metavar="N",
+                       help="time steps of the fast path (default: %(default)s)")
+    bench.add_argument("--baseline-steps", type=_positive_int, default=100, metavar="N",
+                       help="time steps of the naive dolfinx loop (default: %(default)s)")
+    bench.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
+                       help="override a value of the benchmark case, e.g. --set solver.prony_multirate=false")
+    bench.add_argument("--json", type=Path, metavar="FILE", help="also write the figures as JSON")
+
+    plot = sub.add_parser("plot", parents=[verbose], help="draw the figures of a run or a sweep directory")
+    plot.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run directory or a sweep directory")
+    plot.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: RUN_DIR/plots)")
+    plot.add_argument("--fn", type=float, metavar="HZ",
+                      help="vertical eigenfrequency for the ω_N marks of a sweep (default: the runs' summaries)")
+    plot.add_argument("--format", default="png,pdf", metavar="LIST", help="file formats (default: %(default)s)")
+    plot.add_argument("--times", type=float, nargs="+", default=[12.0, 15.0], metavar="S",
+                      help="sweep amplitude times when computed from the runs (default: 12 15)")
+    plot.add_argument("--profile-time", type=float, metavar="S",
+                      help="time of the surface profile drawn with the nip waves (default: nipped, nearest 6 s)")
+    plot.add_argument("--window", type=float, metavar="S", help="waterfall segment length (default: min(1 s, span/4))")
+    plot.add_argument("--fit", type=float, nargs=2, metavar=("T0", "T1"),
+                      help="growth-fit window (default: the settled nipped phase if ω is constant there)")
+    _add_predict_parser(sub, verbose)
     return parser
 
 
@@ -187,6 +225,15 @@ def _version(module_name):
     return getattr(module, "__version__", "unknown")
 
 
+def cmd_bench(args, comm):
+    """Benchmark the fast step against the naive dolfinx loop (fenics_barring.bench)."""
+    config.load_case("default", args.set)  # bad overrides fail here, with the usual one-line message
+    from fenics_barring import bench  # lazy: the solver pulls in dolfinx and numba
+
+    bench.main(args.preset, args.steps, args.baseline_steps, args.json, args.set, comm)
+    return 0
+
+
 def cmd_info(args, comm):
     """Print the versions of the libraries the model runs on and the MPI rank count."""
     for name in ("dolfinx", "petsc4py", "mpi4py", "gmsh", "numpy", "numba"):
@@ -197,7 +244,70 @@ def cmd_info(args, comm):
     return 0
 
 
-COMMANDS = {"run": cmd_run, "mesh": cmd_mesh, "cases": cmd_cases, "info": cmd_info}
+def cmd_plot(args, comm):
+    """Draw the figures of a run or sweep directory (on rank 0 only)."""
+    if comm.rank != 0:
+        return 0
+    from fenics_barring import plots  # lazy: matplotlib
+
+    formats = [f.strip().lower() for f in args.format.split(",") if f.strip()]
+    paths = plots.plot_dir(args.run_dir, args.out, formats, fn=args.fn, times=args.times,
+                           profile_time=args.profile_time, window=args.window, fit=args.fit)
+    if not paths:
+        raise InputError(f"{args.run_dir}: nothing could be plotted")
+    logger.info("%d files in %s", len(paths), paths[0].parent)
+    return 0
+
+
+def _add_predict_parser(sub, verbose):
+    """The ``predict`` subcommand: barring speeds from the delay model on the FE nip (fenics_barring.predict)."""
+    predict = sub.add_parser("predict", parents=[verbose],
+                             help="predict barring speeds in seconds: delay-model stability map on the FE nip")
+    predict.add_argument("--case", default="default", metavar="NAME|PATH",
+                         help="a shipped case or a TOML case file (default: %(default)s)")
+    predict.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
+                         help="override a case value (repeatable)")
+    predict.add_argument("--omega", default="120:180:1", metavar="A:B:STEP",
+                         help="speeds ω in rad/s, A to B inclusive (default: %(default)s)")
+    predict.add_argument("--kernel", default="fe", choices=("fe", "rect", "sketch"),
+                         help="memory kernel: FE strain autocorrelation, uniform strain over the contact "
+                              "width, or the one-revolution point delay (default: %(default)s)")
+    predict.add_argument("--placements", type=_positive_int, default=16, metavar="N",
+                         help="nip positions averaged over one surface-node spacing (default: %(default)s)")
+    predict.add_argument("--nmax", type=_positive_int, metavar="N", help="highest polygon number (default: auto)")
+    predict.add_argument("--no-refine", action="store_true", help="do not locate the resonance peaks ω*_N")
+    predict.add_argument("--no-cache", action="store_true", help="recompute the static nip even if cached")
+    predict.add_argument("--cache-dir", type=Path, metavar="DIR",
+                         help="nip cache directory (default: ~/.cache/fenics_barring/nip)")
+    predict.add_argument("--modes", type=int, default=0, metavar="NEV",
+                         help="also compute NEV eigenmodes of the cover on its rigid core (SLEPc) and their "
+                              "critical speeds (default: none)")
+    predict.add_argument("--format", default="png,pdf", metavar="LIST", help="plot formats (default: %(default)s)")
+    predict.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/predict-<case>)")
+
+
+def cmd_predict(args, comm):
+    """Nip stiffness (static FE solve, cached), delay-model stability map, table, plot and JSON (rank 0 only)."""
+    case = config.load_case(args.case, args.set)
+    from fenics_barring import predict  # lazy: dolfinx, scipy, matplotlib
+
+    try:
+        omegas = predict.parse_range(args.omega)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    if comm.rank != 0:
+        return 0
+    out_dir = args.out if args.out is not None else Path("results") / f"predict-{case.name}"
+    formats = [f.strip().lower() for f in args.format.split(",") if f.strip()]
+    predict.run_predict(case, omegas, out_dir, kind=args.kernel, placements=args.placements, n_max=args.nmax,
+                        use_cache=not args.no_cache, formats=formats, cache_dir=args.cache_dir,
+                        refine=not args.no_refine, modes=args.modes)
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "mesh": cmd_mesh, "cases": cmd_cases, "info": cmd_info, "bench": cmd_bench,
+            "plot": cmd_plot}
+COMMANDS["predict"] = cmd_predict
 
 
 def main(argv=None):
