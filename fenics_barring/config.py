@@ -41,6 +41,7 @@ PAPER_PRONY_TAU = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0, 10000
 
 ROTATION_SCHEDULES = ("table", "constant", *schedule.NAMED_SCHEDULES)
 SOLVER_PATHS = ("fast", "reference")
+STABLE_STEPS = ("power", "altitude")
 
 
 class CaseError(InputError):
@@ -428,17 +429,21 @@ class Solver(_Section):
         safety_factor: time step as a fraction of the stable-step bound, in (0, 1].
         path: ``"fast"`` (compiled element loop) or ``"reference"`` (readable dolfinx assembly).
         prony_multirate: update slow Prony terms every m_i steps (SPEC §3).
+        stable_step: the stable-step bound the safety factor multiplies: ``"power"``, 2/ω_max of
+            M⁻¹K by power iteration at start-up (SPEC §5), or ``"altitude"``, L_min/c_d (paper Eq. 6).
     """
 
     SECTION: ClassVar[str] = "solver"
     safety_factor: float = 0.9
     path: str = "fast"
     prony_multirate: bool = True
+    stable_step: str = "power"
 
     def _validate(self):
         if not 0.0 < self.safety_factor <= 1.0:
             raise CaseError(f"solver.safety_factor = {_fmt(self.safety_factor)} is outside the allowed range (0, 1]")
         _one_of("solver.path", self.path, SOLVER_PATHS)
+        _one_of("solver.stable_step", self.stable_step, STABLE_STEPS)
 
 
 @dataclass(frozen=True)
@@ -448,17 +453,24 @@ class Output(_Section):
     Attributes:
         interval: sampling interval of the time series, s (> 0).
         xdmf_interval: interval between XDMF snapshots of the cover, s (0: none).
+        profile_interval: interval between saved outer-surface radial-displacement profiles, s (0: none).
+        profile_times: further times at which a surface profile is saved, s (each >= 0).
         progress: show a progress bar.
     """
 
     SECTION: ClassVar[str] = "output"
     interval: float = 1e-4
     xdmf_interval: float = 0.01
+    profile_interval: float = 0.0
+    profile_times: tuple[float, ...] = ()
     progress: bool = True
 
     def _validate(self):
         _positive("output.interval", self.interval)
         _non_negative("output.xdmf_interval", self.xdmf_interval)
+        _non_negative("output.profile_interval", self.profile_interval)
+        for i, value in enumerate(self.profile_times):
+            _non_negative(f"output.profile_times[{i}]", value)
 
 
 #: The TOML tables of a case file and their dataclasses.

@@ -1,10 +1,16 @@
 """Compiled (numba) kernels of the explicit step. Each has a readable twin elsewhere:
 
-* :func:`cell_forces` fuses strain → Prony update → stress → nodal force, reading the CSR
-  arrays of the UFL strain operator B (:class:`fenics_barring.forms.StrainOperator`). Its
-  oracle is :class:`fenics_barring.forms.InternalForceForm` + :mod:`fenics_barring.material`.
+* :func:`cover_forces` fuses strain → Prony update → stress → nodal force in one pass over
+  the cells, on the coefficients of the UFL strain operator B packed per cell by
+  :func:`pack_strain_operator` (:class:`fenics_barring.forms.StrainOperator`). Its oracle
+  is :class:`fenics_barring.forms.InternalForceForm` + :mod:`fenics_barring.material`;
+  :func:`slow_update` is the multi-rate update of the slow Prony terms (SPEC §3).
 * :func:`advance_nodes` is the node part of the central-difference step (paper Eqs. 3-5)
   with kinematic contact (SPEC §4); :mod:`fenics_barring.contact` holds the formulas.
+* :func:`free_energy` is :func:`fenics_barring.material.free_energy_density` summed over the cells.
+
+Floating point: ``cover_forces`` and ``slow_update`` allow FMA contraction only (no
+reassociation), which keeps them within round-off of the plain products; the rest is strict.
 
 Rotation convention: R(θ) = [[c, -s], [s, c]] with c = cos θ, s = sin θ maps body-frame
 vectors to the lab; lab position x = R(θ)(X + u).
@@ -26,104 +32,320 @@ def body_displacement(x, X, c, s, u):
         u[i, 1] = -s * x[i, 0] + c * x[i, 1] - X[i, 1]
 
 
-@_jit
-def cell_forces(indptr, indices, data, area, u, eps, h, v, G0, K0, g, k,
-                ag, cg_old, cg_new, ak, ck_old, ck_new, dg, dk, update, f):
-    """Internal nodal forces f = Bᵀ σ (N/m, body frame) and the Prony update, fused per cell.
+def pack_strain_operator(indptr, indices, data, area):
+    """Per-cell form of the UFL strain operator B for :func:`cover_forces` (set-up, numpy).
+
+    B (rows 3c + (xx, yy, 2xy), columns 2 node + comp, local numbering) of P1 triangles has,
+    for cell c with nodes n_a (a = 0, 1, 2), the entries B[3c, 2n_a] = b_a, B[3c+1, 2n_a+1] = d_a,
+    B[3c+2, 2n_a] = d_a, B[3c+2, 2n_a+1] = b_a with b_a = A ∂N_a/∂x, d_a = A ∂N_a/∂y, and zeros
+    elsewhere. This reads b_a and d_a from the assembled rows and checks that structure (to
+    round-off) instead of assuming it; dolfinx assembles each row with all 6 dofs of its cell.
 
     Args:
-        indptr, indices, data: CSR of B (rows 3*cell + comp, columns 2*node + comp, local).
-        area: (n_cells,) cell areas (m²).
+        indptr, indices, data: local CSR of B (:class:`fenics_barring.forms.StrainOperator`).
+        area: (n_cells,) cell areas A (m²).
+
+    Returns:
+        nodes: (n_cells, 3) uint32 local node indices (unsigned: no negative-index handling in the kernel).
+        geo: (n_cells, 8) float64, one 64-byte record per cell: [b_0, b_1, b_2, d_0, d_1, d_2, 1/A, A].
+
+    Raises:
+        ValueError: if B does not have the P1 structure above.
+    """
+    n_cells = area.shape[0]
+    indptr = np.asarray(indptr)
+    if indptr.shape[0] - 1 != 3 * n_cells or np.any(np.diff(indptr) != 6):
+        raise ValueError("B must have 3 rows per cell with the 6 dofs of its cell in each (P1 triangles)")
+    cols = np.asarray(indices).reshape(n_cells, 3, 6)
+    vals = np.asarray(data).reshape(n_cells, 3, 6)
+    order = np.argsort(cols, axis=2, kind="stable")
+    cols = np.take_along_axis(cols, order, axis=2)
+    vals = np.take_along_axis(vals, order, axis=2)
+    node = cols[:, :, 0::2] // 2
+    if (np.any(cols != cols[:, :1, :]) or np.any(cols[:, :, 1::2] != cols[:, :, 0::2] + 1)
+            or np.any(cols[:, :, 0::2] % 2 != 0) or np.any(np.diff(node[:, 0], axis=1) == 0)):
+        raise ValueError("B does not couple each cell to the x and y dofs of 3 distinct nodes")
+    b, d = vals[:, 0, 0::2], vals[:, 1, 1::2]
+    scale = np.abs(vals).max(axis=(1, 2))[:, None]
+    rest = np.concatenate([vals[:, 0, 1::2], vals[:, 1, 0::2], vals[:, 2, 0::2] - d, vals[:, 2, 1::2] - b], axis=1)
+    if np.any(np.abs(rest) > 1e-13 * scale):
+        raise ValueError("B is not the strain operator (ε_xx, ε_yy, 2ε_xy) of P1 triangles")
+    geo = np.empty((n_cells, 8))
+    geo[:, 0:3], geo[:, 3:6] = b, d
+    geo[:, 6], geo[:, 7] = 1.0 / area, area
+    return node[:, 0].astype(np.uint32), geo
+
+
+#: FMA contraction only (no reassociation): results stay within round-off of the plain products.
+_jit_fma = numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", nogil=True)
+
+_THIRD = 1.0 / 3.0
+
+
+@_jit_fma
+def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
+                 l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, f):
+    """Internal nodal forces f = Bᵀσ (N/m, body frame) and the every-step Prony update, fused per cell.
+
+    One pass over the cells: strain from the packed strain operator (:func:`pack_strain_operator`),
+    exact exponential update of the every-step Prony terms for strain linear over the step
+    (SPEC §3), stress with the instantaneous moduli, scatter of Bᵀσ into f. The multi-rate
+    terms enter through their held stress S: the *short-interval* ones (a few steps) are
+    advanced here in the calls ``due1``, by the same exact update over their interval, from
+    the strain E1 stored at their previous update; :func:`slow_update` advances the others.
+
+    Args:
+        nodes: (n_cells, 3) uint32; geo: (n_cells, 8) [b_a, d_a, 1/A, A] (:func:`pack_strain_operator`).
         u: (2 n_local,) body-frame displacements (m).
-        eps: (n_cells, 3) cell strains (ε_xx, ε_yy, ε_xy) of the previous evaluation; overwritten.
-        h: (n_cells, m_g, 3) deviatoric internal variables (xx, yy, xy); v: (n_cells, m_k) volumetric.
-        G0, K0: instantaneous moduli (Pa); g, k: Prony weights.
-        ag, cg_old, cg_new: per shear term a, β - a, 1 - β of the exact update over this interval;
-        ak, ck_old, ck_new: the same for the bulk terms.
-        dg, dk: per term 2 G_i τ_i / Δ and K_i τ_i / Δ (midpoint dissipation weights).
-        update: (m_g + m_k,) bool, which terms are updated in this call (multi-rate).
+        Z: (n_rows, n_cells) the per-cell state, one row per quantity (one base pointer for the
+            compiler): rows 0-2 the strains (ε_xx, ε_yy, ε_xy) of the previous call (overwritten),
+            rows 3-5 the stress (xx, yy, xy) of the multi-rate terms, -2G0 Σ g_i h_i - K0 Σ k_i v_i I
+            (Pa), rows 6-8 the strain E1 at the short-interval terms' last update, rows
+            hrow + 3i + (0, 1, 2) the deviatoric internal variable h_i (xx, yy, xy) of shear term i,
+            row vrow + i the volumetric v_i of bulk term i.
+        G0, K0: instantaneous moduli (Pa).
+        l0_g, w0_g, c0_g: tuples of the every-step shear terms: index, weight g_i and
+            (a, β-a, 1-β, 4 G_i τ_i/Δt); l0_k, w0_k, c0_k the same for bulk (K_i τ_i/Δt). A tuple
+            must not be empty: a term with weight 0 and coefficients (1, 0, 0, 0) is a no-op.
+            (4 G_i τ_i/Δt: the dissipation 2G_iτ_i|q|²/Δt with |q|² = 2(q_xx(q_xx+q_yy) + q_yy² + q_xy²)
+            for the traceless increment q.)
+        advance: advance the every-step terms (Δt > 0).
+        l1_g, w1_g, c1_g, l1_k, w1_k, c1_k: the short-interval terms, as l0_* with the coefficients
+            over their interval m Δt; ``due1``: advance them in this call (E1 → this call's strain).
+        accumulate, acc1: the trapezoidal sum Ei (3, n_cells) of the strain over the steps, for the
+            slow terms: ``accumulate`` adds this step's (e^{n-1} + e^n)/2; with a short-interval
+            group, acc1 = m/2 instead adds (E1 + e^n) m/2 in its calls (its interval as one
+            trapezoid: the slow intervals are multiples of it).
         f: (2 n_local,) output, zeroed here.
     Returns:
-        Energy dissipated over the interval per unit width (J/m), summed over the cells.
+        Energy dissipated by the terms advanced in this call per unit width (J/m): midpoint
+        rule over each term's interval Δ, 2G_iτ_i|Δh_i|²/Δ + K_iτ_i Δv_i²/Δ, summed over the cells.
     """
     f[:] = 0.0
-    mg = g.shape[0]
-    mk = k.shape[0]
+    G2 = 2.0 * G0
     diss = 0.0
-    for c in range(area.shape[0]):
-        r0 = 3 * c
-        e0, e1, e2 = 0.0, 0.0, 0.0
-        for j in range(indptr[r0], indptr[r0 + 1]):
-            e0 += data[j] * u[indices[j]]
-        for j in range(indptr[r0 + 1], indptr[r0 + 2]):
-            e1 += data[j] * u[indices[j]]
-        for j in range(indptr[r0 + 2], indptr[r0 + 3]):
-            e2 += data[j] * u[indices[j]]
-        inv_a = 1.0 / area[c]
-        exx, eyy, exy = e0 * inv_a, e1 * inv_a, 0.5 * e2 * inv_a
+    for c in range(nodes.shape[0]):
+        i0, i1, i2 = nodes[c, 0], nodes[c, 1], nodes[c, 2]
+        b0, b1, b2 = geo[c, 0], geo[c, 1], geo[c, 2]
+        d0, d1, d2 = geo[c, 3], geo[c, 4], geo[c, 5]
+        ux0, uy0 = u[2 * i0], u[2 * i0 + 1]
+        ux1, uy1 = u[2 * i1], u[2 * i1 + 1]
+        ux2, uy2 = u[2 * i2], u[2 * i2 + 1]
+        inv_a = geo[c, 6]
+        exx = (b0 * ux0 + b1 * ux1 + b2 * ux2) * inv_a
+        eyy = (d0 * uy0 + d1 * uy1 + d2 * uy2) * inv_a
+        exy = 0.5 * (d0 * ux0 + b0 * uy0 + d1 * ux1 + b1 * uy1 + d2 * ux2 + b2 * uy2) * inv_a
         phi = exx + eyy
-        dxx, dyy = exx - phi / 3.0, eyy - phi / 3.0
-        pxx = eps[c, 0] - (eps[c, 0] + eps[c, 1]) / 3.0
-        pyy = eps[c, 1] - (eps[c, 0] + eps[c, 1]) / 3.0
-        pxy = eps[c, 2]
-        pphi = eps[c, 0] + eps[c, 1]
-        sxx, syy, sxy, sv = 0.0, 0.0, 0.0, 0.0
+        dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
+        oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
+        ophi = oxx + oyy
+        pxx, pyy = oxx - ophi * _THIRD, oyy - ophi * _THIRD
         dcell = 0.0
-        for i in range(mg):
-            hx, hy, hs = h[c, i, 0], h[c, i, 1], h[c, i, 2]
-            if update[i]:
-                nx = ag[i] * hx + cg_old[i] * pxx + cg_new[i] * dxx
-                ny = ag[i] * hy + cg_old[i] * pyy + cg_new[i] * dyy
-                ns = ag[i] * hs + cg_old[i] * pxy + cg_new[i] * exy
+        # every-step terms (tuples: unrolled at compile time)
+        sxx, syy, sxy, sv = 0.0, 0.0, 0.0, 0.0
+        for j in range(len(l0_g)):
+            r = hrow + 3 * l0_g[j]
+            a, co, cn, dg = c0_g[j]
+            hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
+            if advance:
+                nx = a * hx + co * pxx + cn * dxx
+                ny = a * hy + co * pyy + cn * dyy
+                ns = a * hs + co * oxy + cn * exy
                 qx, qy, qs = nx - hx, ny - hy, ns - hs
-                dcell += dg[i] * (qx * qx + qy * qy + (qx + qy) * (qx + qy) + 2.0 * qs * qs)
-                h[c, i, 0], h[c, i, 1], h[c, i, 2] = nx, ny, ns
+                dcell += dg * (qx * (qx + qy) + qy * qy + qs * qs)  # dg = 4 G_i τ_i / Δt: ½|q|²
+                Z[r, c], Z[r + 1, c], Z[r + 2, c] = nx, ny, ns
                 hx, hy, hs = nx, ny, ns
-            sxx += g[i] * hx
-            syy += g[i] * hy
-            sxy += g[i] * hs
-        for i in range(mk):
-            vi = v[c, i]
-            if update[mg + i]:
-                nv = ak[i] * vi + ck_old[i] * pphi + ck_new[i] * phi
+            sxx += w0_g[j] * hx
+            syy += w0_g[j] * hy
+            sxy += w0_g[j] * hs
+        for j in range(len(l0_k)):
+            r = vrow + l0_k[j]
+            a, co, cn, dk = c0_k[j]
+            vi = Z[r, c]
+            if advance:
+                nv = a * vi + co * ophi + cn * phi
                 q = nv - vi
-                dcell += dk[i] * q * q
-                v[c, i] = nv
+                dcell += dk * q * q
+                Z[r, c] = nv
                 vi = nv
-            sv += k[i] * vi
+            sv += w0_k[j] * vi
+        if accumulate:
+            Ei[0, c] += 0.5 * (oxx + exx)
+            Ei[1, c] += 0.5 * (oyy + eyy)
+            Ei[2, c] += 0.5 * (oxy + exy)
+        tx, ty, ts = Z[3, c], Z[4, c], Z[5, c]
+        if due1:  # short-interval terms, from E1 (their last update) to this call's strain
+            lxx, lyy, lxy = Z[6, c], Z[7, c], Z[8, c]
+            if acc1 > 0.0:
+                Ei[0, c] += acc1 * (lxx + exx)
+                Ei[1, c] += acc1 * (lyy + eyy)
+                Ei[2, c] += acc1 * (lxy + exy)
+            lphi = lxx + lyy
+            lxx, lyy = lxx - lphi * _THIRD, lyy - lphi * _THIRD
+            for j in range(len(l1_g)):
+                r = hrow + 3 * l1_g[j]
+                a, co, cn, dg = c1_g[j]
+                hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
+                qx = a * hx + co * lxx + cn * dxx - hx
+                qy = a * hy + co * lyy + cn * dyy - hy
+                qs = a * hs + co * lxy + cn * exy - hs
+                dcell += dg * (qx * (qx + qy) + qy * qy + qs * qs)
+                Z[r, c], Z[r + 1, c], Z[r + 2, c] = hx + qx, hy + qy, hs + qs
+                gi = G2 * w1_g[j]
+                tx -= gi * qx
+                ty -= gi * qy
+                ts -= gi * qs
+            for j in range(len(l1_k)):
+                r = vrow + l1_k[j]
+                a, co, cn, dk = c1_k[j]
+                vi = Z[r, c]
+                q = a * vi + co * lphi + cn * phi - vi
+                dcell += dk * q * q
+                Z[r, c] = vi + q
+                tv = K0 * w1_k[j] * q
+                tx -= tv
+                ty -= tv
+            Z[3, c], Z[4, c], Z[5, c] = tx, ty, ts
+            Z[6, c], Z[7, c], Z[8, c] = exx, eyy, exy
         p = K0 * (phi - sv)
-        s0 = 2.0 * G0 * (dxx - sxx) + p
-        s1 = 2.0 * G0 * (dyy - syy) + p
-        s2 = 2.0 * G0 * (exy - sxy)
-        diss += dcell * area[c]
-        eps[c, 0], eps[c, 1], eps[c, 2] = exx, eyy, exy
-        for j in range(indptr[r0], indptr[r0 + 1]):
-            f[indices[j]] += data[j] * s0
-        for j in range(indptr[r0 + 1], indptr[r0 + 2]):
-            f[indices[j]] += data[j] * s1
-        for j in range(indptr[r0 + 2], indptr[r0 + 3]):
-            f[indices[j]] += data[j] * s2
+        s0 = G2 * (dxx - sxx) + p + tx
+        s1 = G2 * (dyy - syy) + p + ty
+        s2 = G2 * (exy - sxy) + ts
+        diss += dcell * geo[c, 7]
+        Z[0, c], Z[1, c], Z[2, c] = exx, eyy, exy
+        # f = Bᵀσ: row xx (b on x), yy (d on y), 2xy (d on x, b on y)
+        f[2 * i0] += b0 * s0 + d0 * s2
+        f[2 * i0 + 1] += d0 * s1 + b0 * s2
+        f[2 * i1] += b1 * s0 + d1 * s2
+        f[2 * i1 + 1] += d1 * s1 + b1 * s2
+        f[2 * i2] += b2 * s0 + d2 * s2
+        f[2 * i2 + 1] += d2 * s1 + b2 * s2
+    return diss
+
+
+#: cells per block of :func:`slow_update` (its scratch stays in L1)
+SLOW_BLOCK = 512
+
+
+@_jit_fma
+def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck,
+                El, Ei, IL, rebase, resum, slow_g, slow_k, W):
+    """Multi-rate update of the slow Prony terms of the levels due, and their held stress S (SPEC §3).
+
+    Called before :func:`cover_forces` of step n, it advances each due level's terms from its
+    previous update to t^{n-1} (the strain E in Z is e^{n-1}; Ei sums the steps up to n-1), over
+    its interval Δ = m Δt, by h ← a h + (1 - a) ē + κ (e - e_L) with κ = (1 + a)/2 - β (a, β of
+    Δ): ē is the interval's mean strain (Ei - IL)/m, e_L the strain at the level's previous
+    update (El). That is the exact update for strain linear over Δ, and for any strain history
+    it takes the interval's mean strain exactly, so oscillations shorter than Δ enter a slow
+    term as their average instead of as samples. S (rows 3-5 of Z) gets the terms' stress
+    increments, or is re-summed from all slow terms with ``resum`` (no round-off drift).
+    Cells are taken in blocks of SLOW_BLOCK, term by term within a block.
+
+    Args:
+        Z, hrow, vrow, G0, K0: as in :func:`cover_forces`; g, k: all the Prony weights; area: cell areas (m²).
+        due, inv_m: the levels updated now (rows of El, IL) and 1/m of each.
+        g_ptr, sl_g, sl_cg: the shear terms of level due[j] are sl_g[g_ptr[j]:g_ptr[j+1]], with
+            (a, 1-a, κ, 4 G_i τ_i/Δ) in sl_cg; k_ptr, sl_k, sl_ck: the same for bulk (K_i τ_i/Δ).
+        El, IL: (n_levels, 3, n_cells) strain and Ei at each level's previous update; set here.
+        rebase: every level is due: Ei and IL restart at 0 (keeps the sums short).
+        slow_g, slow_k: all slow terms (for ``resum``).
+        W: (9, SLOW_BLOCK) scratch.
+    Returns:
+        Energy dissipated by the updated terms per unit width (J/m): midpoint rule over Δ.
+    """
+    G2 = 2.0 * G0
+    n = Z.shape[1]
+    diss = 0.0
+    for c0 in range(0, n, SLOW_BLOCK):
+        c1 = min(c0 + SLOW_BLOCK, n)
+        for c in range(c0, c1):
+            W[6, c - c0] = 0.0  # dissipation
+        for jl in range(due.shape[0]):
+            lv, im = due[jl], inv_m[jl]
+            for c in range(c0, c1):  # the interval's mean strain and change of strain (deviatoric, volumetric)
+                b = c - c0
+                mxx = (Ei[0, c] - IL[lv, 0, c]) * im
+                myy = (Ei[1, c] - IL[lv, 1, c]) * im
+                mxy = (Ei[2, c] - IL[lv, 2, c]) * im
+                rxx, ryy, rxy = Z[0, c] - El[lv, 0, c], Z[1, c] - El[lv, 1, c], Z[2, c] - El[lv, 2, c]
+                mphi, rphi = mxx + myy, rxx + ryy
+                W[0, b], W[1, b], W[2, b] = mxx - mphi * _THIRD, myy - mphi * _THIRD, mxy
+                W[3, b], W[4, b], W[5, b] = rxx - rphi * _THIRD, ryy - rphi * _THIRD, rxy
+                W[7, b], W[8, b] = mphi, rphi
+            for j in range(g_ptr[jl], g_ptr[jl + 1]):
+                r = hrow + 3 * sl_g[j]
+                a, cm, ck, dg = sl_cg[j, 0], sl_cg[j, 1], sl_cg[j, 2], sl_cg[j, 3]
+                gi = G2 * g[sl_g[j]]
+                for c in range(c0, c1):
+                    b = c - c0
+                    hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
+                    nx = a * hx + cm * W[0, b] + ck * W[3, b]
+                    ny = a * hy + cm * W[1, b] + ck * W[4, b]
+                    ns = a * hs + cm * W[2, b] + ck * W[5, b]
+                    qx, qy, qs = nx - hx, ny - hy, ns - hs
+                    W[6, b] += dg * (qx * (qx + qy) + qy * qy + qs * qs)  # dg = 4 G_i τ_i / Δ: ½|q|²
+                    Z[r, c], Z[r + 1, c], Z[r + 2, c] = nx, ny, ns
+                    Z[3, c] -= gi * qx
+                    Z[4, c] -= gi * qy
+                    Z[5, c] -= gi * qs
+            for j in range(k_ptr[jl], k_ptr[jl + 1]):
+                r = vrow + sl_k[j]
+                a, cm, ck, dk = sl_ck[j, 0], sl_ck[j, 1], sl_ck[j, 2], sl_ck[j, 3]
+                ki = K0 * k[sl_k[j]]
+                for c in range(c0, c1):
+                    b = c - c0
+                    vi = Z[r, c]
+                    nv = a * vi + cm * W[7, b] + ck * W[8, b]
+                    q = nv - vi
+                    W[6, b] += dk * q * q
+                    Z[r, c] = nv
+                    Z[3, c] -= ki * q
+                    Z[4, c] -= ki * q
+            for c in range(c0, c1):
+                El[lv, 0, c], El[lv, 1, c], El[lv, 2, c] = Z[0, c], Z[1, c], Z[2, c]
+                if rebase:
+                    IL[lv, 0, c], IL[lv, 1, c], IL[lv, 2, c] = 0.0, 0.0, 0.0
+                else:
+                    IL[lv, 0, c], IL[lv, 1, c], IL[lv, 2, c] = Ei[0, c], Ei[1, c], Ei[2, c]
+        for c in range(c0, c1):
+            if rebase:
+                Ei[0, c], Ei[1, c], Ei[2, c] = 0.0, 0.0, 0.0
+            if resum:
+                hx, hy, hs, vv = 0.0, 0.0, 0.0, 0.0
+                for j in range(slow_g.shape[0]):
+                    r = hrow + 3 * slow_g[j]
+                    hx += g[slow_g[j]] * Z[r, c]
+                    hy += g[slow_g[j]] * Z[r + 1, c]
+                    hs += g[slow_g[j]] * Z[r + 2, c]
+                for j in range(slow_k.shape[0]):
+                    vv += k[slow_k[j]] * Z[vrow + slow_k[j], c]
+                Z[3, c], Z[4, c], Z[5, c] = -G2 * hx - K0 * vv, -G2 * hy - K0 * vv, -G2 * hs
+            diss += W[6, c - c0] * area[c]
     return diss
 
 
 @_jit
-def lab_forces(f_body, c, s, f_lab):
-    """f_lab = R(θ) f_body for (n, 2) arrays."""
-    for i in range(f_body.shape[0]):
-        f_lab[i, 0] = c * f_body[i, 0] - s * f_body[i, 1]
-        f_lab[i, 1] = s * f_body[i, 0] + c * f_body[i, 1]
+def tied_force_y(f_body, tied_owned, c, s):
+    """Σ [R(θ) f_body]_y over the owned tied nodes (N/m): the cover's vertical lab force on the core."""
+    fy = 0.0
+    for j in range(tied_owned.shape[0]):
+        i = tied_owned[j]
+        fy += s * f_body[i, 0] + c * f_body[i, 1]
+    return fy
 
 
 @_jit
-def advance_nodes(x, vel, f_lab, mass, free, is_outer, tied, X, n_owned, dt,
+def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_outer, tied, X, n_owned, dt,
                   c1, s1, y1, contact_on, cx, cy, radius, out):
     """Advance all local nodes one central-difference step; contact on the outer free nodes.
 
-    Free nodes: v⁺ = v⁻ - Δt f/m, x* = x + Δt v⁺ (f is the internal force; the contact force
-    is the only external one). Outer nodes with x* inside the lower circle (centre (cx, cy),
-    radius) are moved back onto it along the normal at x^n, with the velocity that goes with
-    the corrected position (SPEC §4, formulas in contact.py). Tied nodes:
-    x = R(θ^{n+1}) X + (0, y^{n+1}), v⁺ = Δx/Δt.
+    The body-frame internal force is turned to the lab, f = R(θ^n) f_body (stored in f_lab).
+    Free nodes: v⁺ = v⁻ - f Δt/m (``dt_over_mass`` = Δt/m), x* = x + Δt v⁺ (f is the internal
+    force; the contact force is the only external one). Outer nodes with x* inside the lower
+    circle (centre (cx, cy), radius) are moved back onto it along the normal at x^n, with the
+    velocity that goes with the corrected position (SPEC §4, formulas in contact.py). Tied
+    nodes: x = R(θ^{n+1}) X + (0, y^{n+1}), v⁺ = Δx/Δt.
 
     ``out`` (float64[8]) receives owned-node sums: [0] tied Σ ½m(|v⁺|²-|v⁻|²) + f·v̄Δt (J/m),
     [1] contact work Σ f_c·v̄Δt (J/m), [2] vertical contact force (N/m), [3] nodes in
@@ -134,11 +356,15 @@ def advance_nodes(x, vel, f_lab, mass, free, is_outer, tied, X, n_owned, dt,
     out[4] = np.inf
     out[5] = -np.inf
     r2 = radius * radius
+    inv_dt = 1.0 / dt
     for j in range(free.shape[0]):
         i = free[j]
+        fx = c0 * f_body[i, 0] - s0 * f_body[i, 1]
+        fy = s0 * f_body[i, 0] + c0 * f_body[i, 1]
+        f_lab[i, 0], f_lab[i, 1] = fx, fy
         vmx, vmy = vel[i, 0], vel[i, 1]
-        vx = vmx - dt * f_lab[i, 0] / mass[i]
-        vy = vmy - dt * f_lab[i, 1] / mass[i]
+        vx = vmx - fx * dt_over_mass[i]
+        vy = vmy - fy * dt_over_mass[i]
         px, py = x[i, 0] + dt * vx, x[i, 1] + dt * vy
         if contact_on and is_outer[i]:
             dx, dy = px - cx, py - cy
@@ -151,11 +377,11 @@ def advance_nodes(x, vel, f_lab, mass, free, is_outer, tied, X, n_owned, dt,
                 sc = -pn + np.sqrt(pn * pn + r2 - d2)
                 px += sc * nx
                 py += sc * ny
-                vx += sc * nx / dt
-                vy += sc * ny / dt
+                vx += sc * nx * inv_dt
+                vy += sc * ny * inv_dt
                 if i < n_owned:
-                    fcx = mass[i] * sc * nx / (dt * dt)
-                    fcy = mass[i] * sc * ny / (dt * dt)
+                    fcx = mass[i] * sc * nx * inv_dt * inv_dt
+                    fcy = mass[i] * sc * ny * inv_dt * inv_dt
                     out[1] += 0.5 * dt * (fcx * (vx + vmx) + fcy * (vy + vmy))
                     out[2] += fcy
                     out[3] += 1.0
@@ -167,15 +393,51 @@ def advance_nodes(x, vel, f_lab, mass, free, is_outer, tied, X, n_owned, dt,
         vel[i, 0], vel[i, 1] = vx, vy
     for j in range(tied.shape[0]):
         i = tied[j]
+        fx = c0 * f_body[i, 0] - s0 * f_body[i, 1]
+        fy = s0 * f_body[i, 0] + c0 * f_body[i, 1]
+        f_lab[i, 0], f_lab[i, 1] = fx, fy
         xn = c1 * X[i, 0] - s1 * X[i, 1]
         yn = s1 * X[i, 0] + c1 * X[i, 1] + y1
-        vx, vy = (xn - x[i, 0]) / dt, (yn - x[i, 1]) / dt
+        vx, vy = (xn - x[i, 0]) * inv_dt, (yn - x[i, 1]) * inv_dt
         if i < n_owned:
             vbx, vby = 0.5 * (vx + vel[i, 0]), 0.5 * (vy + vel[i, 1])
             out[0] += (0.5 * mass[i] * (vx * vx + vy * vy - vel[i, 0] ** 2 - vel[i, 1] ** 2)
-                       + dt * (f_lab[i, 0] * vbx + f_lab[i, 1] * vby))
+                       + dt * (fx * vbx + fy * vby))
         x[i, 0], x[i, 1] = xn, yn
         vel[i, 0], vel[i, 1] = vx, vy
+
+
+@_jit
+def free_energy(eps, h, v, G0, K0, g, k, area):
+    """Σ_c ψ_c A_c (J/m): the compiled twin of :func:`fenics_barring.material.free_energy_density`.
+
+    eps (n, 3) strains (xx, yy, xy); h (n, m_g, 3) deviatoric and v (n, m_k) volumetric internal
+    variables; G0, K0 (Pa); g, k weights; area (n,) m². Arrays of any strides.
+    ψ = G∞|e|² + Σ G_i|e - h_i|² + ½K∞φ² + Σ ½K_i(φ - v_i)², |a|² = a_xx² + a_yy² + a_zz² + 2a_xy².
+    """
+    G_inf = G0 * (1.0 - g.sum())
+    K_inf = K0 * (1.0 - k.sum())
+    total = 0.0
+    for c in range(area.shape[0]):
+        phi = eps[c, 0] + eps[c, 1]
+        ex, ey, es = eps[c, 0] - phi / 3.0, eps[c, 1] - phi / 3.0, eps[c, 2]
+        total += area[c] * (G_inf * (ex * ex + ey * ey + (ex + ey) * (ex + ey) + 2.0 * es * es)
+                            + 0.5 * K_inf * phi * phi)
+    for i in range(g.shape[0]):  # term by term: contiguous in c for the fast path's arrays
+        part = 0.0
+        for c in range(area.shape[0]):
+            phi = eps[c, 0] + eps[c, 1]
+            ax, ay = eps[c, 0] - phi / 3.0 - h[c, i, 0], eps[c, 1] - phi / 3.0 - h[c, i, 1]
+            a_s = eps[c, 2] - h[c, i, 2]
+            part += area[c] * (ax * ax + ay * ay + (ax + ay) * (ax + ay) + 2.0 * a_s * a_s)
+        total += g[i] * G0 * part
+    for i in range(k.shape[0]):
+        part = 0.0
+        for c in range(area.shape[0]):
+            q = eps[c, 0] + eps[c, 1] - v[c, i]
+            part += area[c] * q * q
+        total += 0.5 * k[i] * K0 * part
+    return total
 
 
 @_jit

@@ -24,7 +24,10 @@ multiplied by the width (N, J).
 
 Two interchangeable internal-force paths: ``reference`` (dolfinx interpolation and
 ``assemble_vector`` each step, numpy material update: the oracle) and ``fast`` (one fused
-numba kernel on the CSR of the UFL strain operator). Everything else is shared.
+numba pass over the cells on the coefficients of the UFL strain operator, optional multi-rate
+Prony update; :class:`FastForce`). Everything else is shared. The time step is a safety factor
+below 2/ω_max of M⁻¹K (power iteration at start-up, :mod:`fenics_barring.stability`) or below
+L_min/c_d.
 """
 
 from __future__ import annotations
@@ -40,10 +43,9 @@ import numpy as np
 from dolfinx import fem, la
 from mpi4py import MPI
 
-from fenics_barring import analysis, energy, kernels, material
+from fenics_barring import analysis, energy, kernels, material, stability
 from fenics_barring.contact import lower_centre
-from fenics_barring.forms import (InternalForceForm, Spaces, StrainOperator, ghost_accumulate,
-                                  lumped_mass)
+from fenics_barring.forms import InternalForceForm, Spaces, StrainOperator, ghost_accumulate, lumped_mass
 from fenics_barring.mesh import INNER_EDGE, OUTER_SURFACE, load_mesh, mesh_stats, stable_dt_estimate
 
 log = logging.getLogger("fenics_barring")
@@ -63,9 +65,9 @@ class MaterialState:
                    np.zeros((n_cells, len(prony.k))))
 
     def free_energy(self, prony: material.Prony, area: np.ndarray) -> float:
-        """Σ ψ A over the owned cells (J/m)."""
-        dev, phi = material.split(self.eps)
-        return float(material.free_energy_density(dev, phi, self.h, self.v, prony) @ area)
+        """Σ ψ A over the owned cells (J/m); compiled (kernels.free_energy = material.free_energy_density)."""
+        return float(kernels.free_energy(self.eps, self.h, self.v, prony.G0, prony.K0, np.asarray(prony.g, float),
+                                         np.asarray(prony.k, float), area))
 
 
 class Cover:
@@ -84,10 +86,8 @@ class Cover:
         ft = self.mesh_data.facet_tags
         V = sp.V
         self.mesh_data.mesh.topology.create_connectivity(1, 2)
-        self.tied = np.sort(fem.locate_dofs_topological(V, 1, ft.find(INNER_EDGE))).astype(np.int64)
-        outer = np.sort(fem.locate_dofs_topological(V, 1, ft.find(OUTER_SURFACE))).astype(np.int64)
-        self.is_outer = np.zeros(sp.n_local, dtype=np.bool_)
-        self.is_outer[outer] = True
+        self.tied = np.flatnonzero(_tagged_nodes(V, ft, INNER_EDGE)).astype(np.int64)
+        self.is_outer = _tagged_nodes(V, ft, OUTER_SURFACE)
         free = np.ones(sp.n_local, dtype=np.bool_)
         free[self.tied] = False
         self.free = np.flatnonzero(free).astype(np.int64)
@@ -96,12 +96,43 @@ class Cover:
         self.cover_mass = comm.allreduce(float(self.mass[: sp.n_owned].sum()), op=MPI.SUM)
         self.tied_mass = comm.allreduce(float(self.mass[self.tied_owned].sum()), op=MPI.SUM)
         self.tied_moment = comm.allreduce(self.mass[self.tied_owned] @ self.X[self.tied_owned], op=MPI.SUM)
+        # stable step (SPEC §5): L_min/c_d (paper Eq. 6) and 2/ω_max of M⁻¹K (power iteration)
         self.dt_estimate = stable_dt_estimate(self.stats["min_altitude"], mat.E0, mat.nu, mat.density)
-        self.dt = case.solver.safety_factor * self.dt_estimate
+        self.stable_step = case.solver.stable_step
+        if self.stable_step == "power":
+            self.omega_max, history = stability.omega_max(V, self.mass, self.tied, mat.E0, mat.nu)
+            self.dt_power = stability.critical_step(self.omega_max)
+            self.dt_bound = self.dt_power
+            change = abs(history[-1] / history[-11] - 1.0) if len(history) > 10 else float("nan")
+            log.info("stable step: 2/ω_max = %.4g s (ω_max = %.5g rad/s of M⁻¹K, %d power iterations, last 10 "
+                     "changed it by %.1e), %.3f x L_min/c_d = %.4g s", self.dt_power, self.omega_max,
+                     len(history), change, self.dt_power / self.dt_estimate, self.dt_estimate)
+        else:
+            self.omega_max = self.dt_power = None
+            self.dt_bound = self.dt_estimate
+        self.dt = stability.round_down(case.solver.safety_factor * self.dt_bound)
 
     @property
     def n_cells(self) -> int:
         return self.spaces.n_cells
+
+
+def _tagged_nodes(V, facet_tags, tag) -> np.ndarray:
+    """(n_local,) bool: nodes on facets with ``tag``, the same on every rank that holds the node.
+
+    A rank knows the tags of its own facets only, so a ghost node whose tagged facets all
+    belong to another rank would be missed; the flags are therefore summed onto the owners
+    and copied back to the ghosts.
+    """
+    vec = la.create_petsc_vector(V.dofmap.index_map, 1)
+    with vec.localForm() as loc:
+        loc.set(0.0)
+        loc.array[fem.locate_dofs_topological(V, 1, facet_tags.find(tag))] = 1.0
+    ghost_accumulate(vec)
+    with vec.localForm() as loc:
+        flags = loc.array > 0.5
+    vec.destroy()
+    return flags
 
 
 class ReferenceForce:
@@ -130,36 +161,230 @@ class ReferenceForce:
 
 
 class FastForce:
-    """Internal force by the fused numba kernel on the CSR of the UFL strain operator."""
+    """Internal force by one fused numba pass over the cells (:func:`kernels.cover_forces`).
 
-    def __init__(self, cover: Cover):
-        self.B = StrainOperator(cover.spaces)
+    Same contract as :class:`ReferenceForce`. The discretisation is the UFL one: the kernel
+    reads the coefficients of the assembled strain operator B (packed per cell by
+    :func:`kernels.pack_strain_operator`, checked against B's structure) and the cell
+    areas of the UFL form ∫ τ dx; cells are visited in dolfinx's DG0 order, which dolfinx
+    already orders for locality (graph reordering of the mesh), as it does the nodes.
+
+    Storage: the per-cell state lives here in structure-of-arrays form, one row per quantity
+    of one array Z (n_rows, n_cells) — strains E (3 rows), the held stress S of the multi-rate
+    terms (3), the short group's strain E1 (3), the shear internal variables H (m_g, 3, ·), the
+    bulk ones V (m_k, ·), all views of Z — and the :class:`MaterialState` passed in is
+    *adopted* on first use: its arrays are copied in and replaced by views of these (state.h
+    is H.transpose(2, 0, 1), shape (n_cells, m_g, 3)), so the solver's free energy and the
+    tests read the live state. A new state object (e.g. after ``Solver.reset``) is adopted
+    afresh. The returned force array is this object's buffer: it is overwritten by the next call.
+
+    Multi-rate Prony update (SPEC §3, ``multirate=True``; the rule is :meth:`intervals`): the
+    *every-step* terms are advanced in every call; the *short-interval* group (a few steps)
+    inside the force pass, by the exact update for strain linear over its interval; the *slow*
+    terms (at least MIN_INTERVAL steps) in a separate pass before the force pass, by the exact
+    update for strain linear over their interval that also takes the interval's mean strain
+    (trapezoidal sum of the steps' strains), so strain oscillations shorter than the interval
+    enter as their average rather than as samples (:func:`kernels.slow_update`). Between
+    updates the multi-rate terms' stress is held per cell. With ``multirate=False`` every term
+    is advanced every call: exactly the reference update. Multi-rate needs a constant Δt. A
+    call with dt = 0 advances nothing; before the first advancing call it also marks the
+    strain as the multi-rate terms' interval start. Errors against the every-step update:
+    docs/performance.md and tests/test_multirate.py.
+    """
+
+    #: multi-rate accuracy: m_i Δt ≤ τ_i / RATE_FACTOR
+    RATE_FACTOR = 64.0
+    #: shortest interval of the slow terms (the separate pass), steps: a term due more often
+    #: is cheaper advanced inline with the force pass ...
+    MIN_INTERVAL = 16
+    #: ... every step or every few steps (the short-interval group), m_i Δt ≤ τ_i / SHORT_RATE_FACTOR
+    SHORT_RATE_FACTOR = 16.0
+    #: longest multi-rate interval, steps (a power of 2)
+    MAX_INTERVAL = 64
+    #: the slow stress S is re-summed from the internal variables every RESUM_INTERVAL steps (a power of 2)
+    RESUM_INTERVAL = 4096
+
+    def __init__(self, cover: Cover, multirate: bool = False):
+        B = StrainOperator(cover.spaces)
+        self.nodes, self.geo = kernels.pack_strain_operator(B.indptr, B.indices, B.data, cover.area)
+        del B
         self.prony, self.area = cover.prony, cover.area
-        self.vec = la.create_petsc_vector(cover.spaces.V.dofmap.index_map, 2)
-        p = self.prony
-        self.update = np.ones(len(p.g) + len(p.k), dtype=np.bool_)
-        self._coef_dt = None
+        self.multirate = bool(multirate)
+        p, n = self.prony, cover.spaces.n_cells
+        self.g, self.k = np.ascontiguousarray(p.g, dtype=float), np.ascontiguousarray(p.k, dtype=float)
+        mg, mk = len(p.g), len(p.k)
+        # rows: E (3), S (3), E1 (3), H (3 per shear term), V (1 per bulk term), each with a spare
+        # term: the no-op term that stands in for an empty group of terms in the kernel
+        self.hrow, self.vrow = 9, 9 + 3 * (mg + 1)
+        self.Z = np.zeros((self.vrow + mk + 1, n))
+        self.E, self.S, self.E1 = self.Z[0:3], self.Z[3:6], self.Z[6:9]
+        self._H = self.Z[self.hrow:self.vrow].reshape(mg + 1, 3, n)
+        self._V = self.Z[self.vrow:]
+        self.H, self.V = self._H[:mg], self._V[:mk]
+        self.vec = la.vector(cover.spaces.V.dofmap.index_map, 2)
+        self.f = self.vec.array
+        self.exchange = cover.spaces.V.mesh.comm.size > 1
+        self._state = None
+        self._hview = None
+        self._dt = None
+        self._k = 0
+        self._configure(float(getattr(cover, "dt", 0.0)))  # the step the calls are expected to use
 
-    def _coefficients(self, dt: float):
-        if self._coef_dt != dt:
-            p = self.prony
-            ag, bg = material.exponential_weights(dt, p.tau_g) if dt > 0 else (np.ones(len(p.g)),) * 2
-            ak, bk = material.exponential_weights(dt, p.tau_k) if dt > 0 else (np.ones(len(p.k)),) * 2
-            inv = 1.0 / dt if dt > 0 else 0.0
-            self._coef = (ag, bg - ag, 1.0 - bg, ak, bk - ak, 1.0 - bk,
-                          2.0 * p.G0 * p.g * p.tau_g * inv, p.K0 * p.k * p.tau_k * inv)
-            self._coef_dt = dt
-        return self._coef
+    # -- multi-rate schedule -------------------------------------------------------------------
+    def intervals(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Update intervals m_i (steps) of the shear and the bulk terms for the step dt (s).
+
+        m_i is the largest power of 2 with m_i dt ≤ τ_i / RATE_FACTOR, at most MAX_INTERVAL
+        (1 without multi-rate). A term with m_i < MIN_INTERVAL is advanced inline with the
+        force pass instead: every step, or, if the same rule with SHORT_RATE_FACTOR gives it
+        an interval of 2 or more, in the short-interval group, whose interval is the smallest
+        such interval of its terms.
+        """
+        def m_of(tau, factor, cap):
+            m = np.ones(len(tau), dtype=np.int64)
+            if self.multirate and dt > 0:
+                for i, t in enumerate(tau):
+                    while 2 * m[i] <= cap and 2 * m[i] * dt <= t / factor:
+                        m[i] *= 2
+            return m
+        out = []
+        for tau in (self.prony.tau_g, self.prony.tau_k):
+            m = m_of(tau, self.RATE_FACTOR, self.MAX_INTERVAL)
+            short = m_of(tau, self.SHORT_RATE_FACTOR, self.MIN_INTERVAL // 2)
+            m[m < self.MIN_INTERVAL] = short[m < self.MIN_INTERVAL]
+            out.append(m)
+        mg, mk = out
+        short = np.concatenate([m[(m > 1) & (m < self.MIN_INTERVAL)] for m in out])
+        if short.size:
+            for m in out:
+                m[(m > 1) & (m < self.MIN_INTERVAL)] = short.min()
+        return mg, mk
+
+    def _configure(self, dt: float) -> None:
+        """Update intervals, coefficients and kernel arguments for the step dt (s)."""
+        p = self.prony
+        mg, mk = self.intervals(dt)
+        slow = lambda m: m >= self.MIN_INTERVAL  # noqa: E731
+        levels = sorted(set(mg[slow(mg)].tolist()) | set(mk[slow(mk)].tolist()))
+        short_m = sorted(set(mg[(mg > 1) & ~slow(mg)].tolist()) | set(mk[(mk > 1) & ~slow(mk)].tolist()))
+        self.m1 = short_m[0] if short_m else 0
+        n = self.E.shape[1]
+        self.levels = np.array(levels, dtype=np.int64)
+        self.El = np.zeros((len(levels), 3, n))
+        self.IL = np.zeros((len(levels), 3, n))
+        self.Ei = np.zeros((3, n)) if levels else np.zeros((3, 0))
+        self._scratch = np.zeros((9, kernels.SLOW_BLOCK))
+        lev = {m: i for i, m in enumerate(levels)}
+
+        # the kernels' dissipation weights d: 4 G_i τ_i/Δ (shear), K_i τ_i/Δ (bulk)
+        def linear_coef(tau, weight, modulus, m):  # (a, β - a, 1 - β, d) over m steps
+            if dt <= 0:
+                return np.zeros((len(tau), 4))
+            a, beta = material.exponential_weights(m * dt, tau)
+            return np.column_stack([a, beta - a, 1.0 - beta, modulus * weight * tau / (m * dt)])
+
+        def slow_coef(tau, weight, modulus, m):  # (a, 1 - a, κ, d) over m steps
+            a, beta = material.exponential_weights(m * dt, tau)
+            return np.column_stack([a, 1.0 - a, 0.5 * (1.0 + a) - beta, modulus * weight * tau / (m * dt)])
+
+        i64 = lambda a: np.asarray(a, dtype=np.int64).reshape(-1)  # noqa: E731
+        c4 = lambda rows: np.ascontiguousarray(np.array(rows, dtype=float).reshape(-1, 4))  # noqa: E731
+
+        def group(sel, c, w, spare):  # kernel tuples of the terms sel; the no-op spare term if none
+            idx = [int(i) for i in np.flatnonzero(sel)]
+            if not idx:
+                return (spare,), (0.0,), ((1.0, 0.0, 0.0, 0.0),)
+            return tuple(idx), tuple(float(w[i]) for i in idx), tuple(tuple(float(x) for x in c[i]) for i in idx)
+
+        l0g = group(mg == 1, linear_coef(p.tau_g, p.g, 4.0 * p.G0, 1), p.g, len(p.g))
+        l0k = group(mk == 1, linear_coef(p.tau_k, p.k, p.K0, 1), p.k, len(p.k))
+        m1 = max(self.m1, 1)
+        l1g = group((mg > 1) & ~slow(mg), linear_coef(p.tau_g, p.g, 4.0 * p.G0, m1), p.g, len(p.g))
+        l1k = group((mk > 1) & ~slow(mk), linear_coef(p.tau_k, p.k, p.K0, m1), p.k, len(p.k))
+        self.slow_g, self.slow_k = i64(np.flatnonzero(slow(mg))), i64(np.flatnonzero(slow(mk)))
+        # the terms held in S: slow and short-interval ones
+        self.held_g, self.held_k = i64(np.flatnonzero(mg > 1)), i64(np.flatnonzero(mk > 1))
+        cg = {m: slow_coef(p.tau_g, p.g, 4.0 * p.G0, m) for m in levels}
+        ck = {m: slow_coef(p.tau_k, p.k, p.K0, m) for m in levels}
+        # the strain sum of the slow terms: every step, or per short-interval update (one trapezoid)
+        acc_each = len(levels) > 0 and not self.m1
+        acc1 = 0.5 * self.m1 if levels and self.m1 else 0.0
+        self._idle = (*l0g, *l0k, False, *l1g, *l1k, False, False, 0.0, self.Ei)
+        self._every = (*l0g, *l0k, True, *l1g, *l1k, False, acc_each, acc1, self.Ei)
+        self._every_due1 = (*l0g, *l0k, True, *l1g, *l1k, True, acc_each, acc1, self.Ei)
+        # slow_update arguments by the number of trailing zero bits of (call count - 1)
+        self._slow = []
+        top = levels[-1] if levels else 1
+        for tz in range(max(int(top), self.RESUM_INTERVAL).bit_length() if levels else 0):
+            due = [m for m in levels if m <= 2**tz]
+            g_terms = [[int(i) for i in self.slow_g if mg[i] == m] for m in due]
+            k_terms = [[int(i) for i in self.slow_k if mk[i] == m] for m in due]
+            self._slow.append((
+                self.g, self.k, self.area, i64([lev[m] for m in due]), np.array([1.0 / m for m in due]),
+                i64(np.cumsum([0] + [len(t) for t in g_terms])), i64(sum(g_terms, [])),
+                c4([cg[m][i] for m, t in zip(due, g_terms) for i in t]),
+                i64(np.cumsum([0] + [len(t) for t in k_terms])), i64(sum(k_terms, [])),
+                c4([ck[m][i] for m, t in zip(due, k_terms) for i in t]),
+                self.El, self.Ei, self.IL, len(due) == len(levels), 2**tz >= self.RESUM_INTERVAL,
+                self.held_g, self.held_k, self._scratch) if due else None)
+        self._dt = dt
+        self._restart_intervals()
+
+    def _restart_intervals(self) -> None:
+        """Start every multi-rate interval at the current state: S from H, V; E1 = El = E; Ei = IL = 0."""
+        p = self.prony
+        self._k = 0
+        self.S[:] = 0.0
+        for i in self.held_g:
+            self.S -= 2.0 * p.G0 * self.g[i] * self.H[i]
+        for i in self.held_k:
+            self.S[:2] -= p.K0 * self.k[i] * self.V[i]
+        self.E1[:] = self.E
+        self.El[:] = self.E
+        self.Ei[:] = 0.0
+        self.IL[:] = 0.0
+
+    def _adopt(self, state: MaterialState) -> None:
+        self.E[:] = state.eps.T
+        self.H[:] = np.transpose(state.h, (1, 2, 0))
+        self.V[:] = state.v.T
+        state.eps, state.h, state.v = self.E.T, self.H.transpose(2, 0, 1), self.V.T
+        self._state, self._hview = state, state.h
+        self._restart_intervals()
 
     def __call__(self, u_flat: np.ndarray, state: MaterialState, dt: float) -> tuple[np.ndarray, float]:
-        p, B = self.prony, self.B
-        with self.vec.localForm() as loc:
-            f = loc.array
-            diss = kernels.cell_forces(B.indptr, B.indices, B.data, self.area, u_flat, state.eps, state.h,
-                                       state.v, p.G0, p.K0, p.g, p.k, *self._coefficients(dt), self.update, f)
-        ghost_accumulate(self.vec)
-        with self.vec.localForm() as loc:
-            return loc.array.copy(), diss
+        if state is not self._state or state.h is not self._hview:
+            self._adopt(state)
+        p, Z = self.prony, self.Z
+        if dt > 0.0:
+            if dt != self._dt:
+                if len(self.levels) and self._k > 0:
+                    raise ValueError("the multi-rate Prony update needs a constant time step")
+                self._configure(dt)
+            self._k += 1
+            diss = 0.0
+            j = self._k - 1  # the slow levels are advanced to t^{n-1}, before the step's force
+            if j > 0 and self._slow:
+                args = self._slow[min((j & -j).bit_length() - 1, len(self._slow) - 1)]
+                if args is not None:
+                    diss += kernels.slow_update(Z, self.hrow, self.vrow, p.G0, p.K0, *args)
+            every = self._every_due1 if self.m1 and self._k % self.m1 == 0 else self._every
+            diss += kernels.cover_forces(self.nodes, self.geo, u_flat, Z, self.hrow, self.vrow, p.G0, p.K0,
+                                         *every, self.f)
+        else:
+            diss = kernels.cover_forces(self.nodes, self.geo, u_flat, Z, self.hrow, self.vrow, p.G0, p.K0,
+                                        *self._idle, self.f)
+            if self._k == 0:
+                self.El[:] = self.E
+                self.E1[:] = self.E
+        if self.exchange:
+            self.vec.scatter_reverse(la.ScatterMode.add)
+            self.vec.scatter_forward()
+        return self.f, diss
+
+    def nbytes(self) -> int:
+        """Bytes of the per-cell and per-node arrays this path keeps (kernel data, Prony state, forces)."""
+        return sum(a.nbytes for a in (self.nodes, self.geo, self.Z, self.El, self.Ei, self.IL, self.f))
 
 
 @dataclass
@@ -185,7 +410,8 @@ class Solver:
         self.case, self.comm = case, comm
         self.cover = cv = cover if cover is not None else Cover(case, comm)
         self.path = path or case.solver.path
-        self.force = FastForce(cv) if self.path == "fast" else ReferenceForce(cv)
+        self.force = (FastForce(cv, case.solver.prony_multirate) if self.path == "fast"
+                      else ReferenceForce(cv))
         self.schedule = case.rotation.to_schedule()
         self.m_total, self.k, self.c = case.core_per_width()
         self.m_core = self.m_total - cv.cover_mass
@@ -245,41 +471,75 @@ class Solver:
         return bool(ct.enabled and (ct.removal_time is None or t < ct.removal_time))
 
     # -- one step ------------------------------------------------------------------------------
+    #: steps per block of precomputed schedule values (θ, load)
+    SCHEDULE_BLOCK = 4096
+
+    def _schedule_at(self, n: int) -> tuple[float, float, float]:
+        """(θ(t^n), θ(t^{n+1}), F(t^n) per width), t^n = n Δt, from blocks of vectorised schedule values.
+
+        The same schedule functions as :meth:`theta` and :meth:`load`, evaluated on arrays of
+        SCHEDULE_BLOCK steps at a time instead of twice per step.
+        """
+        blk = getattr(self, "_sched", None)
+        if (blk is None or not blk[0] <= n < blk[0] + self.SCHEDULE_BLOCK or blk[1] != self.dt
+                or blk[2] is not self.schedule):
+            t = (n + np.arange(self.SCHEDULE_BLOCK + 1)) * self.dt
+            theta = np.asarray(self.schedule.theta(t), dtype=float)
+            load = np.asarray(self.case.force_per_width(t), dtype=float) * np.ones_like(t)
+            blk = self._sched = (n, self.dt, self.schedule, theta.tolist(), load.tolist())
+        i = n - blk[0]
+        return blk[3][i], blk[3][i + 1], blk[4][i]
+
     def internal_force(self) -> tuple[np.ndarray, float]:
-        """Body-frame internal forces (n_local, 2) at the current state; advances the Prony state."""
-        th = self.theta(self.t)
+        """Body-frame internal forces (n_local, 2) at the current state; advances the Prony state.
+
+        The array returned by the fast path is its own buffer, overwritten by the next call.
+        """
+        th = self._schedule_at(self.n)[0]
         kernels.body_displacement(self.x, self.cover.X, math.cos(th), math.sin(th), self.u)
-        f, diss = self.force(self.u.ravel(), self.material, self.dt if self.n > 0 else 0.0)
+        f, diss = self.force(self.u.reshape(-1), self.material, self.dt if self.n > 0 else 0.0)
         return f.reshape(-1, 2), diss
 
     def step(self, record: bool = False) -> None:
+        """Advance one central-difference step Δt (paper Eqs. 3-5); ``record`` samples t^n first.
+
+        Per step: internal force (one compiled pass over the cells, the force's ghost
+        exchange), one MPI reduction (the cover's vertical force on the tied nodes), the core's
+        scalar update, one compiled pass over the nodes (rotation to the lab, central
+        difference, kinematic contact; ``f_lab`` holds the lab force). No numpy array is
+        allocated unless ``record``.
+        """
         cv, dt, comm = self.cover, self.dt, self.comm
-        t0, t1 = self.t, self.t + dt
-        th0, th1 = self.theta(t0), self.theta(t1)
+        th0, th1, F = self._schedule_at(self.n)
         c0, s0, c1, s1 = math.cos(th0), math.sin(th0), math.cos(th1), math.sin(th1)
         if record:
             ke_minus = kernels.kinetic_energy(self.v, cv.mass, cv.spaces.n_owned)
         f_body, diss = self.internal_force()
-        kernels.lab_forces(f_body, c0, s0, self.f_lab)
-        fy_tied = comm.allreduce(float(self.f_lab[cv.tied_owned, 1].sum()), op=MPI.SUM)
+        free, tied, tied_owned = self._node_sets
+        fy_tied = kernels.tied_force_y(f_body, tied_owned, c0, s0)
+        if comm.size > 1:
+            buf = self._reduce_buf
+            buf[0] = fy_tied
+            comm.Allreduce(MPI.IN_PLACE, buf, op=MPI.SUM)
+            fy_tied = float(buf[0])
         # rigid core + tied nodes, vertical: m_rigid ÿ + [Σ m_t R̈ X_t]_y = -F - k y - c ẏ - Σ f_t,y
         Sx, Sy = cv.tied_moment
         cm, sm = math.cos(self.theta_prev), math.sin(self.theta_prev)
         rot = ((s1 - 2 * s0 + sm) * Sx + (c1 - 2 * c0 + cm) * Sy) / dt**2
-        F = self.load(t0)
         rhs = -F - self.k * self.y - fy_tied - rot
         vm = self.ydot
         vp = (vm * (self.m_rigid / dt - 0.5 * self.c) + rhs) / (self.m_rigid / dt + 0.5 * self.c)
         y_new = self.y + dt * vp
-        kernels.advance_nodes(self.x, self.v, self.f_lab, cv.mass, cv.free, cv.is_outer, cv.tied, cv.X,
-                              cv.spaces.n_owned, dt, c1, s1, y_new, self.contact_active(t1),
-                              self.centre[0], self.centre[1], self.case.geometry.lower_radius, self.out)
+        kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, free,
+                              cv.is_outer, tied, cv.X, cv.spaces.n_owned, dt, c1, s1, y_new,
+                              self.contact_active((self.n + 1) * dt), self.centre[0], self.centre[1],
+                              self.case.geometry.lower_radius, self.out)
         w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
         root = comm.rank == 0
-        inc = np.array([diss, self.out[0] + (drive_core if root else 0.0), self.out[1],
-                        w_load if root else 0.0, ev if root else 0.0])
+        inc = (diss, self.out[0] + (drive_core if root else 0.0), self.out[1],
+               w_load if root else 0.0, ev if root else 0.0)
         if record:
-            self._record(f_body, ke_minus, inc, vm, vp, th0)
+            self._record(f_body, ke_minus, np.array(inc), vm, vp, th0)
         wk = self.work
         wk.ECD += inc[0]
         wk.EW_drive += inc[1]
@@ -289,6 +549,30 @@ class Solver:
         self.theta_prev = th0
         self.y, self.ydot = y_new, vp
         self.n += 1
+
+    @property
+    def _dt_over_mass(self) -> np.ndarray:
+        """Δt/m per local node (s m/kg), kept for the current Δt and cover."""
+        cached = getattr(self, "_dtm", None)
+        if cached is None or cached[0] != self.dt or cached[1] is not self.cover.mass:
+            cached = self._dtm = (self.dt, self.cover.mass, self.dt / self.cover.mass)
+        return cached[2]
+
+    @property
+    def _node_sets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The cover's free, tied and owned tied nodes as uint32 (unsigned: no negative-index handling)."""
+        cv = self.cover
+        cached = getattr(self, "_nodes_u32", None)
+        if cached is None or cached[0] is not cv.free:
+            cached = self._nodes_u32 = (cv.free, *(a.astype(np.uint32) for a in (cv.free, cv.tied, cv.tied_owned)))
+        return cached[1:]
+
+    @property
+    def _reduce_buf(self) -> np.ndarray:
+        buf = getattr(self, "_reduce_buffer", None)
+        if buf is None:
+            buf = self._reduce_buffer = np.zeros(1)
+        return buf
 
     def _record(self, f_body, ke_minus, inc, vm, vp, th0) -> None:
         """Sample the state at t^n (energies at integer steps: KE^n = ½(KE^{n-½} + KE^{n+½}))."""
@@ -358,7 +642,11 @@ def summarize(solver: Solver, cols: dict, wall_s: float) -> dict:
 
 
 def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
-    """Run a case: time series (HDF5) and summary.json in out_dir; returns the summary."""
+    """Run a case; write summary.json, timeseries.h5 and (if asked) cover.xdmf and profiles.h5 in out_dir.
+
+    Returns the summary. The output directory is created only once the model is built, so
+    a case rejected while building leaves nothing behind.
+    """
     from fenics_barring import io
     out_dir = Path(out_dir)
     t_start = time.perf_counter()
@@ -367,16 +655,38 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
     log.info("mesh: %d elements, %d nodes, %d ranks", cv.stats["elements"], cv.stats["nodes"], comm.size)
     log.info("stable step L_min/c_d = %.4g s (L_min = %.4g m, c_d = %.1f m/s); dt = %.4g s (safety %.2f)",
              cv.dt_estimate, cv.stats["min_altitude"], case.material.c_d, solver.dt, case.solver.safety_factor)
-    progress = io.Progress(case.end_time, solver.dt, comm, enabled=case.output.progress)
+    if comm.rank == 0:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    comm.barrier()
+    out = case.output
+    writers = []
+    if out.xdmf_interval > 0:
+        writers.append((io.OutputTimes(out.xdmf_interval, (), case.end_time), io.FieldWriter(out_dir / "cover.xdmf", solver)))
+    if out.profile_interval > 0 or out.profile_times:
+        writers.append((io.OutputTimes(out.profile_interval, out.profile_times, case.end_time),
+                        io.ProfileWriter(out_dir / "profiles.h5", solver)))
+    progress = io.Progress(case.end_time, solver.dt, comm, enabled=out.progress)
+    sample_dt = solver.output_every() * solver.dt
+
+    def on_record(s):
+        progress.update(s)
+        for times, writer in writers:
+            if times.due(s.t, sample_dt):
+                writer.write(s)
+
     t_loop = time.perf_counter()
-    solver.run(case.end_time, callback=progress.update)
-    progress.close()
+    try:
+        solver.run(case.end_time, callback=on_record)
+    finally:
+        progress.close()
+        for _, writer in writers:
+            if hasattr(writer, "close"):
+                writer.close()
     wall = time.perf_counter() - t_loop
     cols = series(solver.records)
     summary = summarize(solver, cols, wall)
     summary["setup_s"] = t_loop - t_start
     if comm.rank == 0:
-        out_dir.mkdir(parents=True, exist_ok=True)
         io.write_time_series(out_dir / "timeseries.h5", cols, case)
         io.write_json(out_dir / "summary.json", summary)
         log.info("summary: %s", json.dumps(summary))

@@ -1,0 +1,133 @@
+"""Multi-rate Prony update (SPEC §3, §6 V2): the slow terms updated every m_i steps.
+
+Stated tolerances (measured values in docs/performance.md), against the every-step update:
+
+* linear strain history: the slow terms' internal variables equal the every-step ones to
+  round-off at the updates (the update is exact for strain linear over its interval);
+* a homogeneous block under a ramp with 1.5 kHz, 2 kHz and 23 Hz strain oscillations at the
+  paper mesh's step, 11 ms: stress within 1e-3 of the largest stress at every step,
+  dissipated energy within 1.5e-3 (measured 4.9e-4 and 8.2e-4);
+* a rolling run on the coarse mesh: energy error below 1e-3 (as without multi-rate), core
+  displacement history within 1e-3 of the every-step run's largest displacement.
+"""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from dolfinx import mesh
+from mpi4py import MPI
+
+from fenics_barring import config, material
+from fenics_barring.forms import Spaces
+from fenics_barring.solver import Cover, FastForce, MaterialState, Solver, series
+from tests.test_material import PAPER_G, PAPER_TAU
+
+DT = 5.486e-7  # the paper mesh's step (0.9 x 2/ω_max)
+
+
+@pytest.fixture(scope="module")
+def block():
+    """A 1 mm square of 8 triangles (serial): homogeneous strain states."""
+    msh = mesh.create_rectangle(MPI.COMM_SELF, [np.array([0.0, 0.0]), np.array([1e-3, 1e-3])], [2, 2])
+    sp = Spaces(msh)
+    E0, nu = 3.5166e9, 0.35
+    prony = material.Prony(G0=E0 / (2 * (1 + nu)), K0=E0 / (3 * (1 - 2 * nu)), g=PAPER_G, tau_g=PAPER_TAU,
+                           k=PAPER_G.copy(), tau_k=PAPER_TAU.copy())
+    return SimpleNamespace(spaces=sp, prony=prony, area=sp.cell_areas(), X=sp.node_coordinates(), dt=DT)
+
+
+def drive(block, strain_of_t, steps, multirate, dt=DT):
+    """Impose the homogeneous strain history; return stresses (steps, 4), total dissipation, h after each step."""
+    force = FastForce(block, multirate=multirate)
+    state = MaterialState.zeros(block.spaces.n_cells, block.prony)
+    sig, hs, diss = [], [], 0.0
+    for n in range(steps):
+        A = strain_of_t(n * dt)
+        _, d = force((block.X @ A.T).ravel(), state, dt if n else 0.0)
+        diss += d
+        dev, phi = material.split(state.eps)
+        sig.append(material.stress(dev, phi, state.h, state.v, block.prony)[0].copy())
+        hs.append(state.h[0].copy())
+    return np.array(sig), diss, np.array(hs), force
+
+
+def test_intervals_follow_the_stated_rule(block):
+    ff = FastForce(block, multirate=True)
+    mg, mk = ff.intervals(DT)
+    np.testing.assert_array_equal(mg, [1, 8, 16, 64, 64, 64, 64, 64, 64, 64])
+    np.testing.assert_array_equal(mg, mk)
+    for m, tau in zip(mg, PAPER_TAU):
+        assert m & (m - 1) == 0 and m <= ff.MAX_INTERVAL
+        if m >= ff.MIN_INTERVAL:  # slow terms: the largest such power of 2
+            assert m * DT <= tau / ff.RATE_FACTOR
+            assert 2 * m > ff.MAX_INTERVAL or 2 * m * DT > tau / ff.RATE_FACTOR
+        elif m > 1:  # the short-interval group
+            assert m * DT <= tau / ff.SHORT_RATE_FACTOR and 2 * m * DT > tau / ff.RATE_FACTOR
+    assert ff.m1 == 8 and list(ff.slow_g) == list(range(2, 10)) and list(ff.held_g) == list(range(1, 10))
+    assert (FastForce(block, multirate=False).intervals(DT)[0] == 1).all()
+
+
+def test_linear_strain_gives_the_every_step_internal_variables(block):
+    """The multi-rate updates are exact for strain linear in time: at each update a term's h
+    equals the every-step h at the same time, to round-off."""
+    rate = np.array([[2.0, 0.7], [0.7, -1.1]])  # 1/s
+    steps = 2 * 64 + 2
+    _, _, h_every, _ = drive(block, lambda t: rate * t, steps, multirate=False)
+    _, _, h_multi, ff = drive(block, lambda t: rate * t, steps, multirate=True)
+    tol = dict(rtol=1e-12, atol=1e-12 * np.abs(h_every).max())
+    np.testing.assert_allclose(h_multi[:, 0], h_every[:, 0], rtol=1e-13, atol=0)  # every-step term
+    for k in (8, 16, 64, 128):  # the short-interval term (m = 8) is advanced in calls k = 8 j, to step k
+        np.testing.assert_allclose(h_multi[k][1], h_every[k][1], **tol)
+    slow = ff.slow_g
+    for k in (65, 129):  # call k = 64 j + 1 advances the slow terms (m = 16, 64) to step 64 j
+        np.testing.assert_allclose(h_multi[k][slow], h_every[k - 1][slow], **tol)
+    assert np.abs(h_multi[66][slow] - h_every[66][slow]).max() > 1e-3 * np.abs(h_every[66][slow]).max()
+
+
+def rolling_strain(t):
+    ramp = min(t / 2e-3, 1.0)
+    exx = 1e-3 * ramp + 2e-4 * np.sin(2 * np.pi * 2000 * t)
+    eyy = -5e-4 * ramp + 1e-4 * np.sin(2 * np.pi * 23.25 * t + 0.3)
+    gxy = 3e-4 * np.sin(2 * np.pi * 1500 * t) + 1e-4 * ramp
+    return np.array([[exx, 0.5 * gxy], [0.5 * gxy, eyy]])
+
+
+def test_stress_and_dissipation_errors_are_within_the_stated_bounds(block):
+    steps = 20000
+    sig_e, diss_e, _, _ = drive(block, rolling_strain, steps, multirate=False)
+    sig_m, diss_m, _, _ = drive(block, rolling_strain, steps, multirate=True)
+    err = np.abs(sig_m - sig_e).max() / np.abs(sig_e).max()
+    assert 1e-7 < err < 1e-3, err
+    assert diss_m == pytest.approx(diss_e, rel=1.5e-3)
+
+
+def test_the_time_step_must_stay_constant(block):
+    ff = FastForce(block, multirate=True)
+    state = MaterialState.zeros(block.spaces.n_cells, block.prony)
+    u = np.zeros(2 * block.spaces.n_local)
+    ff(u, state, DT)
+    with pytest.raises(ValueError, match="constant time step"):
+        ff(u, state, 2 * DT)
+
+
+@pytest.mark.slow
+def test_rolling_run_energy_error_and_history():
+    """Coarse mesh, load and speed ramped in 5 ms, 10 ms of rolling contact, all 10 terms."""
+    base = ["mesh.preset=coarse", "end_time=0.01", "load.ramp_time=0.005", "rotation.times=[0.0, 0.005]",
+            "output.interval=5e-5", "output.progress=false"]
+    cover = None
+    runs = {}
+    for flag in ("false", "true"):
+        case = config.load_case("default", [*base, f"solver.prony_multirate={flag}"])
+        cover = cover or Cover(case)
+        solver = Solver(case, cover=cover)
+        solver.run(case.end_time)
+        runs[flag] = series(solver.records)
+    every, multi = runs["false"], runs["true"]
+    for cols in (every, multi):
+        assert cols["rel_error"][1:].max() < 1e-3
+        assert cols["n_contact"].max() > 0
+    y_scale = np.abs(every["y"]).max()
+    assert np.abs(multi["y"] - every["y"]).max() < 1e-3 * y_scale
+    assert multi["ECD"][-1] == pytest.approx(every["ECD"][-1], rel=1e-2)
