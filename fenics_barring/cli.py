@@ -103,6 +103,7 @@ def build_parser():
                      help="override a case value, e.g. --set material.nu=0.3 (repeatable)")
     run.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/<case name>)")
     run.add_argument("--force", action="store_true", help="overwrite a finished run in the output directory")
+    run.add_argument("--no-plots", action="store_true", help="do not draw the figures (plots/) after the run")
 
     mesh = sub.add_parser("mesh", parents=[verbose], help="build a cover mesh, write it as XDMF, print its statistics")
     which = mesh.add_mutually_exclusive_group(required=True)
@@ -174,6 +175,10 @@ def cmd_run(args, comm):
     for key, value in summary.items():
         if isinstance(value, (str, int, float, bool)):
             logger.info("%s: %s", key, value)
+    if not args.no_plots and comm.rank == 0 and (out_dir / "timeseries.h5").exists():
+        from fenics_barring import plots
+        written = plots.plot_dir(out_dir)
+        logger.info("%d figures in %s", len(written), out_dir / "plots")
     logger.info("results in %s", out_dir)
     return 0
 

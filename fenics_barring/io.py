@@ -15,6 +15,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from fenics_barring import material
+
 log = logging.getLogger("fenics_barring")
 
 #: units of the time-series columns
@@ -76,3 +78,143 @@ class Progress:
 
     def close(self) -> None:
         pass
+
+
+class OutputTimes:
+    """Due times of a periodic output (``interval`` s, 0 = none) plus explicit ``times`` (s).
+
+    ``due(t, dt)`` is true once for each due time τ with t - dt/2 < τ ≤ t + dt/2, i.e. at the
+    step nearest to τ.
+    """
+
+    def __init__(self, interval: float, times=(), end: float = np.inf):
+        periodic = np.arange(0.0, end + 0.5 * interval, interval) if interval > 0 else np.empty(0)
+        self.times = np.unique(np.concatenate([periodic, np.asarray(times, float)]))
+        self.times = self.times[self.times <= end + 1e-12]
+        self.next = 0
+
+    def due(self, t: float, dt: float) -> bool:
+        hit = False
+        while self.next < self.times.size and self.times[self.next] <= t + 0.5 * dt:
+            hit = hit or self.times[self.next] > t - 0.5 * dt
+            self.next += 1
+        return hit
+
+
+def cell_stress(solver) -> np.ndarray:
+    """(n_cells, 4) Cauchy stress (σ_xx, σ_yy, σ_zz, σ_xy) in the body frame (Pa) of the current state."""
+    st = solver.material
+    dev, phi = material.split(st.eps)
+    return material.stress(dev, phi, st.h, st.v, solver.cover.prony)
+
+
+def von_mises(sig: np.ndarray) -> np.ndarray:
+    """Von Mises stress (Pa) of (n, 4) stresses (xx, yy, zz, xy)."""
+    sxx, syy, szz, sxy = sig.T
+    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy**2)
+
+
+class FieldWriter:
+    """XDMF (+ HDF5) snapshots of the cover for ParaView, at the times of ``OutputTimes``.
+
+    Node fields (P1): ``displacement_body`` u = R(θ)ᵀx - X (the deformation pattern, m),
+    ``displacement_lab`` x - X (Warp By Vector shows the roll turning and the nip in place,
+    m), ``velocity`` (lab, half-step, m/s), ``contact_gap`` |x - c| - R_l (m): the distance of
+    every node from the lower cylinder, on the outer surface the contact gap (no NaN: XDMF
+    output interpolates, and a NaN would spread to its neighbours). Cell fields (DG0, body frame, Pa): ``sigma_xx``, ``sigma_yy``, ``sigma_zz``,
+    ``sigma_xy``, ``pressure`` (-tr σ / 3) and ``von_mises``. Collective: every rank calls.
+    """
+
+    def __init__(self, path: Path, solver):
+        from dolfinx import fem  # here, not at module level: reading outputs must not need dolfinx
+        from dolfinx.io import XDMFFile
+        cv = solver.cover
+        msh = cv.spaces.mesh
+        self.file = XDMFFile(msh.comm, str(path), "w")
+        self.file.write_mesh(msh)
+        V = cv.spaces.V
+        P1 = fem.FunctionSpace(msh, ("CG", 1))
+        DG0 = fem.FunctionSpace(msh, ("DG", 0))
+        assert np.allclose(P1.tabulate_dof_coordinates()[:, :2], cv.X, rtol=0, atol=1e-12), \
+            "P1 and vector-P1 node orders differ"
+        self.vec = {name: fem.Function(V, name=name) for name in ("displacement_body", "displacement_lab", "velocity")}
+        self.gap = fem.Function(P1, name="contact_gap")
+        self.cell = {name: fem.Function(DG0, name=name) for name in
+                     ("sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "pressure", "von_mises")}
+        self.n_cells = cv.n_cells
+
+    def write(self, solver) -> None:
+        from fenics_barring import kernels
+        cv, t = solver.cover, solver.t
+        th = solver.theta(t)
+        u = np.zeros_like(cv.X)
+        kernels.body_displacement(solver.x, cv.X, np.cos(th), np.sin(th), u)
+        self.vec["displacement_body"].x.array[:] = u.ravel()
+        self.vec["displacement_lab"].x.array[:] = (solver.x - cv.X).ravel()
+        self.vec["velocity"].x.array[:] = solver.v.ravel()
+        self.gap.x.array[:] = np.linalg.norm(solver.x - solver.centre, axis=1) - solver.case.geometry.lower_radius
+        sig = cell_stress(solver)
+        values = {"sigma_xx": sig[:, 0], "sigma_yy": sig[:, 1], "sigma_zz": sig[:, 2], "sigma_xy": sig[:, 3],
+                  "pressure": -sig[:, :3].mean(axis=1), "von_mises": von_mises(sig)}
+        for name, f in self.cell.items():
+            f.x.array[: self.n_cells] = values[name]
+            f.x.scatter_forward()
+        for f in (*self.vec.values(), self.gap, *self.cell.values()):
+            self.file.write_function(f, t)
+
+    def close(self) -> None:
+        self.file.close()
+
+
+class ProfileWriter:
+    """Outer-surface profiles u_r(s) in the body frame, gathered on rank 0 into ``profiles.h5``.
+
+    Datasets: ``s`` (n,) circumferential coordinate R·φ of the outer nodes, 0 ≤ s < 2πR, sorted
+    (m, φ the body-frame angle from the x axis, counter-clockwise = the direction of rotation);
+    ``t`` (k,) times (s); ``ur`` (k, n) radial displacement relative to the core centre (m,
+    positive outwards: the cover's own deformation, paper Figs. 7 and 8); ``omega``
+    (k,) ω at those times (rad/s); ``theta`` (k,) θ (rad): the nip sits at the body-frame angle
+    φ_nip = -π/2 - θ (mod 2π). Attribute ``outer_radius`` (m). The file is rewritten
+    (atomically) after each profile, so it is complete at any time.
+    """
+
+    def __init__(self, path: Path, solver):
+        cv = solver.cover
+        comm = solver.comm
+        self.path, self.comm = Path(path), comm
+        owned = np.flatnonzero(cv.is_outer[: cv.spaces.n_owned])
+        self.idx = owned
+        X = cv.X[owned]
+        R = solver.case.geometry.outer_radius
+        phi = np.mod(np.arctan2(X[:, 1], X[:, 0]), 2 * np.pi)
+        gathered = comm.gather(np.column_stack([phi, X]), root=0)
+        self.R = R
+        self.rows = []
+        if comm.rank == 0:
+            allp = np.vstack(gathered)
+            self.order = np.argsort(allp[:, 0], kind="stable")
+            self.s = R * allp[self.order, 0]
+
+    def write(self, solver) -> None:
+        from fenics_barring import kernels
+        cv, t = solver.cover, solver.t
+        th = solver.theta(t)
+        u = np.zeros_like(cv.X)
+        kernels.body_displacement(solver.x, cv.X, np.cos(th), np.sin(th), u)
+        X = cv.X[self.idx]
+        core = np.array([np.sin(th), np.cos(th)]) * solver.y      # R(θ)ᵀ (0, y): the core's offset in the body frame
+        ur = ((u[self.idx] - core) * X).sum(axis=1) / np.linalg.norm(X, axis=1)
+        gathered = self.comm.gather(ur, root=0)
+        if self.comm.rank != 0:
+            return
+        self.rows.append((t, solver.omega(t), th, np.concatenate(gathered)[self.order]))
+        path, tmp = _atomic(self.path)
+        with h5py.File(tmp, "w") as h5:
+            h5.create_dataset("s", data=self.s).attrs["units"] = "m"
+            h5.create_dataset("t", data=[r[0] for r in self.rows]).attrs["units"] = "s"
+            h5.create_dataset("omega", data=[r[1] for r in self.rows]).attrs["units"] = "rad/s"
+            h5.create_dataset("theta", data=[r[2] for r in self.rows]).attrs["units"] = "rad"
+            h5.create_dataset("ur", data=np.array([r[3] for r in self.rows])).attrs["units"] = "m"
+            h5.attrs["outer_radius"] = self.R
+            h5.attrs["core_translation_removed"] = True
+        os.replace(tmp, path)

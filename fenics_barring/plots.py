@@ -269,6 +269,9 @@ def plot_waterfall(cols, case, out_dir, formats=FORMATS, window=None, span=None,
     except ValueError as err:
         log.info("skipping the waterfall: %s", err)
         return []
+    if tw.size == 0 or f.size < 3:
+        log.info("skipping the waterfall: the nipped phase (%.3g s) is too short for a spectrum", t1 - t0)
+        return []
     fig = plt.figure(figsize=(14, 6))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     for k in range(tw.size):

@@ -26,7 +26,7 @@ def test_cases(run_cli):
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert [line.split()[0] for line in lines] == ["default", "paper-fig3", "paper-fig6"]
-    assert "end_time=0.5" in lines[0] and "mesh=coarse" in lines[0] and "barring growth" in lines[0]
+    assert "end_time=1 " in lines[0] and "mesh=coarse" in lines[0] and "barring growth" in lines[0]
     assert "end_time=60.5" in lines[1] and "mesh=paper" in lines[1]
 
 

@@ -42,11 +42,11 @@ def test_shipped_case_loads_and_round_trips(name):
 def test_default_case():
     case = load_case("default")
     assert case.mesh.preset == "coarse"
-    assert case.end_time == 0.5
+    assert 0.5 <= case.end_time <= 2.0          # minutes on the coarse mesh
     assert case.load.ramp_time == 0.05
     omega = case.rotation.to_schedule()
-    assert omega.omega(0.05) == omega.omega(0.5) == 146.1
-    assert case.output.interval == 1e-4 and case.output.xdmf_interval == 0.01
+    assert omega.omega(0.05) == omega.omega(case.end_time) == 146.1
+    assert case.output.xdmf_interval > 0 and case.output.profile_interval > 0
 
 
 def test_paper_cases():

@@ -55,9 +55,9 @@ def test_paper_fig6_case_runs_half_a_second_on_two_ranks(run_cli, tmp_path):
     assert summary["final_time"] >= 0.5 and summary["ranks"] == 2
     # the paper-fig6 ramps: ω = 146.1 t / 5 rad/s and F = 50 kN t / 2 s at t = 0.5 s
     assert ts["omega"][-1] == pytest.approx(146.1 * ts["t"][-1] / 5.0, rel=1e-12)
-    # quasi-static nip: contact force + spring force carry the load, F = contact + k y (y < 0)
+    # quasi-static nip: contact force and spring force (-k y, upwards for y < 0) carry the load F
     last = ts["t"] > 0.45
-    residual = ts["contact_force"][last] + 51.8e6 * ts["y"][last] - 50e3 * ts["t"][last] / 2.0
+    residual = ts["contact_force"][last] - 51.8e6 * ts["y"][last] - 50e3 * ts["t"][last] / 2.0
     assert abs(residual.mean()) < 0.05 * 50e3 * 0.5 / 2.0
     assert summary["max_rel_energy_error"] < 1e-3
 
