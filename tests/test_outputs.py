@@ -29,6 +29,12 @@ def short_run(tmp_path_factory):
     return out
 
 
+def test_run_draws_its_figures(short_run):
+    for name in ("displacement", "energy"):
+        for ext in ("png", "pdf"):
+            assert (short_run / "plots" / f"{name}.{ext}").stat().st_size > 1000
+
+
 def test_summary_and_time_series(short_run):
     summary = json.loads((short_run / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
