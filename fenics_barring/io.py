@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from fenics_barring import material
+from fenics_barring import analysis, material
 
 log = logging.getLogger("fenics_barring")
 
@@ -108,12 +108,6 @@ def cell_stress(solver) -> np.ndarray:
     return material.stress(dev, phi, st.h, st.v, solver.cover.prony)
 
 
-def von_mises(sig: np.ndarray) -> np.ndarray:
-    """Von Mises stress (Pa) of (n, 4) stresses (xx, yy, zz, xy)."""
-    sxx, syy, szz, sxy = sig.T
-    return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * sxy**2)
-
-
 class FieldWriter:
     """XDMF (+ HDF5) snapshots of the cover for ParaView, at the times of ``OutputTimes``.
 
@@ -144,18 +138,15 @@ class FieldWriter:
         self.n_cells = cv.n_cells
 
     def write(self, solver) -> None:
-        from fenics_barring import kernels
         cv, t = solver.cover, solver.t
-        th = solver.theta(t)
-        u = np.zeros_like(cv.X)
-        kernels.body_displacement(solver.x, cv.X, np.cos(th), np.sin(th), u)
-        self.vec["displacement_body"].x.array[:] = u.ravel()
+        self.vec["displacement_body"].x.array[:] = solver.body_displacement().ravel()
         self.vec["displacement_lab"].x.array[:] = (solver.x - cv.X).ravel()
         self.vec["velocity"].x.array[:] = solver.v.ravel()
         self.gap.x.array[:] = np.linalg.norm(solver.x - solver.centre, axis=1) - solver.case.geometry.lower_radius
         sig = cell_stress(solver)
         values = {"sigma_xx": sig[:, 0], "sigma_yy": sig[:, 1], "sigma_zz": sig[:, 2], "sigma_xy": sig[:, 3],
-                  "pressure": -sig[:, :3].mean(axis=1), "von_mises": von_mises(sig)}
+                  "pressure": -sig[:, :3].mean(axis=1),
+                  "von_mises": analysis.von_mises_plane_strain(sig[:, 0], sig[:, 1], sig[:, 3], sig[:, 2])}
         for name, f in self.cell.items():
             f.x.array[: self.n_cells] = values[name]
             f.x.scatter_forward()
@@ -196,11 +187,9 @@ class ProfileWriter:
             self.s = R * allp[self.order, 0]
 
     def write(self, solver) -> None:
-        from fenics_barring import kernels
         cv, t = solver.cover, solver.t
         th = solver.theta(t)
-        u = np.zeros_like(cv.X)
-        kernels.body_displacement(solver.x, cv.X, np.cos(th), np.sin(th), u)
+        u = solver.body_displacement()
         X = cv.X[self.idx]
         core = np.array([np.sin(th), np.cos(th)]) * solver.y      # R(θ)ᵀ (0, y): the core's offset in the body frame
         ur = ((u[self.idx] - core) * X).sum(axis=1) / np.linalg.norm(X, axis=1)

@@ -490,6 +490,13 @@ class Solver:
         i = n - blk[0]
         return blk[3][i], blk[3][i + 1], blk[4][i]
 
+    def body_displacement(self) -> np.ndarray:
+        """A new (n_local, 2) array of the body-frame displacements u = R(θ)ᵀx - X at the current time (m)."""
+        th = self.theta(self.t)
+        u = np.empty_like(self.cover.X)
+        kernels.body_displacement(self.x, self.cover.X, math.cos(th), math.sin(th), u)
+        return u
+
     def internal_force(self) -> tuple[np.ndarray, float]:
         """Body-frame internal forces (n_local, 2) at the current state; advances the Prony state.
 

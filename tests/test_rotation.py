@@ -1,11 +1,8 @@
 """V4: the free spinning cover against the plane-strain Lamé solution, and its energy balance."""
 
-import math
-
 import numpy as np
 import pytest
 
-from fenics_barring import kernels
 from fenics_barring.config import load_case
 from fenics_barring.solver import Solver
 
@@ -29,9 +26,7 @@ def lame_radial_displacement(r, case, omega):
 
 def radial_displacement(solver):
     X = solver.cover.X
-    th = solver.theta(solver.t)
-    u = np.zeros_like(X)
-    kernels.body_displacement(solver.x, X, math.cos(th), math.sin(th), u)
+    u = solver.body_displacement()
     r = np.linalg.norm(X, axis=1)
     return r, (u * X).sum(axis=1) / r
 
