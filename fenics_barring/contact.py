@@ -30,11 +30,6 @@ def lower_centre(outer_radius: float, lower_radius: float) -> np.ndarray:
     return np.array([0.0, -(outer_radius + lower_radius)])
 
 
-def gap(x: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
-    """Signed gap (m) of points x (n, 2) to the circle: negative = penetration."""
-    return np.linalg.norm(x - centre, axis=1) - radius
-
-
 def correct(x_now: np.ndarray, x_pred: np.ndarray, centre: np.ndarray, radius: float):
     """Kinematic correction of predicted positions that penetrate the circle.
 

@@ -1,0 +1,42 @@
+"""Kinematic contact (SPEC §4): the compiled node step against the readable formulas of contact.py."""
+
+import numpy as np
+import pytest
+
+from fenics_barring import contact, kernels
+
+R_UPPER, R_LOWER, DT = 0.21, 0.4, 1.5e-6
+
+
+def test_compiled_contact_equals_the_readable_correction():
+    """Surface nodes sliding at 30 m/s over the nip, some pushed into the lower cylinder: the
+    compiled step lands them where contact.correct puts them, with v⁺ += s n/Δt, the force
+    m s n/Δt², its work f·v̄Δt and no node left inside the circle."""
+    rng = np.random.default_rng(3)
+    centre = contact.lower_centre(R_UPPER, R_LOWER)
+    phi = -np.pi / 2 + np.linspace(-0.03, 0.03, 25)
+    x = np.column_stack([np.cos(phi), np.sin(phi)]) * (R_UPPER + rng.uniform(-20e-6, 5e-6, phi.size))[:, None]
+    x[:, 1] -= 70e-6                                        # the roll pressed 70 µm into the nip
+    v = 30.0 * np.column_stack([-np.sin(phi), np.cos(phi)]) + rng.normal(0, 0.05, x.shape)
+    f_body = rng.normal(0, 2e4, x.shape)                   # N/m: internal force, pushing in or out
+    mass = rng.uniform(0.01, 0.02, phi.size)                # kg/m
+    n = phi.size
+    x0, v0 = x.copy(), v.copy()
+    out = np.zeros(8)
+    kernels.advance_nodes(x, v, f_body, 1.0, 0.0, np.zeros_like(x), DT / mass, mass, np.arange(n), np.ones(n, bool),
+                          np.arange(0), x0.copy(), n, DT, 1.0, 0.0, 0.0, True, centre[0], centre[1], R_LOWER, out)
+    v_pred = v0 - DT * f_body / mass[:, None]
+    x_pred = x0 + DT * v_pred
+    x_ref, shift, active = contact.correct(x0, x_pred, centre, R_LOWER)
+    assert 3 <= active.sum() < n                            # some nodes penetrate, some do not
+    np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(v, v_pred + shift / DT, rtol=0, atol=1e-9)
+    assert np.linalg.norm(x[active] - centre, axis=1) == pytest.approx(R_LOWER, abs=1e-15)
+    f_c = contact.contact_force(mass, shift, DT)
+    assert out[3] == active.sum()
+    assert out[2] == pytest.approx(f_c[:, 1].sum(), rel=1e-12)
+    assert out[1] == pytest.approx(0.5 * DT * np.sum(f_c * (v + v0)), rel=1e-9, abs=1e-12)
+    # the force is along the normal at the start of the step: no tangential (frictional) part
+    normal = (x0 - centre) / np.linalg.norm(x0 - centre, axis=1)[:, None]
+    tangential = f_c - np.sum(f_c * normal, axis=1)[:, None] * normal
+    assert np.abs(tangential).max() < 1e-9 * np.abs(f_c).max()
