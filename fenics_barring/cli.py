@@ -16,7 +16,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from fenics_barring import config
-from fenics_barring.errors import InputError
+from fenics_barring.errors import InputError, RunStopped
 
 logger = logging.getLogger("fenics_barring")
 
@@ -97,12 +97,15 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser("run", parents=[verbose], help="run a case")
-    run.add_argument("--case", default="default", metavar="NAME|PATH",
-                     help="a shipped case (see `cases`) or a TOML case file (default: %(default)s)")
+    run.add_argument("--case", metavar="NAME|PATH",
+                     help="a shipped case (see `cases`) or a TOML case file (default: default; with --restart: "
+                          "the checkpoint's case)")
     run.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
                      help="override a case value, e.g. --set material.nu=0.3 (repeatable)")
     run.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/<case name>)")
     run.add_argument("--force", action="store_true", help="overwrite a finished run in the output directory")
+    run.add_argument("--restart", type=Path, metavar="RUN_DIR",
+                     help="continue the run in RUN_DIR from its checkpoint (its case; --set may change end_time)")
     run.add_argument("--no-plots", action="store_true", help="do not draw the figures (plots/) after the run")
 
     mesh = sub.add_parser("mesh", parents=[verbose], help="build a cover mesh, write it as XDMF, print its statistics")
@@ -150,28 +153,53 @@ def _bcast_from_root(comm, fn):
 
 
 def cmd_run(args, comm):
-    """Load the case, check the output directory and run the solver."""
-    case = config.load_case(args.case, args.set)
-    out_dir = args.out if args.out is not None else Path("results") / case.name
-    summary_file = out_dir / "summary.json"
-    existed, finished = _bcast_from_root(comm, lambda: (out_dir.exists(), summary_file.exists()))
-    if finished and not args.force:
-        raise InputError(f"{out_dir} holds a finished run; use --force to overwrite")
-    if finished and comm.rank == 0:
-        summary_file.unlink()  # a run that fails now must not look finished
+    """Load the case (or the checkpoint's), check the output directory and run the solver."""
+    from fenics_barring import checkpoint
+
+    if args.restart is not None:
+        out_dir = args.restart
+        if args.out is not None and args.out != out_dir:
+            raise InputError("--out cannot differ from --restart RUN_DIR: a run continues in its own directory")
+        meta = _bcast_from_root(comm, lambda: _checked(lambda: checkpoint.read_meta(out_dir / checkpoint.NAME)))
+        if isinstance(meta, InputError):
+            raise meta
+        if args.case is not None:
+            case = config.load_case(args.case, args.set)
+        else:
+            case = config.case_from_dict(config.apply_overrides(meta["case"], args.set), source=None)
+        if case.end_time <= float(meta["t"]):
+            raise InputError(f"{out_dir}: the checkpoint is at t = {float(meta['t']):.6g} s, past end_time = "
+                             f"{case.end_time:g} s; nothing to do (raise it with --set end_time=...)")
+    else:
+        case = config.load_case(args.case or "default", args.set)
+        out_dir = args.out if args.out is not None else Path("results") / case.name
+        summary_file, ck_file = out_dir / "summary.json", out_dir / checkpoint.NAME
+        existed, finished, interrupted = _bcast_from_root(
+            comm, lambda: (out_dir.exists(), summary_file.exists(), ck_file.exists()))
+        if finished and not args.force:
+            raise InputError(f"{out_dir} holds a finished run; use --force to overwrite")
+        if interrupted and not finished and not args.force:
+            raise InputError(f"{out_dir} holds an interrupted run; continue it with --restart {out_dir} or start "
+                             "over with --force")
+        if finished and comm.rank == 0:
+            summary_file.unlink()  # a run that fails now must not look finished
     comm.Barrier()
 
-    from fenics_barring.solver import run_case  # lazy: the solver pulls in dolfinx and numba
+    from fenics_barring.runner import run_case  # lazy: the solver pulls in dolfinx and numba
 
-    logger.info("case %s (%s) -> %s", case.name, case.source, out_dir)
+    logger.info("case %s (%s) -> %s%s", case.name, case.source, out_dir,
+                " (restart)" if args.restart is not None else "")
     try:
-        summary = run_case(case, out_dir, comm)
+        summary = run_case(case, out_dir, comm, restart=args.restart is not None)
     except InputError:
         # run_case raises InputError collectively (on every rank), so the barrier is safe.
         comm.Barrier()
-        if not existed and comm.rank == 0:
+        if args.restart is None and not existed and comm.rank == 0:
             shutil.rmtree(out_dir, ignore_errors=True)
         raise
+    except RunStopped as stopped:
+        logger.error("%s", stopped)
+        return stopped.status
     for key, value in summary.items():
         if isinstance(value, (str, int, float, bool)):
             logger.info("%s: %s", key, value)
@@ -181,6 +209,14 @@ def cmd_run(args, comm):
         logger.info("%d figures in %s", len(written), out_dir / "plots")
     logger.info("results in %s", out_dir)
     return 0
+
+
+def _checked(fn):
+    """fn(), or the InputError it raised (to be broadcast and raised on every rank)."""
+    try:
+        return fn()
+    except InputError as err:
+        return err
 
 
 def cmd_mesh(args, comm):

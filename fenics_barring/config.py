@@ -426,11 +426,17 @@ class Solver(_Section):
     """Explicit time integration.
 
     Attributes:
-        safety_factor: time step as a fraction of the stable-step bound, in (0, 1].
+        safety_factor: time step as a fraction of the stable-step bound, in (0, 2]; above 1 the
+            scheme is expected to go unstable (a warning is logged, and the instability guard
+            stops the run).
         path: ``"fast"`` (compiled element loop) or ``"reference"`` (readable dolfinx assembly).
         prony_multirate: update slow Prony terms every m_i steps (SPEC §3).
         stable_step: the stable-step bound the safety factor multiplies: ``"power"``, 2/ω_max of
             M⁻¹K by power iteration at start-up (SPEC §5), or ``"altitude"``, L_min/c_d (paper Eq. 6).
+        max_energy_error: instability guard: the run stops once the relative energy error
+            exceeds this, in (0, 1].
+        max_displacement: instability guard: the run stops once the core displacement |y|
+            exceeds this, m (> 0).
     """
 
     SECTION: ClassVar[str] = "solver"
@@ -438,10 +444,16 @@ class Solver(_Section):
     path: str = "fast"
     prony_multirate: bool = True
     stable_step: str = "power"
+    max_energy_error: float = 0.05
+    max_displacement: float = 1e-3
 
     def _validate(self):
-        if not 0.0 < self.safety_factor <= 1.0:
-            raise CaseError(f"solver.safety_factor = {_fmt(self.safety_factor)} is outside the allowed range (0, 1]")
+        if not 0.0 < self.safety_factor <= 2.0:
+            raise CaseError(f"solver.safety_factor = {_fmt(self.safety_factor)} is outside the allowed range (0, 2]")
+        if not 0.0 < self.max_energy_error <= 1.0:
+            raise CaseError(f"solver.max_energy_error = {_fmt(self.max_energy_error)} is outside the allowed "
+                            "range (0, 1]")
+        _positive("solver.max_displacement", self.max_displacement)
         _one_of("solver.path", self.path, SOLVER_PATHS)
         _one_of("solver.stable_step", self.stable_step, STABLE_STEPS)
 
@@ -456,6 +468,8 @@ class Output(_Section):
         profile_interval: interval between saved outer-surface radial-displacement profiles, s (0: none).
         profile_times: further times at which a surface profile is saved, s (each >= 0).
         progress: show a progress bar.
+        checkpoint_interval: wall-clock time between checkpoints, s (0: only on SIGTERM/SIGINT
+            and at the end).
     """
 
     SECTION: ClassVar[str] = "output"
@@ -464,9 +478,11 @@ class Output(_Section):
     profile_interval: float = 0.0
     profile_times: tuple[float, ...] = ()
     progress: bool = True
+    checkpoint_interval: float = 600.0
 
     def _validate(self):
         _positive("output.interval", self.interval)
+        _non_negative("output.checkpoint_interval", self.checkpoint_interval)
         _non_negative("output.xdmf_interval", self.xdmf_interval)
         _non_negative("output.profile_interval", self.profile_interval)
         for i, value in enumerate(self.profile_times):

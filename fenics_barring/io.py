@@ -54,30 +54,102 @@ def read_time_series(path: Path) -> dict[str, np.ndarray]:
 
 
 class Progress:
-    """Progress lines on rank 0: simulated time, steps/s, ETA and the current energy error."""
+    """Progress of a run on rank 0: simulated time, steps/s, ETA and the current energy error.
+
+    When stderr is a terminal, a tqdm bar over the simulated time (total ``end_time`` s)
+    with steps/s and the energy error (``solver.records[-1].energies["rel_error"]``) as
+    postfix, redrawn at most every ``refresh_s`` s of wall time. Otherwise (logs, CI,
+    notebooks, redirected mpirun) one log line every ``every_s`` s of wall time. Ranks other
+    than 0, and ``enabled=False``, do nothing.
+
+    The counts start at the first :meth:`update` (the solver's n and t then), so a run
+    restarted from a checkpoint shows its own steps/s and ETA. :meth:`close` draws the
+    solver's final state (the bar at 100 % after a complete run, or a last log line) and
+    closes the bar; it may be called more than once, also after an exception.
+    """
+
+    #: minimum wall time between two redraws of the bar, s
+    refresh_s = 0.25
 
     def __init__(self, end_time: float, dt: float, comm, enabled: bool = True, every_s: float = 10.0):
-        self.end, self.dt = end_time, dt
-        self.enabled = enabled and comm.rank == 0
+        self.end, self.dt = float(end_time), float(dt)
+        self.enabled = bool(enabled) and comm.rank == 0
         self.every = every_s
         self.t0 = self.last = time.perf_counter()
-        self.tty = sys.stderr.isatty()
+        self.tty = self.enabled and self._isatty(sys.stderr)
+        self.bar = None
+        self.closed = False
+        self.n0 = self.t_first = None          # solver.n and solver.t at the first update
+        self.wall_first = None                 # perf_counter() at the first update
+        self.solver = None                     # the solver of the updates, for close()
+        self.n_shown = None                    # solver.n of the last line or redraw
 
     def update(self, solver) -> None:
-        if not self.enabled:
+        if not self.enabled or self.closed:
             return
         now = time.perf_counter()
-        if now - self.last < self.every and solver.t < self.end - solver.dt:
+        if self.n0 is None:
+            self.n0, self.t_first, self.wall_first, self.solver = solver.n, solver.t, now, solver
+            if self.tty:
+                self._open_bar(solver.t)
+        final = solver.t >= self.end - solver.dt
+        if now - self.last < (self.refresh_s if self.bar is not None else self.every) and not final:
             return
         self.last = now
-        rate = solver.n / max(now - self.t0, 1e-9)
-        eta = (self.end - solver.t) / self.dt / max(rate, 1e-9)
+        self._show(solver, now)
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            if self.solver is not None and self.solver.n != self.n_shown:
+                self._show(self.solver, time.perf_counter())
+        except Exception as err:  # noqa: BLE001 - a display must not mask the run's own exception
+            log.debug("progress: could not draw the final state (%s)", err)
+        finally:
+            bar, self.bar = self.bar, None
+            if bar is not None:
+                bar.close()
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _show(self, solver, now: float) -> None:
+        """Redraw the bar, or log a line, for the solver's current state."""
+        self.n_shown = solver.n
+        steps = solver.n - self.n0
+        rate = steps / (now - self.wall_first) if steps > 0 and now > self.wall_first else 0.0
         err = solver.records[-1].energies["rel_error"] if solver.records else 0.0
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{rate:.0f} steps/s, energy error {err:.1e}", refresh=False)
+            self.bar.update(max(min(solver.t, self.end) - self.bar.n, 0.0))
+            return
+        left = max(self.end - solver.t, 0.0)
+        eta = 0.0 if left < self.dt else left / self.dt / rate if rate > 0 else float("nan")
         log.info("t = %.4f / %.4f s  %.0f steps/s  ETA %.0f s  energy error %.2e", solver.t, self.end, rate,
                  eta, err)
 
-    def close(self) -> None:
-        pass
+    def _open_bar(self, t: float) -> None:
+        try:
+            from tqdm import tqdm
+        except ImportError:  # no tqdm: log lines
+            self.tty = False
+            return
+        try:  # a terminal that reports no width (0 columns) would make tqdm drop bar_format
+            cols = os.get_terminal_size(sys.stderr.fileno()).columns
+        except (AttributeError, ValueError, OSError):
+            cols = 0
+        width = {"dynamic_ncols": True} if cols > 0 else {"ncols": 100}
+        self.bar = tqdm(total=self.end, initial=min(t, self.end), file=sys.stderr, desc="simulated",
+                        bar_format="{desc} {n:.4f}/{total:.4g} s {percentage:3.0f}%|{bar}| "
+                                   "[{elapsed}<{remaining}{postfix}]",
+                        mininterval=0.0, miniters=0, leave=True, **width)
+
+    @staticmethod
+    def _isatty(stream) -> bool:
+        try:
+            return bool(stream.isatty())
+        except (AttributeError, ValueError, OSError):  # None, closed, or a stream without isatty
+            return False
 
 
 class OutputTimes:
@@ -169,7 +241,8 @@ class ProfileWriter:
     (atomically) after each profile, so it is complete at any time.
     """
 
-    def __init__(self, path: Path, solver):
+    def __init__(self, path: Path, solver, until: float | None = None):
+        """``until`` (s): continue the file's profiles at times ≤ until (a restart), else start a new file."""
         cv = solver.cover
         comm = solver.comm
         self.path, self.comm = Path(path), comm
@@ -185,6 +258,11 @@ class ProfileWriter:
             allp = np.vstack(gathered)
             self.order = np.argsort(allp[:, 0], kind="stable")
             self.s = R * allp[self.order, 0]
+            if until is not None and self.path.exists():
+                with h5py.File(self.path, "r") as h5:
+                    keep = h5["t"][()] <= until + 1e-12
+                    self.rows = [(t, w, th, ur) for t, w, th, ur in zip(h5["t"][keep], h5["omega"][keep],
+                                                                        h5["theta"][keep], h5["ur"][keep])]
 
     def write(self, solver) -> None:
         cv, t = solver.cover, solver.t
@@ -194,16 +272,69 @@ class ProfileWriter:
         core = np.array([np.sin(th), np.cos(th)]) * solver.y      # R(θ)ᵀ (0, y): the core's offset in the body frame
         ur = ((u[self.idx] - core) * X).sum(axis=1) / np.linalg.norm(X, axis=1)
         gathered = self.comm.gather(ur, root=0)
-        if self.comm.rank != 0:
-            return
-        self.rows.append((t, solver.omega(t), th, np.concatenate(gathered)[self.order]))
+        error = None
+        if self.comm.rank == 0:
+            self.rows.append((t, solver.omega(t), th, np.concatenate(gathered)[self.order]))
+            try:
+                self._save()
+            except OSError as err:
+                error = str(err)
+        error = self.comm.bcast(error, root=0)
+        if error is not None:
+            raise OSError(error)
+
+    def _save(self) -> None:
         path, tmp = _atomic(self.path)
-        with h5py.File(tmp, "w") as h5:
-            h5.create_dataset("s", data=self.s).attrs["units"] = "m"
-            h5.create_dataset("t", data=[r[0] for r in self.rows]).attrs["units"] = "s"
-            h5.create_dataset("omega", data=[r[1] for r in self.rows]).attrs["units"] = "rad/s"
-            h5.create_dataset("theta", data=[r[2] for r in self.rows]).attrs["units"] = "rad"
-            h5.create_dataset("ur", data=np.array([r[3] for r in self.rows])).attrs["units"] = "m"
-            h5.attrs["outer_radius"] = self.R
-            h5.attrs["core_translation_removed"] = True
-        os.replace(tmp, path)
+        try:
+            with h5py.File(tmp, "w") as h5:
+                h5.create_dataset("s", data=self.s).attrs["units"] = "m"
+                h5.create_dataset("t", data=[r[0] for r in self.rows]).attrs["units"] = "s"
+                h5.create_dataset("omega", data=[r[1] for r in self.rows]).attrs["units"] = "rad/s"
+                h5.create_dataset("theta", data=[r[2] for r in self.rows]).attrs["units"] = "rad"
+                h5.create_dataset("ur", data=np.array([r[3] for r in self.rows])).attrs["units"] = "m"
+                h5.attrs["outer_radius"] = self.R
+                h5.attrs["core_translation_removed"] = True
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
+
+
+def write_xdmf_index(path: Path, segments: list[Path]) -> None:
+    """One XDMF file ``path`` listing the time steps of the XDMF ``segments`` (written by FieldWriter).
+
+    The segments hold the same mesh; the index takes the first segment's mesh grid and
+    appends each segment's time-step grids to the temporal collection of the same name,
+    with the HDF5 references made relative to ``path``'s directory. ParaView opens the index
+    as one time series. Written atomically; with no segment, no file.
+    """
+    import xml.etree.ElementTree as ET
+    path = Path(path)
+    if not segments:
+        path.unlink(missing_ok=True)
+        return
+    ET.register_namespace("xi", "http://www.w3.org/2001/XInclude")
+    root = domain = None
+    collections = {}
+    for seg in segments:
+        seg = Path(seg)
+        rel = os.path.relpath(seg.parent, path.parent)
+        doc = ET.parse(seg).getroot()
+        for item in doc.iter("DataItem"):
+            if item.text and ":/" in item.text:
+                item.text = f"{rel}/{item.text.strip()}" if rel != "." else item.text.strip()
+        dom = doc.find("Domain")
+        if root is None:
+            root, domain = doc, dom
+            collections = {g.get("Name"): g for g in dom.findall("Grid") if g.get("GridType") == "Collection"}
+            continue
+        for grid in dom.findall("Grid"):
+            if grid.get("GridType") != "Collection":
+                continue
+            target = collections.get(grid.get("Name"))
+            if target is None:
+                collections[grid.get("Name")] = target = ET.SubElement(domain, "Grid", grid.attrib)
+            target.extend(list(grid))
+    tmp = _atomic(path)[1]
+    tmp.write_text('<?xml version="1.0"?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
+                   + ET.tostring(root, encoding="unicode") + "\n")
+    os.replace(tmp, path)

@@ -32,12 +32,9 @@ L_min/c_d.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
-import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from dolfinx import fem, la
@@ -111,6 +108,9 @@ class Cover:
             self.omega_max = self.dt_power = None
             self.dt_bound = self.dt_estimate
         self.dt = stability.round_down(case.solver.safety_factor * self.dt_bound)
+        if case.solver.safety_factor > 1.0:
+            log.warning("solver.safety_factor = %g puts the time step above the stable bound: expect the "
+                        "instability guard to stop the run", case.solver.safety_factor)
 
     @property
     def n_cells(self) -> int:
@@ -630,8 +630,20 @@ def series(records: list[Record]) -> dict[str, np.ndarray]:
     return cols
 
 
-def summarize(solver: Solver, cols: dict, wall_s: float) -> dict:
-    """The run's summary.json content."""
+def records_from_series(cols: dict) -> list[Record]:
+    """The records of :func:`series` columns (a checkpoint's time series) back as :class:`Record` objects."""
+    names = ("t", "theta", "omega", "y", "ydot", "contact_force", "n_contact", "nip_half_width", "penetration")
+    rows = zip(*(cols[name].tolist() for name in names), *(cols[key].tolist() for key in energy.TERMS))
+    out = []
+    for row in rows:
+        fields = list(row[:len(names)])
+        fields[6] = int(fields[6])
+        out.append(Record(*fields, energies=dict(zip(energy.TERMS, row[len(names):]))))
+    return out
+
+
+def summarize(solver: Solver, cols: dict, wall_s: float, steps_run: int | None = None) -> dict:
+    """The run's summary.json content; ``steps_run``: the steps timed by ``wall_s`` (default: all)."""
     cv, case = solver.cover, solver.case
     scale = np.max(np.abs(np.vstack([cols[k] for k in ("EE", "ECD", "EV", "EKE", "EW", "EPW")])), axis=0)
     ok = scale >= 1e-3 * scale.max() if scale.size else scale
@@ -640,62 +652,10 @@ def summarize(solver: Solver, cols: dict, wall_s: float) -> dict:
         "elements": cv.stats["elements"], "nodes": cv.stats["nodes"], "ranks": solver.comm.size,
         "dt": solver.dt, "dt_estimate": cv.dt_estimate, "safety_factor": case.solver.safety_factor,
         "steps": solver.n, "wall_s": wall_s, "final_time": solver.t,
-        "ns_per_element_step": 1e9 * wall_s * solver.comm.size / max(solver.n * cv.stats["elements"], 1),
+        "ns_per_element_step": 1e9 * wall_s * solver.comm.size / max(
+            (solver.n if steps_run is None else steps_run) * cv.stats["elements"], 1),
         "max_rel_energy_error": float(np.max(cols["rel_error"][ok])) if np.any(ok) else 0.0,
         "cover_mass_kg": cv.cover_mass * case.geometry.width,
     }
     summary.update(analysis.settled_load_summary(cols, case))
-    return summary
-
-
-def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
-    """Run a case; write summary.json, timeseries.h5 and (if asked) cover.xdmf and profiles.h5 in out_dir.
-
-    Returns the summary. The output directory is created only once the model is built, so
-    a case rejected while building leaves nothing behind.
-    """
-    from fenics_barring import io
-    out_dir = Path(out_dir)
-    t_start = time.perf_counter()
-    solver = Solver(case, comm)
-    cv = solver.cover
-    log.info("mesh: %d elements, %d nodes, %d ranks", cv.stats["elements"], cv.stats["nodes"], comm.size)
-    log.info("stable step L_min/c_d = %.4g s (L_min = %.4g m, c_d = %.1f m/s); dt = %.4g s (safety %.2f)",
-             cv.dt_estimate, cv.stats["min_altitude"], case.material.c_d, solver.dt, case.solver.safety_factor)
-    if comm.rank == 0:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    comm.barrier()
-    out = case.output
-    writers = []
-    if out.xdmf_interval > 0:
-        writers.append((io.OutputTimes(out.xdmf_interval, (), case.end_time), io.FieldWriter(out_dir / "cover.xdmf", solver)))
-    if out.profile_interval > 0 or out.profile_times:
-        writers.append((io.OutputTimes(out.profile_interval, out.profile_times, case.end_time),
-                        io.ProfileWriter(out_dir / "profiles.h5", solver)))
-    progress = io.Progress(case.end_time, solver.dt, comm, enabled=out.progress)
-    sample_dt = solver.output_every() * solver.dt
-
-    def on_record(s):
-        progress.update(s)
-        for times, writer in writers:
-            if times.due(s.t, sample_dt):
-                writer.write(s)
-
-    t_loop = time.perf_counter()
-    try:
-        solver.run(case.end_time, callback=on_record)
-    finally:
-        progress.close()
-        for _, writer in writers:
-            if hasattr(writer, "close"):
-                writer.close()
-    wall = time.perf_counter() - t_loop
-    cols = series(solver.records)
-    summary = summarize(solver, cols, wall)
-    summary["setup_s"] = t_loop - t_start
-    if comm.rank == 0:
-        io.write_time_series(out_dir / "timeseries.h5", cols, case)
-        io.write_json(out_dir / "summary.json", summary)
-        log.info("summary: %s", json.dumps(summary))
-    comm.barrier()
     return summary

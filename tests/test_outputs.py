@@ -47,24 +47,38 @@ def test_summary_and_time_series(short_run):
         assert json.loads(h5.attrs["case"])["name"] == "default"
 
 
+def _xdmf_data(index):
+    """{(field name, time string): (h5 file, dataset path)} of the time steps an XDMF file lists."""
+    text = index.read_text()
+    refs = re.findall(r'>([^<>]+\.h5):(/Function/(\w+)/([\w.+-]+))</DataItem>', text)
+    return {(name, step): (index.parent / h5, path) for h5, path, name, step in refs}
+
+
 def test_xdmf_has_the_fields_at_the_output_times(short_run):
-    xdmf = (short_run / "cover.xdmf").read_text()
+    index = short_run / "cover.xdmf"
+    xdmf = index.read_text()
     names = set(re.findall(r'Attribute Name="(\w+)"', xdmf))
     assert names == CELL_FIELDS | NODE_FIELDS
-    with h5py.File(short_run / "cover.h5") as h5:
+    mesh = re.search(r'>([^<>]+\.h5):/Mesh/cover/geometry<', xdmf).group(1)
+    with h5py.File(short_run / mesh) as h5:
         n_nodes, n_cells = h5["Mesh/cover/geometry"].shape[0], h5["Mesh/cover/topology"].shape[0]
-        for name in NODE_FIELDS | CELL_FIELDS:
-            steps = h5["Function"][name]
-            assert len(steps) in (3, 4)                      # t ≈ 0, 0.002, 0.004 (and 0.006 = end)
-            for data in steps.values():
-                assert data.shape[0] == (n_cells if name in CELL_FIELDS else n_nodes)
-                assert np.all(np.isfinite(data[()]))
-        times = sorted(float(k.replace("_", ".")) for k in h5["Function/velocity"])
-        np.testing.assert_allclose(times, 0.002 * np.arange(len(times)), atol=2e-4)
-        gap = h5["Function/contact_gap"]
-        last = gap[sorted(gap, key=lambda k: float(k.replace("_", ".")))[-1]][()]
-        assert last.min() > -1e-9          # kinematic contact: no node left inside the lower cylinder
-        assert last.min() < 1e-6           # and some node touches it
+    data = _xdmf_data(index)
+    for name in NODE_FIELDS | CELL_FIELDS:
+        steps = {step: ref for (field, step), ref in data.items() if field == name}
+        assert len(steps) in (3, 4)                      # t ≈ 0, 0.002, 0.004 (and 0.006 = end)
+        for h5_file, path in steps.values():
+            with h5py.File(h5_file) as h5:
+                values = h5[path][()]
+            assert values.shape[0] == (n_cells if name in CELL_FIELDS else n_nodes)
+            assert np.all(np.isfinite(values))
+    times = sorted(float(step.replace("_", ".")) for field, step in data if field == "velocity")
+    np.testing.assert_allclose(times, 0.002 * np.arange(len(times)), atol=2e-4)
+    h5_file, path = data[("contact_gap", max((s for f, s in data if f == "contact_gap"),
+                                              key=lambda k: float(k.replace("_", "."))))]
+    with h5py.File(h5_file) as h5:
+        last = h5[path][()]
+    assert last.min() > -1e-9          # kinematic contact: no node left inside the lower cylinder
+    assert last.min() < 1e-6           # and some node touches it
 
 
 def test_profiles(short_run):

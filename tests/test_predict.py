@@ -205,7 +205,7 @@ def test_nip_frequency_matches_the_explicit_fft(tmp_path, nip_cache):
     """Elastic cover, coarse mesh, kicked core: at rest the explicit model is placement 0 of the static solve,
     rolling at 146.1 rad/s it sees the placement average. f_n from the nip stiffness within 5 % of the FFT
     (measured: 200.66 vs 200.66 Hz at rest, 213.00 vs 213.02 Hz rolling)."""
-    from fenics_barring.solver import run_case
+    from fenics_barring.runner import run_case
     case0, nip = coarse_nip(ELASTIC, nip_cache)
     common = [*ELASTIC, "mesh.preset=coarse", "rotation.schedule=constant", "load.ramp_time=0.005",
               "load.kick_impulse=1.5", "load.kick_time=0.015", "end_time=0.1", "output.interval=2e-5",

@@ -1,0 +1,269 @@
+"""A run of a case: the time loop with its outputs, checkpoints, signals and instability guard.
+
+:func:`run_case` builds the model, steps it to the case's end time and writes into the run
+directory:
+
+* ``timeseries.h5`` (at every checkpoint and at the end) and ``summary.json`` (at the end:
+  its presence marks a finished run);
+* ``cover.xdmf``: an index over the XDMF segments ``fields/cover.<k>.xdmf`` (one per
+  checkpoint interval; the index names only closed segments, so every snapshot it lists
+  is complete on disk after a crash); ``profiles.h5`` (rewritten after each profile);
+* ``checkpoint.h5`` (:mod:`fenics_barring.checkpoint`) every ``output.checkpoint_interval``
+  wall seconds, on SIGTERM/SIGINT (then the run stops with :class:`RunStopped`) and at the end.
+
+``run_case(..., restart=True)`` continues from the checkpoint: same ranks, bit for bit.
+The guard (:func:`check_record`) stops a run whose core displacement or energy error is
+not finite or beyond the case's bounds, keeping the last checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from fenics_barring import checkpoint, io
+from fenics_barring.errors import InputError, RunStopped
+from fenics_barring.solver import Solver, records_from_series, series, summarize
+
+log = logging.getLogger("fenics_barring")
+
+#: exit status of a run stopped by the instability guard
+EXIT_UNSTABLE = 4
+#: exit status of a run that could not write its results (disk full, permissions)
+EXIT_WRITE_ERROR = 5
+#: the energy error is judged once the energies exceed this, J (at t = 0 they are round-off)
+ENERGY_FLOOR = 1e-6
+
+
+def check_record(record, case) -> str | None:
+    """Why the last sample says the run has gone unstable (one line), or None if it has not.
+
+    Checks: finite core displacement y and total energy; |y| ≤ solver.max_displacement;
+    relative energy error ≤ solver.max_energy_error once the energies exceed ENERGY_FLOOR.
+    """
+    sv, e = case.solver, record.energies
+    hint = (f"likely cause: a time step too large (solver.safety_factor = {sv.safety_factor:g}; at most 1 is "
+            "stable) or bad material input (check material.E0, nu, density and the Prony series)")
+    t = f"at t = {record.t:.6g} s"
+    if not (math.isfinite(record.y) and math.isfinite(e["ETOT"]) and math.isfinite(e["rel_error"])):
+        return f"instability {t}: the core displacement or the energy is not finite (NaN); {hint}"
+    if abs(record.y) > sv.max_displacement:
+        return (f"instability {t}: core displacement |y| = {abs(record.y):.4g} m exceeds solver.max_displacement "
+                f"= {sv.max_displacement:g} m; {hint}")
+    scale = max(abs(e[k]) for k in ("EE", "ECD", "EV", "EKE", "EW", "EPW"))
+    if scale > ENERGY_FLOOR and e["rel_error"] > sv.max_energy_error:
+        return (f"instability {t}: relative energy error {e['rel_error']:.3g} exceeds solver.max_energy_error "
+                f"= {sv.max_energy_error:g}; {hint}")
+    return None
+
+
+def _on_root(comm, fn):
+    """fn() on rank 0, its value (or its InputError, raised) on every rank."""
+    value = error = None
+    if comm.rank == 0:
+        try:
+            value = fn()
+        except InputError as err:
+            error = err
+    value, error = comm.bcast((value, error), root=0)
+    if error is not None:
+        raise error
+    return value
+
+
+def _prepare_dir(out_dir: Path) -> None:
+    """Create the run directory and check that it is writable (rank 0); InputError otherwise."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        probe = out_dir / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        raise InputError(f"cannot write to the output directory {out_dir}: {err.strerror or err}") from None
+
+
+def _root_write(comm, fn) -> None:
+    """fn() on rank 0; an OSError it raises is raised on every rank (so no rank waits in a collective)."""
+    error = None
+    if comm.rank == 0:
+        try:
+            fn()
+        except OSError as err:
+            error = str(err)
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        raise OSError(error)
+
+
+class _Fields:
+    """The XDMF segments ``fields/cover.<k>.xdmf`` of a run and their index ``cover.xdmf`` (collective).
+
+    Segment ``segment`` is open for writing; the ones before it are closed and indexed.
+    Segments from ``segment`` on left by an earlier, killed run are deleted first.
+    """
+
+    def __init__(self, out_dir: Path, solver, segment: int):
+        self.out_dir, self.solver, self.segment = out_dir, solver, segment
+        self.dir = out_dir / "fields"
+        if solver.comm.rank == 0:
+            self.dir.mkdir(exist_ok=True)
+            for path in self.dir.glob("cover.*"):
+                k = path.name.split(".")[1]
+                if k.isdigit() and int(k) >= segment:
+                    path.unlink()
+        self.index()
+        self.writer = None
+        self.open()
+
+    def _path(self, k: int) -> Path:
+        return self.dir / f"cover.{k}.xdmf"
+
+    def open(self) -> None:
+        self.writer = io.FieldWriter(self._path(self.segment), self.solver)
+
+    def write(self, solver) -> None:
+        self.writer.write(solver)
+
+    def close(self) -> int:
+        """Close the open segment (if any); returns the number of closed segments."""
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+            self.segment += 1
+        return self.segment
+
+    def index(self) -> None:
+        """Rewrite ``cover.xdmf`` over the closed segments."""
+        _root_write(self.solver.comm, lambda: io.write_xdmf_index(
+            self.out_dir / "cover.xdmf", [self._path(k) for k in range(self.segment)]))
+
+
+def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = False) -> dict:
+    """Run ``case`` into ``out_dir`` (or continue it from its checkpoint); returns the summary.
+
+    Raises:
+        InputError: unusable output directory or checkpoint (before anything is written).
+        RunStopped: SIGTERM/SIGINT (checkpoint written), instability (the last checkpoint
+            kept), or a failed write (earlier results kept); every rank raises it.
+    """
+    out_dir = Path(out_dir)
+    ck_path = out_dir / checkpoint.NAME
+    meta = None
+    if restart:
+        meta = _on_root(comm, lambda: checkpoint.read_meta(ck_path))
+        diff = checkpoint.case_difference(meta["case"], case.to_dict())
+        if diff:
+            raise checkpoint.CheckpointError(f"{ck_path}: the case does not match the checkpoint: {diff}")
+        if meta["version"] != checkpoint.__version__:
+            log.warning("checkpoint written by fenics_barring %s, this is %s", meta["version"],
+                        checkpoint.__version__)
+    _on_root(comm, lambda: _prepare_dir(out_dir))
+    t_start = time.perf_counter()
+    solver = Solver(case, comm)
+    cv = solver.cover
+    log.info("mesh: %d elements, %d nodes, %d ranks", cv.stats["elements"], cv.stats["nodes"], comm.size)
+    log.info("stable step L_min/c_d = %.4g s (L_min = %.4g m, c_d = %.1f m/s); dt = %.4g s (safety %.2f)",
+             cv.dt_estimate, cv.stats["min_altitude"], case.material.c_d, solver.dt, case.solver.safety_factor)
+    extra = {}
+    if restart:
+        cols, extra = checkpoint.load(ck_path, solver, meta)
+        solver.records = records_from_series(cols)
+        log.info("restarted from %s at t = %.6g s (step %d)", ck_path, solver.t, solver.n)
+    # a continued run is not finished until it ends; a new one must not meet an old checkpoint
+    _root_write(comm, lambda: [(out_dir / name).unlink(missing_ok=True)
+                               for name in ("summary.json",) + (() if restart else (checkpoint.NAME,))])
+    out = case.output
+    sample_dt = solver.output_every() * solver.dt
+    xdmf_times = io.OutputTimes(out.xdmf_interval, (), case.end_time) if out.xdmf_interval > 0 else None
+    fields = _Fields(out_dir, solver, extra.get("xdmf_segments", 0)) if xdmf_times else None
+    profile_times = (io.OutputTimes(out.profile_interval, out.profile_times, case.end_time)
+                     if out.profile_interval > 0 or out.profile_times else None)
+    profiles = io.ProfileWriter(out_dir / "profiles.h5", solver, until=solver.t if restart else None) \
+        if profile_times else None
+    for times, key in ((xdmf_times, "xdmf_next"), (profile_times, "profile_next")):
+        if times is not None:
+            times.next = extra.get(key, 0)
+    progress = io.Progress(case.end_time, solver.dt, comm, enabled=out.progress)
+
+    def save_checkpoint(s, final=False):
+        """Close the XDMF segment, write the time series and the checkpoint, index the segments."""
+        cols = series(s.records)
+        cursors = {"xdmf_next": xdmf_times.next if xdmf_times else 0,
+                   "profile_next": profile_times.next if profile_times else 0,
+                   "xdmf_segments": fields.close() if fields else 0}
+        _root_write(comm, lambda: io.write_time_series(out_dir / "timeseries.h5", cols, case))
+        checkpoint.save(ck_path, s, cols, cursors)
+        if fields:
+            fields.index()
+            if not final:
+                fields.open()
+        log.info("checkpoint at t = %.6g s (step %d) in %s", s.t, s.n, ck_path)
+
+    stop = {"signal": 0}
+
+    def on_signal(signum, frame):
+        stop["signal"] = signum
+
+    handlers = {}
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        try:
+            handlers[sig] = signal.signal(sig, on_signal)
+        except ValueError:            # not the main thread: no signal handling
+            pass
+    flags = np.zeros(2)
+    last_checkpoint = [time.perf_counter()]
+
+    def on_record(s):
+        progress.update(s)
+        why = check_record(s.records[-1], case)
+        if why:
+            raise RunStopped(why + (f"; the last checkpoint ({ck_path}) is kept" if ck_path.exists() else ""),
+                             EXIT_UNSTABLE)
+        if xdmf_times and xdmf_times.due(s.t, sample_dt):
+            fields.write(s)
+        if profile_times and profile_times.due(s.t, sample_dt):
+            profiles.write(s)
+        flags[0] = stop["signal"]
+        flags[1] = float(comm.rank == 0 and out.checkpoint_interval > 0
+                         and time.perf_counter() - last_checkpoint[0] >= out.checkpoint_interval)
+        comm.Allreduce(MPI.IN_PLACE, flags, op=MPI.MAX)
+        if flags[0] or flags[1]:
+            save_checkpoint(s)
+            last_checkpoint[0] = time.perf_counter()
+        if flags[0]:
+            name = signal.Signals(int(flags[0])).name
+            raise RunStopped(f"interrupted by {name} at t = {s.t:.6g} s; checkpoint written, continue with "
+                             f"`run --restart {out_dir}`", 128 + int(flags[0]))
+
+    t_loop, n_start = time.perf_counter(), solver.n
+    try:
+        solver.run(case.end_time, callback=on_record)
+        save_checkpoint(solver, final=True)
+    except OSError as err:
+        raise RunStopped(f"cannot write the results in {out_dir}: {err}; results up to the last checkpoint are "
+                         "kept", EXIT_WRITE_ERROR) from None
+    finally:
+        progress.close()
+        if fields:
+            fields.close()
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+    wall = time.perf_counter() - t_loop
+    cols = series(solver.records)
+    summary = summarize(solver, cols, wall, steps_run=solver.n - n_start)
+    summary["setup_s"] = t_loop - t_start
+    summary["restarted_at"] = float(meta["t"]) if meta else None
+    try:
+        _root_write(comm, lambda: io.write_json(out_dir / "summary.json", summary))
+    except OSError as err:
+        raise RunStopped(f"cannot write {out_dir / 'summary.json'}: {err}", EXIT_WRITE_ERROR) from None
+    log.info("summary: %s", json.dumps(summary))
+    return summary
+
