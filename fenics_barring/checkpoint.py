@@ -6,8 +6,9 @@ as if it had never stopped:
 * per rank (group ``rank<r>``): lab positions ``x`` and half-step velocities ``v`` of the
   local nodes (m, m/s), the Prony state (``eps``, ``h``, ``v_bulk``; for the fast path its
   structure-of-arrays store ``Z`` with the multi-rate interval sums ``El``, ``Ei``, ``IL``);
-* the core (``y`` m, ``ydot`` m/s), θ of the previous step (rad), the step counter, the
-  energy accumulators (J/m) and the reference energy E0 (J), the 8 step outputs;
+* per rank also the energy accumulators ``work`` (J/m, owned contributions) and the 8 step
+  outputs ``out``; globally the core (``y`` m, ``ydot`` m/s), θ of the previous step (rad),
+  the step counter and the reference energy E0 (J);
 * the time series so far (group ``series``, the columns of ``timeseries.h5``);
 * the output cursors (``extra``: a JSON attribute the caller fills, e.g. which XDMF and
   profile times were written), the case (JSON), the package version, the rank count.
@@ -35,6 +36,8 @@ from fenics_barring.errors import InputError
 NAME = "checkpoint.h5"
 #: layout version of the file
 FORMAT = 1
+#: the energy accumulators, per rank (each sums its owned contributions)
+WORK = ("ECD", "EV", "EW_load", "EW_drive", "EPW")
 #: case keys a restart may change: they do not alter the state's history
 MAY_CHANGE = {("end_time",), ("output", "progress"), ("output", "checkpoint_interval")}
 
@@ -45,7 +48,8 @@ class CheckpointError(InputError):
 
 def _rank_arrays(solver) -> dict[str, np.ndarray]:
     arrays = {"x": solver.x, "v": solver.v, "eps": solver.material.eps, "h": solver.material.h,
-              "v_bulk": solver.material.v, "out": solver.out}
+              "v_bulk": solver.material.v, "out": solver.out,
+              "work": np.array([getattr(solver.work, key) for key in WORK])}
     force = solver.force
     if hasattr(force, "Z"):
         arrays.update(Z=force.Z, El=force.El, Ei=force.Ei, IL=force.IL, k=np.array(force._k))
@@ -74,8 +78,7 @@ def save(path: Path, solver, series: dict, extra: dict) -> None:
             with h5py.File(tmp, "w") as h5:
                 h5.attrs.update(format=FORMAT, version=__version__, ranks=comm.size, n=solver.n, t=solver.t,
                                 dt=solver.dt, theta_prev=solver.theta_prev, y=solver.y, ydot=solver.ydot,
-                                E0=np.nan if solver.E0 is None else solver.E0,
-                                work=json.dumps(solver.work.as_dict()), case=json.dumps(solver.case.to_dict()),
+                                E0=np.nan if solver.E0 is None else solver.E0, case=json.dumps(solver.case.to_dict()),
                                 extra=json.dumps(extra))
                 for r, arrays in enumerate(gathered):
                     grp = h5.create_group(f"rank{r}")
@@ -103,7 +106,7 @@ def read_meta(path: Path) -> dict:
         with h5py.File(path, "r") as h5:
             meta = {key: h5.attrs[key] for key in h5.attrs}
             meta["groups"] = sorted(h5.keys())
-        for key in ("case", "extra", "work"):
+        for key in ("case", "extra"):
             meta[key] = json.loads(meta[key])
         for key in ("format", "ranks", "n"):
             meta[key] = int(meta[key])
@@ -190,6 +193,6 @@ def load(path: Path, solver, meta: dict) -> tuple[dict, dict]:
     solver.theta_prev = float(meta["theta_prev"])
     solver.y, solver.ydot = float(meta["y"]), float(meta["ydot"])
     solver.E0 = None if np.isnan(meta["E0"]) else float(meta["E0"])
-    solver.work = energy.WorkAccumulators(**meta["work"])
+    solver.work = energy.WorkAccumulators(**dict(zip(WORK, arrays["work"].tolist())))
     series = comm.bcast(series, root=0)
     return series, meta["extra"]

@@ -144,6 +144,7 @@ def build_parser():
     plot.add_argument("--fit", type=float, nargs=2, metavar=("T0", "T1"),
                       help="growth-fit window (default: the settled nipped phase if ω is constant there)")
     _add_predict_parser(sub, verbose)
+    _add_sweep_parser(sub, verbose)
     return parser
 
 
@@ -346,9 +347,60 @@ def cmd_predict(args, comm):
     return 0
 
 
+def _add_sweep_parser(sub, verbose):
+    """The ``sweep`` subcommand: one run per speed, amplitudes at chosen times (fenics_barring.sweep)."""
+    sweep = sub.add_parser("sweep", parents=[verbose], help="run a case at several speeds (Fig. 9), resumable")
+    sweep.add_argument("--case", default="default", metavar="NAME|PATH",
+                       help="a shipped case or a TOML case file (default: %(default)s)")
+    sweep.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
+                       help="override a case value of every run (repeatable)")
+    sweep.add_argument("--omega", required=True, metavar="A:B:STEP",
+                       help="speeds ω in rad/s, A to B inclusive; the case's ω(t) is scaled to peak at each")
+    sweep.add_argument("--workers", type=_positive_int, default=1, metavar="N",
+                       help="runs at a time (default: %(default)s)")
+    sweep.add_argument("--executor", default="process", choices=("process", "mpi"),
+                       help="local process pool, or mpi4py.futures.MPIPoolExecutor (default: %(default)s)")
+    sweep.add_argument("--times", type=float, nargs="+", metavar="S",
+                       help="amplitude times, s (default: 12 15 as the paper, or 0.6 and 0.9 of end_time "
+                            "if the case ends sooner)")
+    sweep.add_argument("--out", type=Path, metavar="DIR", help="sweep directory (default: results/sweep-<case>)")
+
+
+def cmd_sweep(args, comm):
+    """Run the sweep on rank 0 (each run is its own process); resumable."""
+    case = config.load_case(args.case, args.set)
+    from fenics_barring import predict, sweep
+
+    try:
+        omegas = predict.parse_range(args.omega)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    if args.times is not None:
+        times = args.times
+    elif case.end_time >= 15.0:
+        times = [12.0, 15.0]
+    else:
+        times = [0.6 * case.end_time, 0.9 * case.end_time]
+    if comm.rank != 0:
+        return 0
+    out_dir = args.out if args.out is not None else Path("results") / f"sweep-{case.name}"
+    table = sweep.run_sweep(args.case, args.set, omegas, out_dir, times, workers=args.workers,
+                            executor=args.executor)
+    for i, omega in enumerate(table["omega"]):
+        amps = "  ".join(f"{1e6 * table['amplitude'][k][i]:8.3f} um at {k} s" for k in table["amplitude"])
+        logger.info("omega %7.2f rad/s  %s", omega, amps)
+    if table["failed"]:
+        logger.error("%d runs failed (omega = %s); run the same command again to retry them",
+                     len(table["failed"]), ", ".join(f"{w:g}" for w in table["failed"]))
+        return 1
+    logger.info("sweep table in %s", out_dir / "sweep.json")
+    return 0
+
+
 COMMANDS = {"run": cmd_run, "mesh": cmd_mesh, "cases": cmd_cases, "info": cmd_info, "bench": cmd_bench,
             "plot": cmd_plot}
 COMMANDS["predict"] = cmd_predict
+COMMANDS["sweep"] = cmd_sweep
 
 
 def main(argv=None):

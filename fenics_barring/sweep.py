@@ -1,0 +1,153 @@
+"""Speed sweeps (paper Fig. 9): one run per rotation speed, the amplitudes at chosen times.
+
+``python -m fenics_barring sweep --case NAME --omega A:B:STEP`` runs the case once per ω in
+its own directory ``<out>/omega-<ω>`` with the case's rotation schedule scaled so that its
+highest speed is ω (the paper's runs: spin-up in 5 s to ω, then held). Each run is the
+ordinary ``run`` command in a child process, so a crash of one run cannot take the sweep
+down; the runs go through a :class:`concurrent.futures.Executor`: a local process pool
+(``--workers N``) or, with ``--executor mpi``, :class:`mpi4py.futures.MPIPoolExecutor`
+(start it as ``mpirun -n 1 python -m fenics_barring sweep ...`` with the workers spawned
+by MPI, or under ``mpirun -n K python -m mpi4py.futures -m fenics_barring sweep ...``).
+
+The sweep is resumable: a run with a ``summary.json`` is skipped, one with a checkpoint
+continues with ``--restart``, others start afresh. At the end ``sweep.json`` (amplitudes in
+m at the chosen times, :func:`fenics_barring.analysis.amplitude_at`) and ``sweep.csv`` hold
+the table and ``plots/sweep_amplitude.png|pdf`` the figure.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import subprocess
+import sys
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from fenics_barring import analysis, config
+from fenics_barring.errors import InputError
+from fenics_barring.io import read_time_series, write_json
+
+log = logging.getLogger("fenics_barring")
+
+
+def rotation_overrides(case, omega: float) -> list[str]:
+    """``--set`` overrides that scale the case's ω(t) so that its largest value is ``omega`` (rad/s)."""
+    rot = case.rotation
+    if rot.schedule == "constant":
+        return ["rotation.schedule=constant", f"rotation.omega={omega!r}"]
+    sched = rot.to_schedule()
+    times, values = np.asarray(sched.times, float), np.asarray(sched.values, float)
+    peak = float(np.max(values))
+    if peak <= 0:
+        raise InputError(f"rotation: the case's schedule never turns (max ω = {peak:g}); nothing to scale")
+    scaled = values * (omega / peak)
+    return ["rotation.schedule=table", f"rotation.times={[float(t) for t in times]!r}",
+            f"rotation.omega={[float(w) for w in scaled]!r}"]
+
+
+def run_name(omega: float) -> str:
+    return f"omega-{omega:.2f}"
+
+
+def run_one(task: dict) -> dict:
+    """Run (or continue, or skip) one speed of a sweep in a child process; returns its status.
+
+    ``task``: case (name or path), overrides (list), omega (rad/s), out (directory). Output of
+    the run goes to ``<out>/run.log``.
+    """
+    out = Path(task["out"])
+    if (out / "summary.json").exists():
+        return {"omega": task["omega"], "status": "done", "skipped": True}
+    cmd = [sys.executable, "-m", "fenics_barring", "run", "--no-plots"]
+    if (out / "checkpoint.h5").exists():
+        cmd += ["--restart", str(out)]
+        action = "restarted"
+    else:
+        cmd += ["--case", str(task["case"]), "--out", str(out), "--force"]
+        action = "started"
+    for item in task["overrides"]:
+        cmd += ["--set", item]
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "run.log", "a") as logfile:
+        res = subprocess.run(cmd, stdout=logfile, stderr=subprocess.STDOUT)
+    status = "done" if res.returncode == 0 else f"failed (exit {res.returncode}, see {out / 'run.log'})"
+    return {"omega": task["omega"], "status": status, "action": action}
+
+
+def make_executor(kind: str, workers: int) -> Executor:
+    """A process pool with ``workers`` processes, or an MPI pool (``kind = "mpi"``)."""
+    if kind == "mpi":
+        from mpi4py.futures import MPIPoolExecutor
+        return MPIPoolExecutor(max_workers=workers)
+    return ProcessPoolExecutor(max_workers=workers)
+
+
+def collect(out_dir: Path, omegas, times) -> dict:
+    """Amplitudes (m) at ``times`` (s) of the finished runs of the sweep: the sweep.json content."""
+    table = {"omega": [], "amplitude": {f"{float(t):g}": [] for t in times}, "runs": []}
+    for omega in omegas:
+        run = out_dir / run_name(omega)
+        if not (run / "summary.json").exists():
+            continue
+        cols = read_time_series(run / "timeseries.h5")
+        try:
+            amps = analysis.amplitude_at(cols["t"], cols["y"], times)
+        except ValueError as err:
+            log.warning("%s: no amplitude (%s)", run, err)
+            amps = np.full(len(times), np.nan)
+        table["omega"].append(float(omega))
+        table["runs"].append(run.name)
+        for t, a in zip(times, amps):
+            table["amplitude"][f"{float(t):g}"].append(float(a))
+    return table
+
+
+def write_table(out_dir: Path, table: dict) -> None:
+    write_json(out_dir / "sweep.json", table)
+    keys = list(table["amplitude"])
+    tmp = out_dir / ".sweep.csv.tmp"
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["omega", *[f"amp_{k}s" for k in keys], "run"])
+        for i, omega in enumerate(table["omega"]):
+            w.writerow([f"{omega:.6g}", *[f"{table['amplitude'][k][i]:.6e}" for k in keys], table["runs"][i]])
+    tmp.replace(out_dir / "sweep.csv")
+
+
+def run_sweep(case_ref: str, overrides, omegas, out_dir: Path, times, workers: int = 1,
+              executor: str = "process", plot: bool = True) -> dict:
+    """Run the sweep (resumably), write sweep.json/.csv and the Fig. 9 plot; returns the table.
+
+    Raises InputError for a bad case or times beyond the case's end time (before any run).
+    """
+    case = config.load_case(case_ref, overrides)
+    times = [float(t) for t in times]
+    if max(times) > case.end_time:
+        raise InputError(f"--times {max(times):g} s is beyond end_time = {case.end_time:g} s of the case")
+    case_path = case.source if case.source is not None else case_ref
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tasks = [{"case": str(case_path), "omega": float(w), "out": str(out_dir / run_name(w)),
+              "overrides": [*overrides, *rotation_overrides(case, float(w))]} for w in omegas]
+    failed = []
+    with make_executor(executor, workers) as pool:
+        futures = [pool.submit(run_one, task) for task in tasks]
+        for fut in as_completed(futures):
+            res = fut.result()
+            log.info("ω = %.2f rad/s: %s%s", res["omega"], res["status"],
+                     " (already finished)" if res.get("skipped") else f" ({res.get('action')})")
+            if res["status"] != "done":
+                failed.append(res)
+    table = collect(out_dir, omegas, times)
+    table["case"] = case.name
+    table["failed"] = [r["omega"] for r in failed]
+    write_table(out_dir, table)
+    if plot and table["omega"]:
+        from fenics_barring import plots
+        plots.plot_dir(out_dir, times=times)
+    return table
+
+

@@ -1,0 +1,59 @@
+"""Speed sweeps (issue #6, Fig. 9): 3 speeds with 2 workers, interrupted and resumed."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from fenics_barring import analysis, config
+from fenics_barring.io import read_time_series
+from fenics_barring.sweep import rotation_overrides
+from tests.conftest import MPI_ENV
+
+
+def test_rotation_overrides_scale_the_schedule_to_the_speed():
+    case = config.load_case("paper-fig6")
+    over = rotation_overrides(case, 150.0)
+    scaled = config.load_case("paper-fig6", over).rotation.to_schedule()
+    assert scaled.omega(10.0) == pytest.approx(150.0) and scaled.omega(2.5) == pytest.approx(75.0)
+    assert scaled.omega(61.5) == 0.0
+    constant = config.load_case("default", ["rotation.schedule=constant"])
+    assert config.load_case("default", ["rotation.schedule=constant", *rotation_overrides(constant, 120.0)]) \
+        .rotation.to_schedule().omega(0.3) == 120.0
+
+
+def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "fenics_barring", "sweep", "--omega", "140:150:5", "--workers", "2",
+           "--set", "end_time=0.25", "--set", "output.xdmf_interval=0", "--set", "output.progress=false",
+           "--out", str(out)]
+    env = {**os.environ, **MPI_ENV}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    t0 = time.time()
+    while not list(out.glob("omega-*/summary.json")):
+        assert proc.poll() is None and time.time() - t0 < 600
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGTERM)
+    proc.wait(timeout=120)
+    assert not (out / "sweep.json").exists()
+    res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    assert "already finished" in res.stdout
+    logs = "".join(p.read_text() for p in out.glob("omega-*/run.log"))
+    assert "interrupted by SIGTERM" in logs and "restarted from" in logs
+    table = json.loads((out / "sweep.json").read_text())
+    assert table["omega"] == [140.0, 145.0, 150.0] and table["failed"] == []
+    for i, omega in enumerate(table["omega"]):
+        cols = read_time_series(out / f"omega-{omega:.2f}" / "timeseries.h5")
+        np.testing.assert_allclose(np.diff(cols["t"]), 1e-4, rtol=1e-3)        # resumed without a gap
+        assert cols["omega"][-1] == pytest.approx(omega)
+        expected = analysis.amplitude_at(cols["t"], cols["y"], [0.15, 0.225])
+        np.testing.assert_allclose([table["amplitude"][k][i] for k in ("0.15", "0.225")], expected)
+        assert np.all((expected > 1e-8) & (expected < 1e-4))                    # µm-size vibration
+    assert (out / "plots" / "sweep_amplitude.png").stat().st_size > 1000
