@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from fenics_barring import checkpoint, io
+from fenics_barring import __version__, checkpoint, io
 from fenics_barring.errors import InputError, RunStopped
 from fenics_barring.solver import Solver, records_from_series, series, summarize
 
@@ -161,9 +161,8 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
         diff = checkpoint.case_difference(meta["case"], case.to_dict())
         if diff:
             raise checkpoint.CheckpointError(f"{ck_path}: the case does not match the checkpoint: {diff}")
-        if meta["version"] != checkpoint.__version__:
-            log.warning("checkpoint written by fenics_barring %s, this is %s", meta["version"],
-                        checkpoint.__version__)
+        if meta["version"] != __version__:
+            log.warning("checkpoint written by fenics_barring %s, this is %s", meta["version"], __version__)
     _on_root(comm, lambda: _prepare_dir(out_dir))
     t_start = time.perf_counter()
     solver = Solver(case, comm)
