@@ -436,7 +436,8 @@ class Solver(_Section):
         max_energy_error: instability guard: the run stops once the relative energy error
             exceeds this, in (0, 1].
         max_displacement: instability guard: the run stops once the core displacement |y|
-            exceeds this, m (> 0).
+            exceeds this, m (> 0; default 10 mm, beyond the cover's thickness: after contact
+            removal the core hangs on its spring, 0.97 mm below under the paper's load).
     """
 
     SECTION: ClassVar[str] = "solver"
@@ -445,7 +446,7 @@ class Solver(_Section):
     prony_multirate: bool = True
     stable_step: str = "power"
     max_energy_error: float = 0.05
-    max_displacement: float = 1e-3
+    max_displacement: float = 0.01
 
     def _validate(self):
         if not 0.0 < self.safety_factor <= 2.0:

@@ -458,14 +458,6 @@ class Solver:
     def omega(self, t: float) -> float:
         return float(self.schedule.omega(t))
 
-    def load(self, t: float) -> float:
-        """Load per width (N/m) applied over the step [t, t + Δt): the ramp, plus the kick as a one-step force."""
-        ld = self.case.load
-        F = self.case.force_per_width(t)
-        if ld.kick_impulse > 0 and t <= ld.kick_time < t + self.dt:
-            F += ld.kick_impulse / self.case.geometry.width / self.dt
-        return F
-
     def contact_active(self, t: float) -> bool:
         ct = self.case.contact
         return bool(ct.enabled and (ct.removal_time is None or t < ct.removal_time))
@@ -477,8 +469,9 @@ class Solver:
     def _schedule_at(self, n: int) -> tuple[float, float, float]:
         """(θ(t^n), θ(t^{n+1}), F(t^n) per width), t^n = n Δt, from blocks of vectorised schedule values.
 
-        The same schedule functions as :meth:`theta` and :meth:`load`, evaluated on arrays of
-        SCHEDULE_BLOCK steps at a time instead of twice per step.
+        The same schedule functions as :meth:`theta`, evaluated on arrays of SCHEDULE_BLOCK
+        steps at a time instead of twice per step. F is the load ramp (N/m) over the step
+        [t^n, t^{n+1}), plus the kick (load.kick_impulse, N s) as a one-step force.
         """
         blk = getattr(self, "_sched", None)
         if (blk is None or not blk[0] <= n < blk[0] + self.SCHEDULE_BLOCK or blk[1] != self.dt
@@ -486,6 +479,10 @@ class Solver:
             t = (n + np.arange(self.SCHEDULE_BLOCK + 1)) * self.dt
             theta = np.asarray(self.schedule.theta(t), dtype=float)
             load = np.asarray(self.case.force_per_width(t), dtype=float) * np.ones_like(t)
+            kick = self.case.load
+            if kick.kick_impulse > 0:   # the kick: a one-step force over the step holding kick_time
+                load[(t <= kick.kick_time) & (kick.kick_time < t + self.dt)] += (
+                    kick.kick_impulse / self.case.geometry.width / self.dt)
             blk = self._sched = (n, self.dt, self.schedule, theta.tolist(), load.tolist())
         i = n - blk[0]
         return blk[3][i], blk[3][i + 1], blk[4][i]

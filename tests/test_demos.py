@@ -1,0 +1,135 @@
+"""The Jupyter demos in demos/: each jupytext script (light format) is in sync with its paired
+notebook, and each notebook runs to the end and writes its figures.
+
+The notebooks are executed with nbclient on a kernel of *this* interpreter (the venv): the
+system's ``python3`` kernel spec runs /usr/bin/python3, which lacks the venv's packages, so a
+kernel spec ``fenics-barring`` (the name the notebooks ask for) pointing to ``sys.executable``
+is put first on JUPYTER_PATH for the test. Without nbclient/ipykernel the script is run with
+the same interpreter instead. Each demo writes under FB_DEMO_OUT (here a temporary directory).
+Run time: about 3 minutes for the four (coarse mesh, 1 rank).
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+jupytext = pytest.importorskip("jupytext")
+nbformat = pytest.importorskip("nbformat")
+
+DEMOS_DIR = Path(__file__).resolve().parents[1] / "demos"
+KERNEL = "fenics-barring"
+
+#: demo name -> files (relative to FB_DEMO_OUT) it must write, non-empty
+OUTPUTS = {
+    "01_static_nip": ["run/summary.json", "run/timeseries.h5", "displacement.png", "free_response.png",
+                      "nip_comparison.json"],
+    "02_barring_run": ["run/summary.json", "run/profiles.h5", "displacement.png", "waterfall.png",
+                       "surface_harmonics.png", "cover_nip.png", "barring.json"],
+    "03_nip_waves": ["run/profiles.h5", "profile.png", "release_fronts.png", "fronts.json"],
+    "04_speed_sweep": ["sweep/omega_140.0/timeseries.h5", "sweep/omega_146.1/timeseries.h5",
+                       "sweep/omega_152.0/timeseries.h5", "sweep_amplitude.png", "sweep_analysis.json",
+                       "responses.png", "sweep_summary.json"],
+}
+
+
+def test_every_demo_is_listed():
+    assert sorted(p.stem for p in DEMOS_DIR.glob("[0-9]*.py")) == sorted(OUTPUTS)
+    assert sorted(p.stem for p in DEMOS_DIR.glob("[0-9]*.ipynb")) == sorted(OUTPUTS)
+
+
+def _cells(nb):
+    return [(c.cell_type, c.source.strip()) for c in nb.cells]
+
+
+@pytest.mark.parametrize("name", sorted(OUTPUTS))
+def test_notebook_is_in_sync_with_its_script(name):
+    """`jupytext --to ipynb demos/NAME.py` has been run after the last edit of the script."""
+    script = jupytext.read(DEMOS_DIR / f"{name}.py")
+    notebook = nbformat.read(DEMOS_DIR / f"{name}.ipynb", as_version=4)
+    assert script.metadata["jupytext"]["formats"] == "ipynb,py:light"
+    assert notebook.metadata.get("jupytext", {}).get("formats") == "ipynb,py:light"
+    assert notebook.metadata["kernelspec"]["name"] == KERNEL
+    assert _cells(notebook) == _cells(script), f"demos/{name}.ipynb differs from demos/{name}.py: " \
+        f"run .venv/bin/jupytext --to ipynb demos/{name}.py"
+    for cell in notebook.cells:
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None, "commit the notebook without outputs"
+
+
+@pytest.fixture(scope="module")
+def venv_kernel(tmp_path_factory):
+    """The kernel name to execute with (a kernel spec of this interpreter first on JUPYTER_PATH), or None."""
+    try:
+        import ipykernel  # noqa: F401
+        import nbclient  # noqa: F401
+        from jupyter_client.kernelspec import KernelSpecManager
+    except ImportError:
+        return None
+    root = tmp_path_factory.mktemp("jupyter")
+    spec_dir = root / "kernels" / KERNEL
+    spec_dir.mkdir(parents=True)
+    (spec_dir / "kernel.json").write_text(json.dumps({
+        "argv": [sys.executable, "-Xfrozen_modules=off", "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "display_name": "Python 3 (fenics_barring .venv, test)", "language": "python",
+        "env": {"PYDEVD_DISABLE_FILE_VALIDATION": "1"}}))
+    mp = pytest.MonkeyPatch()
+    mp.setenv("JUPYTER_PATH", os.pathsep.join(filter(None, [str(root), os.environ.get("JUPYTER_PATH")])))
+    spec = KernelSpecManager().get_kernel_spec(KERNEL)
+    assert spec.argv[0] == sys.executable, spec.argv  # the notebooks run on the venv's interpreter
+    yield KERNEL
+    mp.undo()
+
+
+def _execute(name, out, cwd, kernel):
+    """Run demo ``name`` with FB_DEMO_OUT=out: as a notebook (nbclient) if ``kernel``, else as a script."""
+    if kernel is None:
+        env = dict(os.environ, FB_DEMO_OUT=str(out), MPLBACKEND="Agg")
+        res = subprocess.run([sys.executable, str(DEMOS_DIR / f"{name}.py")], cwd=cwd, env=env,
+                             capture_output=True, text=True, timeout=900)
+        assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+        return None
+    from nbclient import NotebookClient
+    nb = jupytext.read(DEMOS_DIR / f"{name}.py")
+    nb.metadata["kernelspec"] = {"name": kernel, "display_name": kernel, "language": "python"}
+    client = NotebookClient(nb, kernel_name=kernel, timeout=900, resources={"metadata": {"path": str(cwd)}})
+    client.execute()
+    nbformat.write(nb, out / f"{name}.executed.ipynb")  # for a look after a failure
+    return nb
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(OUTPUTS))
+def test_demo_runs(name, tmp_path, monkeypatch, venv_kernel):
+    out = tmp_path / "out"
+    monkeypatch.setenv("FB_DEMO_OUT", str(out))
+    nb = _execute(name, out, tmp_path, venv_kernel)
+    for rel in OUTPUTS[name]:
+        path = out / rel
+        assert path.is_file() and path.stat().st_size > (1000 if path.suffix == ".png" else 0), path
+    if nb is not None:
+        images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if "image/png" in o.get("data", {})]
+        assert images, "the notebook displayed no figure"
+        errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.get("output_type") == "error"]
+        assert not errors
+    # the physics each demo shows, loosely (coarse mesh)
+    if name == "01_static_nip":
+        res = json.loads((out / "nip_comparison.json").read_text())
+        assert 64.0 < res["explicit"]["static_displacement_um"] < 70.0
+        assert 190.0 < res["explicit"]["vertical_frequency_hz"] < 215.0
+        assert res["explicit"]["vertical_frequency_hz"] == pytest.approx(
+            res["static_placement0"]["vertical_frequency_hz"], rel=0.01)
+    elif name == "02_barring_run":
+        res = json.loads((out / "barring.json").read_text())
+        assert res["polygon_number"] == pytest.approx(9.0, abs=0.3)
+    elif name == "03_nip_waves":
+        res = json.loads((out / "fronts.json").read_text())
+        for speed in res["front_speed_by_threshold"].values():
+            assert 0.2 * res["c_d"] < speed < 1.1 * res["c_d"]
+    elif name == "04_speed_sweep":
+        res = json.loads((out / "sweep_summary.json").read_text())
+        assert [r["omega"] for r in res["runs"]] == [140.0, 146.1, 152.0]
+        assert 200.0 < res["fn_hz"] < 220.0
