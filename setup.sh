@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 APT_PKGS="python3-dolfinx python3-mpi4py python3-petsc4py python3-gmsh openmpi-bin python3-numba python3-scipy
 python3-matplotlib python3-h5py python3-tqdm python3-pytest python3-meshio python3-nbformat python3-nbclient
-python3-nbconvert python3-ipykernel python3-venv python3-pip"
+python3-nbconvert python3-ipykernel python3-notebook python3-venv python3-pip"
 missing=""
 for p in $APT_PKGS; do dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"; done
 if [ -n "$missing" ]; then
@@ -26,6 +26,8 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
     .venv/bin/pip install -q --no-build-isolation --no-deps -e .
     .venv/bin/pip install -q "jupytext>=1.14" "pyvista>=0.38"
     .venv/bin/python -c "import numpy, dolfinx, mpi4py, petsc4py; assert numpy.__file__.startswith('/usr/lib'), numpy.__file__"
+    # the kernel the demo notebooks ask for: this venv's interpreter
+    .venv/bin/python -m ipykernel install --user --name fenics-barring --display-name "Python 3 (fenics_barring .venv)" >/dev/null
     touch "$stamp"
 fi
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
