@@ -37,7 +37,6 @@
 # +
 import json
 import logging
-import os
 import sys
 import time
 from pathlib import Path
@@ -45,23 +44,14 @@ from pathlib import Path
 import numpy as np
 from IPython.display import Image, display
 
-from fenics_barring import analysis, config, nip, plots
+from fenics_barring import analysis, config, io, nip, plots
 from fenics_barring.runner import run_case
 
 logging.basicConfig(level=logging.WARNING, format="%(message)s", stream=sys.stdout, force=True)
 logging.getLogger("fenics_barring").setLevel(logging.INFO)
 
 
-def repo_root() -> Path:
-    """The checkout holding fenics_barring (the notebook may run in demos/), else the working directory."""
-    for d in (Path.cwd(), *Path.cwd().parents):
-        if (d / "pyproject.toml").is_file() and (d / "fenics_barring").is_dir():
-            return d
-    return Path.cwd()
-
-
-OUT = Path(os.environ.get("FB_DEMO_OUT") or repo_root() / "results" / "demos" / "01_static_nip")
-OUT.mkdir(parents=True, exist_ok=True)
+OUT = io.demo_output("01_static_nip")
 print("outputs in", OUT)
 # -
 

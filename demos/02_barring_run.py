@@ -42,7 +42,6 @@
 # +
 import json
 import logging
-import os
 import sys
 import time
 from pathlib import Path
@@ -51,7 +50,7 @@ import h5py
 import numpy as np
 from IPython.display import Image, display
 
-from fenics_barring import analysis, config, plots
+from fenics_barring import analysis, config, io, plots
 
 from fenics_barring.runner import run_case
 
@@ -59,16 +58,7 @@ logging.basicConfig(level=logging.WARNING, format="%(message)s", stream=sys.stdo
 logging.getLogger("fenics_barring").setLevel(logging.INFO)
 
 
-def repo_root() -> Path:
-    """The checkout holding fenics_barring (the notebook may run in demos/), else the working directory."""
-    for d in (Path.cwd(), *Path.cwd().parents):
-        if (d / "pyproject.toml").is_file() and (d / "fenics_barring").is_dir():
-            return d
-    return Path.cwd()
-
-
-OUT = Path(os.environ.get("FB_DEMO_OUT") or repo_root() / "results" / "demos" / "02_barring_run")
-OUT.mkdir(parents=True, exist_ok=True)
+OUT = io.demo_output("02_barring_run")
 print("outputs in", OUT)
 # -
 

@@ -39,7 +39,6 @@
 # +
 import json
 import logging
-import os
 import sys
 import time
 from pathlib import Path
@@ -47,7 +46,7 @@ from pathlib import Path
 import numpy as np
 from IPython.display import Image, display
 
-from fenics_barring import analysis, config, plots
+from fenics_barring import analysis, config, io, plots
 
 from fenics_barring.runner import run_case
 
@@ -55,16 +54,7 @@ logging.basicConfig(level=logging.WARNING, format="%(message)s", stream=sys.stdo
 logging.getLogger("fenics_barring").setLevel(logging.INFO)
 
 
-def repo_root() -> Path:
-    """The checkout holding fenics_barring (the notebook may run in demos/), else the working directory."""
-    for d in (Path.cwd(), *Path.cwd().parents):
-        if (d / "pyproject.toml").is_file() and (d / "fenics_barring").is_dir():
-            return d
-    return Path.cwd()
-
-
-OUT = Path(os.environ.get("FB_DEMO_OUT") or repo_root() / "results" / "demos" / "04_speed_sweep")
-OUT.mkdir(parents=True, exist_ok=True)
+OUT = io.demo_output("04_speed_sweep")
 print("outputs in", OUT)
 # -
 

@@ -338,3 +338,19 @@ def write_xdmf_index(path: Path, segments: list[Path]) -> None:
     tmp.write_text('<?xml version="1.0"?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
                    + ET.tostring(root, encoding="unicode") + "\n")
     os.replace(tmp, path)
+
+
+def demo_output(name: str) -> Path:
+    """Output directory of the demo notebook ``name`` (created): ``$FB_DEMO_OUT`` if set, else
+    ``results/demos/<name>`` in the checkout holding the package (a notebook may run in
+    ``demos/``), else under the working directory."""
+    env = os.environ.get("FB_DEMO_OUT")
+    if env:
+        out = Path(env)
+    else:
+        root = next((d for d in (Path.cwd(), *Path.cwd().parents)
+                     if (d / "pyproject.toml").is_file() and (d / "fenics_barring").is_dir()), Path.cwd())
+        out = root / "results" / "demos" / name
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
