@@ -328,15 +328,22 @@ def _add_predict_parser(sub, verbose):
     predict.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/predict-<case>)")
 
 
-def cmd_predict(args, comm):
-    """Nip stiffness (static FE solve, cached), delay-model stability map, table, plot and JSON (rank 0 only)."""
+def _case_and_speeds(args):
+    """The case of ``--case``/``--set`` and the speeds of ``--omega A:B:STEP`` (rad/s)."""
     case = config.load_case(args.case, args.set)
-    from fenics_barring import predict  # lazy: dolfinx, scipy, matplotlib
+    from fenics_barring.predict import parse_range
 
     try:
-        omegas = predict.parse_range(args.omega)
+        return case, parse_range(args.omega)
     except ValueError as err:
         raise InputError(str(err)) from None
+
+
+def cmd_predict(args, comm):
+    """Nip stiffness (static FE solve, cached), delay-model stability map, table, plot and JSON (rank 0 only)."""
+    case, omegas = _case_and_speeds(args)
+    from fenics_barring import predict  # lazy: dolfinx, scipy, matplotlib
+
     if comm.rank != 0:
         return 0
     out_dir = args.out if args.out is not None else Path("results") / f"predict-{case.name}"
@@ -368,13 +375,9 @@ def _add_sweep_parser(sub, verbose):
 
 def cmd_sweep(args, comm):
     """Run the sweep on rank 0 (each run is its own process); resumable."""
-    case = config.load_case(args.case, args.set)
-    from fenics_barring import predict, sweep
+    case, omegas = _case_and_speeds(args)
+    from fenics_barring import sweep
 
-    try:
-        omegas = predict.parse_range(args.omega)
-    except ValueError as err:
-        raise InputError(str(err)) from None
     if args.times is not None:
         times = args.times
     elif case.end_time >= 15.0:
