@@ -141,6 +141,8 @@ def build_parser():
     plot.add_argument("--profile-time", type=float, metavar="S",
                       help="time of the surface profile drawn with the nip waves (default: nipped, nearest 6 s)")
     plot.add_argument("--window", type=float, metavar="S", help="waterfall segment length (default: min(1 s, span/4))")
+    plot.add_argument("--span", type=float, nargs=2, metavar=("T0", "T1"),
+                      help="waterfall time interval, s (default: the nipped phase after the load ramp)")
     plot.add_argument("--fit", type=float, nargs=2, metavar=("T0", "T1"),
                       help="growth-fit window (default: the settled nipped phase if ω is constant there)")
     _add_predict_parser(sub, verbose)
@@ -294,7 +296,7 @@ def cmd_plot(args, comm):
 
     formats = [f.strip().lower() for f in args.format.split(",") if f.strip()]
     paths = plots.plot_dir(args.run_dir, args.out, formats, fn=args.fn, times=args.times,
-                           profile_time=args.profile_time, window=args.window, fit=args.fit)
+                           profile_time=args.profile_time, window=args.window, fit=args.fit, span=args.span)
     if not paths:
         raise InputError(f"{args.run_dir}: nothing could be plotted")
     logger.info("%d files in %s", len(paths), paths[0].parent)

@@ -612,7 +612,7 @@ def _summary_text(cols, case, summary, info):
 
 
 def plot_run(run_dir: Path, out_dir: Path, formats=FORMATS, profile_time=None, window=None,
-             fit=None) -> list[Path]:
+             fit=None, span=None) -> list[Path]:
     """All figures a run directory supports (see the module docstring)."""
     run_dir = Path(run_dir)
     ts, pf, sm = run_dir / "timeseries.h5", run_dir / "profiles.h5", run_dir / "summary.json"
@@ -629,7 +629,7 @@ def plot_run(run_dir: Path, out_dir: Path, formats=FORMATS, profile_time=None, w
     else:
         _summary_text(cols, case, summary, info)
         paths += plot_displacement(cols, case, out_dir, formats, fit=fit, info=info)
-        paths += plot_waterfall(cols, case, out_dir, formats, window=window, info=info)
+        paths += plot_waterfall(cols, case, out_dir, formats, window=window, span=span, info=info)
         paths += plot_energy(cols, case, out_dir, formats)
     if pf.exists():
         prof = _read(read_profiles, pf)
@@ -781,12 +781,12 @@ def plot_sweep(sweep_dir: Path, out_dir: Path, formats=FORMATS, fn: float | None
 
 
 def plot_dir(path: Path, out_dir: Path | None = None, formats=FORMATS, fn: float | None = None,
-             times=SWEEP_TIMES, profile_time=None, window=None, fit=None) -> list[Path]:
+             times=SWEEP_TIMES, profile_time=None, window=None, fit=None, span=None) -> list[Path]:
     """Plot a run or a sweep directory into ``out_dir`` (default ``path/plots``); the written files.
 
     ``fn`` (Hz) and ``times`` (s) are for a sweep (:func:`plot_sweep`); ``profile_time``
-    (s), ``window`` (s) and ``fit`` = (t0, t1) s for a run (:func:`plot_profiles`,
-    :func:`plot_waterfall`, :func:`plot_displacement`).
+    (s), ``window`` (s), ``span`` = (t0, t1) s of the waterfall and ``fit`` = (t0, t1) s for
+    a run (:func:`plot_profiles`, :func:`plot_waterfall`, :func:`plot_displacement`).
 
     Raises:
         InputError: ``path`` is not a directory, or holds nothing to plot.
@@ -805,7 +805,7 @@ def plot_dir(path: Path, out_dir: Path | None = None, formats=FORMATS, fn: float
     out_dir.mkdir(parents=True, exist_ok=True)
     if sweep:
         return plot_sweep(path, out_dir, formats, fn=fn, times=times)
-    return plot_run(path, out_dir, formats, profile_time=profile_time, window=window, fit=fit)
+    return plot_run(path, out_dir, formats, profile_time=profile_time, window=window, fit=fit, span=span)
 
 
 # --- off-screen 3-D render -----------------------------------------------------------------------
