@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import os
 import subprocess
 import sys
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
@@ -72,16 +73,24 @@ def run_one(task: dict) -> dict:
         cmd += ["--set", item]
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "run.log", "a") as logfile:
-        res = subprocess.run(cmd, stdout=logfile, stderr=subprocess.STDOUT)
+        res = subprocess.run(cmd, stdout=logfile, stderr=subprocess.STDOUT, env=_singleton_env())
     status = "done" if res.returncode == 0 else f"failed (exit {res.returncode}, see {out / 'run.log'})"
     return {"omega": task["omega"], "status": status, "action": action}
+
+
+def _singleton_env() -> dict:
+    """The environment without the MPI job's variables, so that a run started from an MPI worker
+    initialises MPI on its own (as a singleton) instead of joining the worker's job."""
+    keep = ("OMPI_ALLOW_RUN_AS_ROOT", "OMPI_MCA_rmaps_base_oversubscribe")
+    return {k: v for k, v in os.environ.items()
+            if not (k.startswith(("OMPI_", "PMIX_", "PMI_")) and not k.startswith(keep))}
 
 
 def make_executor(kind: str, workers: int) -> Executor:
     """A process pool with ``workers`` processes, or an MPI pool (``kind = "mpi"``)."""
     if kind == "mpi":
         from mpi4py.futures import MPIPoolExecutor
-        return MPIPoolExecutor(max_workers=workers)
+        return MPIPoolExecutor(max_workers=workers, main=False)   # workers must not rerun our __main__
     return ProcessPoolExecutor(max_workers=workers)
 
 

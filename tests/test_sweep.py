@@ -57,3 +57,17 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
         np.testing.assert_allclose([table["amplitude"][k][i] for k in ("0.15", "0.225")], expected)
         assert np.all((expected > 1e-8) & (expected < 1e-4))                    # µm-size vibration
     assert (out / "plots" / "sweep_amplitude.png").stat().st_size > 1000
+
+
+@pytest.mark.mpi
+def test_sweep_through_mpi4py_futures(tmp_path):
+    """--executor mpi: the runs go through MPIPoolExecutor workers spawned by MPI."""
+    import shutil
+    out = tmp_path / "sweep"
+    cmd = [shutil.which("mpirun"), "-n", "1", sys.executable, "-m", "fenics_barring", "sweep", "--executor", "mpi",
+           "--omega", "140:145:5", "--set", "end_time=0.05", "--set", "output.xdmf_interval=0",
+           "--set", "output.progress=false", "--times", "0.03", "--out", str(out)]
+    res = subprocess.run(cmd, env={**os.environ, **MPI_ENV}, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    table = json.loads((out / "sweep.json").read_text())
+    assert table["omega"] == [140.0, 145.0] and np.all(np.isfinite(table["amplitude"]["0.03"]))
