@@ -35,10 +35,15 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
     env = {**os.environ, **MPI_ENV}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
+    def stepping(run):  # in its time loop: past the model build, not finished
+        log = run / "run.log"
+        return not (run / "summary.json").exists() and log.exists() and "stable step L_min" in log.read_text()
+
     t0 = time.time()
-    while not list(out.glob("omega-*/summary.json")):
+    while not (list(out.glob("omega-*/summary.json")) and any(stepping(r) for r in out.glob("omega-*"))):
         assert proc.poll() is None and time.time() - t0 < 600
         time.sleep(0.2)
+    time.sleep(1.0)
     os.killpg(proc.pid, signal.SIGTERM)
     proc.wait(timeout=120)
     assert not (out / "sweep.json").exists()
