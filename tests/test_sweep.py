@@ -39,8 +39,9 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
         log = run / "run.log"
         return not (run / "summary.json").exists() and log.exists() and "stable step L_min" in log.read_text()
 
+    # the first two speeds run side by side; interrupt the third, alone, in its time loop
     t0 = time.time()
-    while not (list(out.glob("omega-*/summary.json")) and any(stepping(r) for r in out.glob("omega-*"))):
+    while not (len(list(out.glob("omega-*/summary.json"))) >= 2 and stepping(out / "omega-150.00")):
         assert proc.poll() is None and time.time() - t0 < 600
         time.sleep(0.2)
     time.sleep(1.0)
@@ -50,8 +51,8 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr
     assert "already finished" in res.stdout
-    logs = "".join(p.read_text() for p in out.glob("omega-*/run.log"))
-    assert "interrupted by SIGTERM" in logs and "restarted from" in logs
+    log = (out / "omega-150.00" / "run.log").read_text()
+    assert "interrupted by SIGTERM" in log and "restarted from" in log
     table = json.loads((out / "sweep.json").read_text())
     assert table["omega"] == [140.0, 145.0, 150.0] and table["failed"] == []
     for i, omega in enumerate(table["omega"]):
