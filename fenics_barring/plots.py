@@ -353,10 +353,14 @@ def plot_energy(cols, case, out_dir, formats=FORMATS) -> list[Path]:
 
 
 def _nip_present(prof, k, cols, case) -> bool:
-    """Whether the roll is nipped at profile k: n_contact > 0 at that time, else before removal."""
+    """Whether the roll is nipped at profile k: n_contact > 0 in the nearest sample, else before removal.
+
+    (A profile is taken one step after the sample of its record, so the nearest sample, not the
+    next one, is the profile's own.)
+    """
     tk = float(prof["t"][k])
     if cols is not None and "n_contact" in cols:
-        i = int(np.clip(np.searchsorted(cols["t"], tk), 0, cols["t"].size - 1))
+        i = int(np.argmin(np.abs(cols["t"] - tk)))
         return bool(cols["n_contact"][i] > 0)
     if case is not None:
         if not case.contact.enabled:

@@ -204,3 +204,11 @@ def test_render_cover(tmp_path):
     assert child.stat().st_size > 1000
     with pytest.raises(ValueError):
         plots.render_cover(pts, tris, disp, vm[:-1], tmp_path / "bad.png")
+
+
+def test_a_profile_just_before_contact_removal_counts_as_nipped():
+    """Profiles are taken one step after their record: the nearest sample decides, not the next one."""
+    from fenics_barring.plots import _nip_present
+    cols = {"t": np.array([0.0, 1e-4, 2e-4]), "n_contact": np.array([5.0, 5.0, 0.0])}
+    prof = {"t": np.array([1e-4 + 1.666e-6, 2e-4 + 1.666e-6])}
+    assert _nip_present(prof, 0, cols, None) and not _nip_present(prof, 1, cols, None)
