@@ -465,10 +465,12 @@ def plot_profiles(prof, cols, case, out_dir, formats=FORMATS, profile_time=None,
         out.update(nip_s=s_nip, fronts_s={str(d): v for d, v in fronts.items()})
         if 1 in fronts:
             sf = fronts[1]
-            sel = np.abs((s - sf + 0.5 * L) % L - 0.5 * L) < 0.06
+            rel = (s - sf + 0.5 * L) % L - 0.5 * L          # signed distance from the front, across the seam
+            sel = np.abs(rel) < 0.06
             if sel.sum() > 3:
                 ins = ax.inset_axes([0.58, 0.08, 0.38, 0.35])
-                ins.plot(s[sel], 1e6 * ur[k][sel], lw=0.8, color="k")
+                order = np.argsort(rel[sel])                 # continuous through s = 0 / L
+                ins.plot((sf + rel[sel])[order], 1e6 * ur[k][sel][order], lw=0.8, color="k")
                 ins.axvline(sf, color="C0", ls="--", lw=0.8)
                 ins.tick_params(labelsize=7)
                 ins.set_title("near the front", fontsize=7)
