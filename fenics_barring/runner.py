@@ -145,6 +145,93 @@ class _Fields:
             self.out_dir / "cover.xdmf", [self._path(k) for k in range(self.segment)]))
 
 
+class _Run:
+    """The time loop's companions: output writers, checkpoint cadence, signals, guard (collective)."""
+
+    def __init__(self, solver, out_dir: Path, extra: dict, restart: bool):
+        case, comm = solver.case, solver.comm
+        self.solver, self.case, self.comm, self.out_dir = solver, case, comm, out_dir
+        self.ck_path = out_dir / checkpoint.NAME
+        out = case.output
+        self.sample_dt = solver.output_every() * solver.dt
+        self.xdmf_times = io.OutputTimes(out.xdmf_interval, (), case.end_time) if out.xdmf_interval > 0 else None
+        self.fields = _Fields(out_dir, solver, extra.get("xdmf_segments", 0)) if self.xdmf_times else None
+        self.profile_times = (io.OutputTimes(out.profile_interval, out.profile_times, case.end_time)
+                              if out.profile_interval > 0 or out.profile_times else None)
+        self.profiles = (io.ProfileWriter(out_dir / "profiles.h5", solver, until=solver.t if restart else None)
+                         if self.profile_times else None)
+        for times, key in ((self.xdmf_times, "xdmf_next"), (self.profile_times, "profile_next")):
+            if times is not None:
+                times.next = extra.get(key, 0)
+        self.progress = io.Progress(case.end_time, solver.dt, comm, enabled=out.progress)
+        self.signal = 0
+        self.flags = np.zeros(2)
+        self.last_checkpoint = time.perf_counter()
+
+    def save_checkpoint(self, final: bool = False) -> None:
+        """Close the XDMF segment, write the time series and the checkpoint, index the segments."""
+        s, comm = self.solver, self.comm
+        cols = series(s.records)
+        cursors = {"xdmf_next": self.xdmf_times.next if self.xdmf_times else 0,
+                   "profile_next": self.profile_times.next if self.profile_times else 0,
+                   "xdmf_segments": self.fields.close() if self.fields else 0}
+        _root_write(comm, lambda: io.write_time_series(self.out_dir / "timeseries.h5", cols, self.case))
+        checkpoint.save(self.ck_path, s, cols, cursors)
+        if self.fields:
+            self.fields.index()
+            if not final:
+                self.fields.open()
+        self.last_checkpoint = time.perf_counter()
+        log.info("checkpoint at t = %.6g s (step %d) in %s", s.t, s.n, self.ck_path)
+
+    def on_signal(self, signum, frame) -> None:
+        self.signal = signum
+
+    def on_record(self, s) -> None:
+        """After each sample: progress, guard, XDMF and profiles when due, checkpoint when due or signalled."""
+        self.progress.update(s)
+        why = check_record(s.records[-1], self.case)
+        if why:
+            kept = f"; the last checkpoint ({self.ck_path}) is kept" if self.ck_path.exists() else ""
+            raise RunStopped(why + kept, EXIT_UNSTABLE)
+        if self.xdmf_times and self.xdmf_times.due(s.t, self.sample_dt):
+            self.fields.write(s)
+        if self.profile_times and self.profile_times.due(s.t, self.sample_dt):
+            self.profiles.write(s)
+        interval = self.case.output.checkpoint_interval
+        self.flags[0] = self.signal
+        self.flags[1] = float(self.comm.rank == 0 and interval > 0
+                              and time.perf_counter() - self.last_checkpoint >= interval)
+        self.comm.Allreduce(MPI.IN_PLACE, self.flags, op=MPI.MAX)   # rank 0's clock, any rank's signal
+        if self.flags[0] or self.flags[1]:
+            self.save_checkpoint()
+        if self.flags[0]:
+            signum = int(self.flags[0])
+            raise RunStopped(f"interrupted by {signal.Signals(signum).name} at t = {s.t:.6g} s; checkpoint written, "
+                             f"continue with `run --restart {self.out_dir}`", 128 + signum)
+
+    def loop(self) -> None:
+        """Step to the end time with SIGTERM/SIGINT caught, then write the final checkpoint."""
+        handlers = {}
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            try:
+                handlers[sig] = signal.signal(sig, self.on_signal)
+            except ValueError:            # not the main thread: no signal handling
+                pass
+        try:
+            self.solver.run(self.case.end_time, callback=self.on_record)
+            self.save_checkpoint(final=True)
+        except OSError as err:
+            raise RunStopped(f"cannot write the results in {self.out_dir}: {err}; results up to the last "
+                             "checkpoint are kept", EXIT_WRITE_ERROR) from None
+        finally:
+            self.progress.close()
+            if self.fields:
+                self.fields.close()
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
+
+
 def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = False) -> dict:
     """Run ``case`` into ``out_dir`` (or continue it from its checkpoint); returns the summary.
 
@@ -178,82 +265,9 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
     # a continued run is not finished until it ends; a new one must not meet an old checkpoint
     _root_write(comm, lambda: [(out_dir / name).unlink(missing_ok=True)
                                for name in ("summary.json",) + (() if restart else (checkpoint.NAME,))])
-    out = case.output
-    sample_dt = solver.output_every() * solver.dt
-    xdmf_times = io.OutputTimes(out.xdmf_interval, (), case.end_time) if out.xdmf_interval > 0 else None
-    fields = _Fields(out_dir, solver, extra.get("xdmf_segments", 0)) if xdmf_times else None
-    profile_times = (io.OutputTimes(out.profile_interval, out.profile_times, case.end_time)
-                     if out.profile_interval > 0 or out.profile_times else None)
-    profiles = io.ProfileWriter(out_dir / "profiles.h5", solver, until=solver.t if restart else None) \
-        if profile_times else None
-    for times, key in ((xdmf_times, "xdmf_next"), (profile_times, "profile_next")):
-        if times is not None:
-            times.next = extra.get(key, 0)
-    progress = io.Progress(case.end_time, solver.dt, comm, enabled=out.progress)
-
-    def save_checkpoint(s, final=False):
-        """Close the XDMF segment, write the time series and the checkpoint, index the segments."""
-        cols = series(s.records)
-        cursors = {"xdmf_next": xdmf_times.next if xdmf_times else 0,
-                   "profile_next": profile_times.next if profile_times else 0,
-                   "xdmf_segments": fields.close() if fields else 0}
-        _root_write(comm, lambda: io.write_time_series(out_dir / "timeseries.h5", cols, case))
-        checkpoint.save(ck_path, s, cols, cursors)
-        if fields:
-            fields.index()
-            if not final:
-                fields.open()
-        log.info("checkpoint at t = %.6g s (step %d) in %s", s.t, s.n, ck_path)
-
-    stop = {"signal": 0}
-
-    def on_signal(signum, frame):
-        stop["signal"] = signum
-
-    handlers = {}
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        try:
-            handlers[sig] = signal.signal(sig, on_signal)
-        except ValueError:            # not the main thread: no signal handling
-            pass
-    flags = np.zeros(2)
-    last_checkpoint = [time.perf_counter()]
-
-    def on_record(s):
-        progress.update(s)
-        why = check_record(s.records[-1], case)
-        if why:
-            raise RunStopped(why + (f"; the last checkpoint ({ck_path}) is kept" if ck_path.exists() else ""),
-                             EXIT_UNSTABLE)
-        if xdmf_times and xdmf_times.due(s.t, sample_dt):
-            fields.write(s)
-        if profile_times and profile_times.due(s.t, sample_dt):
-            profiles.write(s)
-        flags[0] = stop["signal"]
-        flags[1] = float(comm.rank == 0 and out.checkpoint_interval > 0
-                         and time.perf_counter() - last_checkpoint[0] >= out.checkpoint_interval)
-        comm.Allreduce(MPI.IN_PLACE, flags, op=MPI.MAX)
-        if flags[0] or flags[1]:
-            save_checkpoint(s)
-            last_checkpoint[0] = time.perf_counter()
-        if flags[0]:
-            name = signal.Signals(int(flags[0])).name
-            raise RunStopped(f"interrupted by {name} at t = {s.t:.6g} s; checkpoint written, continue with "
-                             f"`run --restart {out_dir}`", 128 + int(flags[0]))
-
+    run = _Run(solver, out_dir, extra, restart)
     t_loop, n_start = time.perf_counter(), solver.n
-    try:
-        solver.run(case.end_time, callback=on_record)
-        save_checkpoint(solver, final=True)
-    except OSError as err:
-        raise RunStopped(f"cannot write the results in {out_dir}: {err}; results up to the last checkpoint are "
-                         "kept", EXIT_WRITE_ERROR) from None
-    finally:
-        progress.close()
-        if fields:
-            fields.close()
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
+    run.loop()
     wall = time.perf_counter() - t_loop
     cols = series(solver.records)
     summary = summarize(solver, cols, wall, steps_run=solver.n - n_start)
@@ -265,4 +279,3 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
         raise RunStopped(f"cannot write {out_dir / 'summary.json'}: {err}", EXIT_WRITE_ERROR) from None
     log.info("summary: %s", json.dumps(summary))
     return summary
-
