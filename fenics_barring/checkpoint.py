@@ -30,7 +30,7 @@ import h5py
 import numpy as np
 
 from fenics_barring import __version__, energy
-from fenics_barring.errors import InputError
+from fenics_barring.errors import InputError, on_root
 
 #: file name of the checkpoint in a run directory
 NAME = "checkpoint.h5"
@@ -65,35 +65,34 @@ def save(path: Path, solver, series: dict, extra: dict) -> None:
         extra: JSON-serialisable output cursors, returned by :func:`load`.
 
     Raises:
-        OSError on rank 0 if the file cannot be written (the previous checkpoint is kept);
-        the other ranks learn of it through the broadcast status and raise too.
+        OSError on every rank if rank 0 cannot write the file (the previous checkpoint is kept).
     """
     comm = solver.comm
     gathered = comm.gather(_rank_arrays(solver), root=0)
-    error = None
-    if comm.rank == 0:
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp")
-        try:
-            with h5py.File(tmp, "w") as h5:
-                h5.attrs.update(format=FORMAT, version=__version__, ranks=comm.size, n=solver.n, t=solver.t,
-                                dt=solver.dt, theta_prev=solver.theta_prev, y=solver.y, ydot=solver.ydot,
-                                E0=np.nan if solver.E0 is None else solver.E0, case=json.dumps(solver.case.to_dict()),
-                                extra=json.dumps(extra))
-                for r, arrays in enumerate(gathered):
-                    grp = h5.create_group(f"rank{r}")
-                    for key, value in arrays.items():
-                        grp.create_dataset(key, data=value)
-                grp = h5.create_group("series")
-                for key, value in series.items():
-                    grp.create_dataset(key, data=np.asarray(value))
-            os.replace(tmp, path)
-        except OSError as err:
-            tmp.unlink(missing_ok=True)
-            error = f"{err.strerror or err} ({getattr(err, 'filename', None) or tmp})"
-    error = comm.bcast(error, root=0)
-    if error is not None:
-        raise OSError(f"cannot write the checkpoint {path}: {error}")
+    on_root(comm, lambda: _write(Path(path), solver, gathered, series, extra), catch=OSError)
+
+
+def _write(path: Path, solver, gathered: list, series: dict, extra: dict) -> None:
+    """Rank 0's part of :func:`save`: the file from the gathered per-rank arrays, tmp then rename."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with h5py.File(tmp, "w") as h5:
+            h5.attrs.update(format=FORMAT, version=__version__, ranks=len(gathered), n=solver.n, t=solver.t,
+                            dt=solver.dt, theta_prev=solver.theta_prev, y=solver.y, ydot=solver.ydot,
+                            E0=np.nan if solver.E0 is None else solver.E0, case=json.dumps(solver.case.to_dict()),
+                            extra=json.dumps(extra))
+            for r, arrays in enumerate(gathered):
+                grp = h5.create_group(f"rank{r}")
+                for key, value in arrays.items():
+                    grp.create_dataset(key, data=value)
+            grp = h5.create_group("series")
+            for key, value in series.items():
+                grp.create_dataset(key, data=np.asarray(value))
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise OSError(f"cannot write the checkpoint {path}: {err.strerror or err} "
+                      f"({getattr(err, 'filename', None) or tmp})") from None
 
 
 def read_meta(path: Path) -> dict:

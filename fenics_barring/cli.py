@@ -16,7 +16,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from fenics_barring import config
-from fenics_barring.errors import InputError, RunStopped
+from fenics_barring.errors import InputError, RunStopped, on_root
 
 logger = logging.getLogger("fenics_barring")
 
@@ -150,11 +150,6 @@ def build_parser():
     return parser
 
 
-def _bcast_from_root(comm, fn):
-    """Evaluate ``fn()`` on rank 0 and return its value on every rank."""
-    return comm.bcast(fn() if comm.rank == 0 else None, root=0)
-
-
 def cmd_run(args, comm):
     """Load the case (or the checkpoint's), check the output directory and run the solver."""
     from fenics_barring import checkpoint
@@ -163,9 +158,7 @@ def cmd_run(args, comm):
         out_dir = args.restart
         if args.out is not None and args.out != out_dir:
             raise InputError("--out cannot differ from --restart RUN_DIR: a run continues in its own directory")
-        meta = _bcast_from_root(comm, lambda: _checked(lambda: checkpoint.read_meta(out_dir / checkpoint.NAME)))
-        if isinstance(meta, InputError):
-            raise meta
+        meta = on_root(comm, lambda: checkpoint.read_meta(out_dir / checkpoint.NAME))
         if args.case is not None:
             case = config.load_case(args.case, args.set)
         else:
@@ -177,7 +170,7 @@ def cmd_run(args, comm):
         case = config.load_case(args.case or "default", args.set)
         out_dir = args.out if args.out is not None else Path("results") / case.name
         summary_file, ck_file = out_dir / "summary.json", out_dir / checkpoint.NAME
-        existed, finished, interrupted = _bcast_from_root(
+        existed, finished, interrupted = on_root(
             comm, lambda: (out_dir.exists(), summary_file.exists(), ck_file.exists()))
         if finished and not args.force:
             raise InputError(f"{out_dir} holds a finished run; use --force to overwrite")
@@ -212,14 +205,6 @@ def cmd_run(args, comm):
         logger.info("%d figures in %s", len(written), out_dir / "plots")
     logger.info("results in %s", out_dir)
     return 0
-
-
-def _checked(fn):
-    """fn(), or the InputError it raised (to be broadcast and raised on every rank)."""
-    try:
-        return fn()
-    except InputError as err:
-        return err
 
 
 def cmd_mesh(args, comm):

@@ -20,3 +20,21 @@ class RunStopped(Exception):
     def __init__(self, message: str, status: int):
         super().__init__(message)
         self.status = status
+
+
+def on_root(comm, fn, catch=(InputError,)):
+    """``fn()`` on rank 0 of ``comm``; its value on every rank, or the exception it raised on every rank.
+
+    Only exceptions of the ``catch`` types are shared (raised on every rank, so that no rank is
+    left waiting in a collective); any other one is a bug and propagates on rank 0 alone.
+    """
+    value = error = None
+    if comm.rank == 0:
+        try:
+            value = fn()
+        except catch as err:
+            error = err
+    value, error = comm.bcast((value, error), root=0)
+    if error is not None:
+        raise error
+    return value

@@ -16,6 +16,7 @@ import h5py
 import numpy as np
 
 from fenics_barring import analysis, material
+from fenics_barring.errors import on_root
 
 log = logging.getLogger("fenics_barring")
 
@@ -272,16 +273,11 @@ class ProfileWriter:
         core = np.array([np.sin(th), np.cos(th)]) * solver.y      # R(θ)ᵀ (0, y): the core's offset in the body frame
         ur = ((u[self.idx] - core) * X).sum(axis=1) / np.linalg.norm(X, axis=1)
         gathered = self.comm.gather(ur, root=0)
-        error = None
-        if self.comm.rank == 0:
+
+        def add_and_save():
             self.rows.append((t, solver.omega(t), th, np.concatenate(gathered)[self.order]))
-            try:
-                self._save()
-            except OSError as err:
-                error = str(err)
-        error = self.comm.bcast(error, root=0)
-        if error is not None:
-            raise OSError(error)
+            self._save()
+        on_root(self.comm, add_and_save, catch=OSError)
 
     def _save(self) -> None:
         path, tmp = _atomic(self.path)

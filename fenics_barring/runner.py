@@ -29,7 +29,7 @@ import numpy as np
 from mpi4py import MPI
 
 from fenics_barring import __version__, checkpoint, io
-from fenics_barring.errors import InputError, RunStopped
+from fenics_barring.errors import InputError, RunStopped, on_root
 from fenics_barring.solver import Solver, records_from_series, series, summarize
 
 log = logging.getLogger("fenics_barring")
@@ -64,20 +64,6 @@ def check_record(record, case) -> str | None:
     return None
 
 
-def _on_root(comm, fn):
-    """fn() on rank 0, its value (or its InputError, raised) on every rank."""
-    value = error = None
-    if comm.rank == 0:
-        try:
-            value = fn()
-        except InputError as err:
-            error = err
-    value, error = comm.bcast((value, error), root=0)
-    if error is not None:
-        raise error
-    return value
-
-
 def _prepare_dir(out_dir: Path) -> None:
     """Create the run directory and check that it is writable (rank 0); InputError otherwise."""
     try:
@@ -87,19 +73,6 @@ def _prepare_dir(out_dir: Path) -> None:
         probe.unlink()
     except OSError as err:
         raise InputError(f"cannot write to the output directory {out_dir}: {err.strerror or err}") from None
-
-
-def _root_write(comm, fn) -> None:
-    """fn() on rank 0; an OSError it raises is raised on every rank (so no rank waits in a collective)."""
-    error = None
-    if comm.rank == 0:
-        try:
-            fn()
-        except OSError as err:
-            error = str(err)
-    error = comm.bcast(error, root=0)
-    if error is not None:
-        raise OSError(error)
 
 
 class _Fields:
@@ -141,8 +114,8 @@ class _Fields:
 
     def index(self) -> None:
         """Rewrite ``cover.xdmf`` over the closed segments."""
-        _root_write(self.solver.comm, lambda: io.write_xdmf_index(
-            self.out_dir / "cover.xdmf", [self._path(k) for k in range(self.segment)]))
+        on_root(self.solver.comm, lambda: io.write_xdmf_index(
+            self.out_dir / "cover.xdmf", [self._path(k) for k in range(self.segment)]), catch=OSError)
 
 
 class _Run:
@@ -175,7 +148,7 @@ class _Run:
         cursors = {"xdmf_next": self.xdmf_times.next if self.xdmf_times else 0,
                    "profile_next": self.profile_times.next if self.profile_times else 0,
                    "xdmf_segments": self.fields.close() if self.fields else 0}
-        _root_write(comm, lambda: io.write_time_series(self.out_dir / "timeseries.h5", cols, self.case))
+        on_root(comm, lambda: io.write_time_series(self.out_dir / "timeseries.h5", cols, self.case), catch=OSError)
         checkpoint.save(self.ck_path, s, cols, cursors)
         if self.fields:
             self.fields.index()
@@ -244,13 +217,13 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
     ck_path = out_dir / checkpoint.NAME
     meta = None
     if restart:
-        meta = _on_root(comm, lambda: checkpoint.read_meta(ck_path))
+        meta = on_root(comm, lambda: checkpoint.read_meta(ck_path))
         diff = checkpoint.case_difference(meta["case"], case.to_dict())
         if diff:
             raise checkpoint.CheckpointError(f"{ck_path}: the case does not match the checkpoint: {diff}")
         if meta["version"] != __version__:
             log.warning("checkpoint written by fenics_barring %s, this is %s", meta["version"], __version__)
-    _on_root(comm, lambda: _prepare_dir(out_dir))
+    on_root(comm, lambda: _prepare_dir(out_dir))
     t_start = time.perf_counter()
     solver = Solver(case, comm)
     cv = solver.cover
@@ -263,8 +236,8 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
         solver.records = records_from_series(cols)
         log.info("restarted from %s at t = %.6g s (step %d)", ck_path, solver.t, solver.n)
     # a continued run is not finished until it ends; a new one must not meet an old checkpoint
-    _root_write(comm, lambda: [(out_dir / name).unlink(missing_ok=True)
-                               for name in ("summary.json",) + (() if restart else (checkpoint.NAME,))])
+    on_root(comm, lambda: [(out_dir / name).unlink(missing_ok=True)
+                           for name in ("summary.json",) + (() if restart else (checkpoint.NAME,))], catch=OSError)
     run = _Run(solver, out_dir, extra, restart)
     t_loop, n_start = time.perf_counter(), solver.n
     run.loop()
@@ -274,7 +247,7 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
     summary["setup_s"] = t_loop - t_start
     summary["restarted_at"] = float(meta["t"]) if meta else None
     try:
-        _root_write(comm, lambda: io.write_json(out_dir / "summary.json", summary))
+        on_root(comm, lambda: io.write_json(out_dir / "summary.json", summary), catch=OSError)
     except OSError as err:
         raise RunStopped(f"cannot write {out_dir / 'summary.json'}: {err}", EXIT_WRITE_ERROR) from None
     log.info("summary: %s", json.dumps(summary))
