@@ -4,8 +4,9 @@
 as if it had never stopped:
 
 * per rank (group ``rank<r>``): lab positions ``x`` and half-step velocities ``v`` of the
-  local nodes (m, m/s), the Prony state (``eps``, ``h``, ``v_bulk``; for the fast path its
-  structure-of-arrays store ``Z`` with the multi-rate interval sums ``El``, ``Ei``, ``IL``);
+  local nodes (m, m/s), the Prony state: for the fast path its structure-of-arrays store
+  ``Z`` (strains, held stress, internal variables) with the multi-rate interval sums ``El``,
+  ``Ei``, ``IL`` and the step counter ``k``; for the reference path ``eps``, ``h``, ``v_bulk``;
 * per rank also the energy accumulators ``work`` (J/m, owned contributions) and the 8 step
   outputs ``out``; globally the core (``y`` m, ``ydot`` m/s), θ of the previous step (rad),
   the step counter and the reference energy E0 (J);
@@ -47,12 +48,14 @@ class CheckpointError(InputError):
 
 
 def _rank_arrays(solver) -> dict[str, np.ndarray]:
-    arrays = {"x": solver.x, "v": solver.v, "eps": solver.material.eps, "h": solver.material.h,
-              "v_bulk": solver.material.v, "out": solver.out,
+    """This rank's arrays; the Prony state once: the fast path's store Z (which holds ε, h, v) or the material's."""
+    arrays = {"x": solver.x, "v": solver.v, "out": solver.out,
               "work": np.array([getattr(solver.work, key) for key in WORK])}
     force = solver.force
     if hasattr(force, "Z"):
         arrays.update(Z=force.Z, El=force.El, Ei=force.Ei, IL=force.IL, k=np.array(force._k))
+    else:
+        arrays.update(eps=solver.material.eps, h=solver.material.h, v_bulk=solver.material.v)
     return {key: np.ascontiguousarray(value) for key, value in arrays.items()}
 
 
