@@ -617,11 +617,13 @@ class Solver:
                 callback(self)
 
 
+#: the time-series columns of a :class:`Record`'s scalar fields (its energies follow: energy.TERMS)
+RECORD_COLUMNS = ("t", "theta", "omega", "y", "ydot", "contact_force", "n_contact", "nip_half_width", "penetration")
+
+
 def series(records: list[Record]) -> dict[str, np.ndarray]:
     """Columns of the time series (SI, full width)."""
-    cols = {name: np.array([getattr(r, name) for r in records], dtype=float)
-            for name in ("t", "theta", "omega", "y", "ydot", "contact_force", "n_contact",
-                         "nip_half_width", "penetration")}
+    cols = {name: np.array([getattr(r, name) for r in records], dtype=float) for name in RECORD_COLUMNS}
     for key in energy.TERMS:
         cols[key] = np.array([r.energies[key] for r in records], dtype=float)
     return cols
@@ -629,13 +631,13 @@ def series(records: list[Record]) -> dict[str, np.ndarray]:
 
 def records_from_series(cols: dict) -> list[Record]:
     """The records of :func:`series` columns (a checkpoint's time series) back as :class:`Record` objects."""
-    names = ("t", "theta", "omega", "y", "ydot", "contact_force", "n_contact", "nip_half_width", "penetration")
+    names = RECORD_COLUMNS
     rows = zip(*(cols[name].tolist() for name in names), *(cols[key].tolist() for key in energy.TERMS))
     out = []
     for row in rows:
-        fields = list(row[:len(names)])
-        fields[6] = int(fields[6])
-        out.append(Record(*fields, energies=dict(zip(energy.TERMS, row[len(names):]))))
+        fields = dict(zip(names, row))
+        fields["n_contact"] = int(fields["n_contact"])
+        out.append(Record(**fields, energies=dict(zip(energy.TERMS, row[len(names):]))))
     return out
 
 
