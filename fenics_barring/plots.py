@@ -671,6 +671,20 @@ def _sweep_runs(sweep_dir: Path) -> list[Path]:
     return sorted(p for p in sweep_dir.iterdir() if p.is_dir() and (p / "timeseries.h5").exists())
 
 
+def run_amplitudes(run: Path, times) -> tuple[float, np.ndarray]:
+    """(ω, amplitudes) of one run directory: ω (rad/s) at the last of ``times`` (s) or at the run's
+    end, and the vibration semi-amplitudes (m) at ``times`` (:func:`analysis.amplitude_at`; NaN
+    where there is none)."""
+    cols = _read(read_time_series, Path(run) / "timeseries.h5")
+    tq = min(float(max(times)), float(cols["t"][-1]))
+    omega = float(np.interp(tq, cols["t"], cols["omega"]))
+    try:
+        return omega, analysis.amplitude_at(cols["t"], cols["y"], times)
+    except ValueError as err:
+        log.warning("%s: no amplitude (%s)", run, err)
+        return omega, np.full(len(times), np.nan)
+
+
 def is_sweep_dir(path: Path) -> bool:
     path = Path(path)
     return (path / "sweep.json").exists() or (path / "sweep.csv").exists() or (
@@ -708,14 +722,9 @@ def read_sweep(sweep_dir: Path, times=SWEEP_TIMES) -> tuple[np.ndarray, dict, st
         runs = _sweep_runs(sweep_dir)
         omega, rows = [], []
         for run in runs:
-            cols = _read(read_time_series, run / "timeseries.h5")
-            tq = min(float(max(times)), float(cols["t"][-1]))
-            omega.append(float(np.interp(tq, cols["t"], cols["omega"])))
-            try:
-                rows.append(analysis.amplitude_at(cols["t"], cols["y"], times))
-            except ValueError as err:
-                log.info("%s: no amplitude (%s)", run, err)
-                rows.append(np.full(len(times), np.nan))
+            w, a = run_amplitudes(run, times)
+            omega.append(w)
+            rows.append(a)
         omega = np.asarray(omega)
         rows = np.asarray(rows).reshape(len(runs), len(times))
         amps = {float(tk): rows[:, j] for j, tk in enumerate(times)}

@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fenics_barring import analysis, config
+from fenics_barring import config, plots
 from fenics_barring.errors import InputError
-from fenics_barring.io import read_time_series, write_json
+from fenics_barring.io import write_json
 
 log = logging.getLogger("fenics_barring")
 
@@ -95,18 +95,14 @@ def make_executor(kind: str, workers: int) -> Executor:
 
 
 def collect(out_dir: Path, omegas, times) -> dict:
-    """Amplitudes (m) at ``times`` (s) of the finished runs of the sweep: the sweep.json content."""
+    """Amplitudes (m) at ``times`` (s) of the finished runs of the sweep (:func:`plots.run_amplitudes`;
+    ω from the sweep's grid): the sweep.json content."""
     table = {"omega": [], "amplitude": {f"{float(t):g}": [] for t in times}, "runs": []}
     for omega in omegas:
         run = out_dir / run_name(omega)
         if not (run / "summary.json").exists():
             continue
-        cols = read_time_series(run / "timeseries.h5")
-        try:
-            amps = analysis.amplitude_at(cols["t"], cols["y"], times)
-        except ValueError as err:
-            log.warning("%s: no amplitude (%s)", run, err)
-            amps = np.full(len(times), np.nan)
+        amps = plots.run_amplitudes(run, times)[1]
         table["omega"].append(float(omega))
         table["runs"].append(run.name)
         for t, a in zip(times, amps):
@@ -155,7 +151,6 @@ def run_sweep(case_ref: str, overrides, omegas, out_dir: Path, times, workers: i
     table["failed"] = [r["omega"] for r in failed]
     write_table(out_dir, table)
     if plot and table["omega"]:
-        from fenics_barring import plots
         plots.plot_dir(out_dir, times=times)
     return table
 
