@@ -426,6 +426,12 @@ class Solver:
         self.u = np.zeros((n, 2))
         self.f_lab = np.zeros((n, 2))
         self.out = np.zeros(8)
+        # per-step kernel inputs, fixed for the run: Δt/m per local node (s m/kg), the free, tied
+        # and owned tied nodes as uint32 (unsigned: no negative-index handling), the reduction buffer
+        self._dt_over_mass = self.dt / cv.mass
+        self._free, self._tied, self._tied_owned = (a.astype(np.uint32) for a in (cv.free, cv.tied, cv.tied_owned))
+        self._reduce_buf = np.zeros(1)
+        self._sched = None
         self.material = MaterialState.zeros(cv.n_cells, cv.prony)
         self.work = energy.WorkAccumulators()
         self.records: list[Record] = []
@@ -473,9 +479,8 @@ class Solver:
         steps at a time instead of twice per step. F is the load ramp (N/m) over the step
         [t^n, t^{n+1}), plus the kick (load.kick_impulse, N s) as a one-step force.
         """
-        blk = getattr(self, "_sched", None)
-        if (blk is None or not blk[0] <= n < blk[0] + self.SCHEDULE_BLOCK or blk[1] != self.dt
-                or blk[2] is not self.schedule):
+        blk = self._sched
+        if blk is None or not blk[0] <= n < blk[0] + self.SCHEDULE_BLOCK:
             t = (n + np.arange(self.SCHEDULE_BLOCK + 1)) * self.dt
             theta = np.asarray(self.schedule.theta(t), dtype=float)
             load = np.asarray(self.case.force_per_width(t), dtype=float) * np.ones_like(t)
@@ -483,9 +488,9 @@ class Solver:
             if kick.kick_impulse > 0:   # the kick: a one-step force over the step holding kick_time
                 load[(t <= kick.kick_time) & (kick.kick_time < t + self.dt)] += (
                     kick.kick_impulse / self.case.geometry.width / self.dt)
-            blk = self._sched = (n, self.dt, self.schedule, theta.tolist(), load.tolist())
+            blk = self._sched = (n, theta.tolist(), load.tolist())
         i = n - blk[0]
-        return blk[3][i], blk[3][i + 1], blk[4][i]
+        return blk[1][i], blk[1][i + 1], blk[2][i]
 
     def body_displacement(self) -> np.ndarray:
         """A new (n_local, 2) array of the body-frame displacements u = R(θ)ᵀx - X at the current time (m)."""
@@ -519,8 +524,7 @@ class Solver:
         if record:
             ke_minus = kernels.kinetic_energy(self.v, cv.mass, cv.spaces.n_owned)
         f_body, diss = self.internal_force()
-        free, tied, tied_owned = self._node_sets
-        fy_tied = kernels.tied_force_y(f_body, tied_owned, c0, s0)
+        fy_tied = kernels.tied_force_y(f_body, self._tied_owned, c0, s0)
         if comm.size > 1:
             buf = self._reduce_buf
             buf[0] = fy_tied
@@ -534,8 +538,8 @@ class Solver:
         vm = self.ydot
         vp = (vm * (self.m_rigid / dt - 0.5 * self.c) + rhs) / (self.m_rigid / dt + 0.5 * self.c)
         y_new = self.y + dt * vp
-        kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, free,
-                              cv.is_outer, tied, cv.X, cv.spaces.n_owned, dt, c1, s1, y_new,
+        kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, self._free,
+                              cv.is_outer, self._tied, cv.X, cv.spaces.n_owned, dt, c1, s1, y_new,
                               self.contact_active((self.n + 1) * dt), self.centre[0], self.centre[1],
                               self.case.geometry.lower_radius, self.out)
         w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
@@ -553,30 +557,6 @@ class Solver:
         self.theta_prev = th0
         self.y, self.ydot = y_new, vp
         self.n += 1
-
-    @property
-    def _dt_over_mass(self) -> np.ndarray:
-        """Δt/m per local node (s m/kg), kept for the current Δt and cover."""
-        cached = getattr(self, "_dtm", None)
-        if cached is None or cached[0] != self.dt or cached[1] is not self.cover.mass:
-            cached = self._dtm = (self.dt, self.cover.mass, self.dt / self.cover.mass)
-        return cached[2]
-
-    @property
-    def _node_sets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The cover's free, tied and owned tied nodes as uint32 (unsigned: no negative-index handling)."""
-        cv = self.cover
-        cached = getattr(self, "_nodes_u32", None)
-        if cached is None or cached[0] is not cv.free:
-            cached = self._nodes_u32 = (cv.free, *(a.astype(np.uint32) for a in (cv.free, cv.tied, cv.tied_owned)))
-        return cached[1:]
-
-    @property
-    def _reduce_buf(self) -> np.ndarray:
-        buf = getattr(self, "_reduce_buffer", None)
-        if buf is None:
-            buf = self._reduce_buffer = np.zeros(1)
-        return buf
 
     def _record(self, f_body, ke_minus, inc, vm, vp, th0) -> None:
         """Sample the state at t^n (energies at integer steps: KE^n = ½(KE^{n-½} + KE^{n+½}))."""
