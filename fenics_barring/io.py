@@ -188,8 +188,9 @@ class FieldWriter:
     ``displacement_lab`` x - X (Warp By Vector shows the roll turning and the nip in place,
     m), ``velocity`` (lab, half-step, m/s), ``contact_gap`` |x - c| - R_l (m): the distance of
     every node from the lower cylinder, on the outer surface the contact gap (no NaN: XDMF
-    output interpolates, and a NaN would spread to its neighbours). Cell fields (DG0, body frame, Pa): ``sigma_xx``, ``sigma_yy``, ``sigma_zz``,
-    ``sigma_xy``, ``pressure`` (-tr σ / 3) and ``von_mises``. Collective: every rank calls.
+    output interpolates, and a NaN would spread to its neighbours). Cell fields (DG0, body
+    frame, Pa): ``sigma_xx``, ``sigma_yy``, ``sigma_zz``, ``sigma_xy``, ``pressure`` (-tr σ / 3)
+    and ``von_mises``. Collective: every rank calls.
     """
 
     def __init__(self, path: Path, solver):
