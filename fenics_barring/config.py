@@ -42,6 +42,7 @@ PAPER_PRONY_TAU = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0, 10000
 ROTATION_SCHEDULES = ("table", "constant", *schedule.NAMED_SCHEDULES)
 SOLVER_PATHS = ("fast", "reference")
 STABLE_STEPS = ("power", "altitude")
+KINEMATICS = ("green-lagrange", "linear")
 
 
 class CaseError(InputError):
@@ -438,6 +439,8 @@ class Solver(_Section):
         max_displacement: instability guard: the run stops once the core displacement |y|
             exceeds this, m (> 0; default 10 mm, beyond the cover's thickness: after contact
             removal the core hangs on its spring, 0.97 mm below under the paper's load).
+        kinematics: strain measure of the body-frame displacement (:mod:`fenics_barring.kinematics`):
+            ``"green-lagrange"`` (objective, finite rotations, SPEC §2.1) or ``"linear"`` (small strain).
     """
 
     SECTION: ClassVar[str] = "solver"
@@ -447,6 +450,7 @@ class Solver(_Section):
     stable_step: str = "power"
     max_energy_error: float = 0.05
     max_displacement: float = 0.01
+    kinematics: str = "green-lagrange"
 
     def _validate(self):
         if not 0.0 < self.safety_factor <= 2.0:
@@ -457,6 +461,7 @@ class Solver(_Section):
         _positive("solver.max_displacement", self.max_displacement)
         _one_of("solver.path", self.path, SOLVER_PATHS)
         _one_of("solver.stable_step", self.stable_step, STABLE_STEPS)
+        _one_of("solver.kinematics", self.kinematics, KINEMATICS)
 
 
 @dataclass(frozen=True)
