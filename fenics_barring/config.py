@@ -43,6 +43,11 @@ ROTATION_SCHEDULES = ("table", "constant", *schedule.NAMED_SCHEDULES)
 SOLVER_PATHS = ("fast", "reference")
 STABLE_STEPS = ("power", "altitude")
 KINEMATICS = ("green-lagrange", "linear")
+IMPERFECTION_TAPERS = ("linear", "none")
+#: largest order n of a cover out-of-roundness harmonic
+MAX_HARMONIC_ORDER = 1000
+#: imperfection amplitudes (run-out, each harmonic, their sum, lower eccentricity) must be below this x thickness
+MAX_IMPERFECTION = 0.1
 
 
 class CaseError(InputError):
@@ -495,9 +500,102 @@ class Output(_Section):
             _non_negative(f"output.profile_times[{i}]", value)
 
 
+@dataclass(frozen=True)
+class Imperfection(_Section):
+    """Physical forcing of a round roll (SPEC §2.2); the default is a perfect roll.
+
+    Geometry and kinematics are :mod:`fenics_barring.imperfections`. Angles are polar angles
+    from +x, counter-clockwise; φ is measured in the body frame about the cover's own axis.
+    Every amplitude must be below 0.1 x geometry.thickness (checked by :class:`Case`).
+
+    Attributes:
+        runout: core run-out e, m (>= 0): the cover's axis (and the bonded inner edge with it)
+            sits e from the rotation axis, at body angle ``runout_phase``.
+        runout_phase: φ_e, rad, in [-2π, 2π].
+        cover_harmonics: out-of-roundness of the stress-free cover, a list of [n, a_n, φ_n]:
+            order n (an integer 1..1000, each at most once), amplitude a_n (m, either sign),
+            phase φ_n (rad, in [-2π, 2π]); the outer radius is r(φ) = R + Σ a_n cos(nφ + φ_n).
+        taper: how the harmonics go through the thickness: ``"linear"``, a_n (r - r_i)/(R - r_i),
+            zero at the bonded inner edge (SPEC §2.2); ``"none"``, a_n at every radius, so the
+            bonded edge (the core's surface) is out of round too.
+        lower_eccentricity: e_l, m (>= 0): the lower cylinder's centre of rotation is e_l from its
+            geometric centre; the eccentricity turns with the lower cylinder, at ω R_u/R_l.
+        lower_phase: φ_l, rad, in [-2π, 2π]: lab angle of the eccentricity at θ = 0.
+    """
+
+    SECTION: ClassVar[str] = "imperfection"
+    runout: float = 0.0
+    runout_phase: float = 0.0
+    cover_harmonics: tuple[tuple[float, ...], ...] = ()
+    taper: str = "linear"
+    lower_eccentricity: float = 0.0
+    lower_phase: float = 0.0
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            if f.name != "cover_harmonics":
+                object.__setattr__(self, f.name, _coerce(f"imperfection.{f.name}", getattr(self, f.name), f.type))
+        object.__setattr__(self, "cover_harmonics", self._coerce_harmonics(self.cover_harmonics))
+        self._validate()
+
+    @staticmethod
+    def _coerce_harmonics(value):
+        """[[n, a, φ], ...] → ((int n, float a, float φ), ...), checked entry by entry."""
+        label = "imperfection.cover_harmonics"
+        if not isinstance(value, (list, tuple)):
+            raise CaseError(f"{label} = {_fmt(value)} must be a list of [n, amplitude, phase] lists")
+        out = []
+        for i, entry in enumerate(value):
+            if not isinstance(entry, (list, tuple)) or len(entry) != 3:
+                raise CaseError(f"{label}[{i}] = {_fmt(entry)} must be a list [n, amplitude (m), phase (rad)]")
+            n = _coerce(f"{label}[{i}][0]", entry[0], int)
+            if not 1 <= n <= MAX_HARMONIC_ORDER:
+                raise CaseError(f"{label}[{i}][0] = {n} (the order n) is outside the allowed range "
+                                f"1..{MAX_HARMONIC_ORDER}")
+            if any(n == m for m, _, _ in out):
+                raise CaseError(f"{label}[{i}][0] = {n}: order n = {n} is given twice")
+            out.append((n, _coerce(f"{label}[{i}][1]", entry[1], float),
+                        _phase(f"{label}[{i}][2]", _coerce(f"{label}[{i}][2]", entry[2], float))))
+        return tuple(out)
+
+    def _validate(self):
+        _non_negative("imperfection.runout", self.runout)
+        _non_negative("imperfection.lower_eccentricity", self.lower_eccentricity)
+        _phase("imperfection.runout_phase", self.runout_phase)
+        _phase("imperfection.lower_phase", self.lower_phase)
+        _one_of("imperfection.taper", self.taper, IMPERFECTION_TAPERS)
+
+    def check_geometry(self, geometry):
+        """Raise :class:`CaseError` unless every amplitude is below 0.1 x ``geometry.thickness``."""
+        limit = MAX_IMPERFECTION * geometry.thickness
+        bound = f"{MAX_IMPERFECTION:g} x geometry.thickness = {limit:.6g}"
+        for name in ("runout", "lower_eccentricity"):
+            if getattr(self, name) >= limit:
+                raise CaseError(f"imperfection.{name} = {_fmt(getattr(self, name))} must be < {bound}")
+        for i, (_, a, _) in enumerate(self.cover_harmonics):
+            if abs(a) >= limit:
+                raise CaseError(f"imperfection.cover_harmonics[{i}][1] = {_fmt(a)} must be smaller in magnitude "
+                                f"than {bound}")
+        total = sum(abs(a) for _, a, _ in self.cover_harmonics)
+        if total >= limit:
+            raise CaseError(f"imperfection.cover_harmonics: sum of |amplitude| = {total:.6g} must be < {bound}")
+
+    @property
+    def is_perfect(self):
+        """No imperfection at all (zero run-out, no harmonics with a nonzero amplitude, zero lower eccentricity)."""
+        return self.runout == 0.0 and self.lower_eccentricity == 0.0 and all(a == 0.0 for _, a, _ in
+                                                                            self.cover_harmonics)
+
+
+def _phase(label, value):
+    if not abs(value) <= 2.0 * math.pi:
+        raise CaseError(f"{label} = {_fmt(value)} is outside the allowed range [-2π, 2π] (rad)")
+    return value
+
+
 #: The TOML tables of a case file and their dataclasses.
 SECTIONS = {cls.SECTION: cls for cls in (Geometry, MeshSpec, Material, Core, Load, Rotation, Contact,
-                                          Solver, Output)}
+                                          Solver, Output, Imperfection)}
 #: Keys at the top level of a case file besides the tables.
 TOP_LEVEL_KEYS = ("name", "description", "end_time")
 
@@ -525,6 +623,7 @@ class Case:
     contact: Contact = field(default_factory=Contact)
     solver: Solver = field(default_factory=Solver)
     output: Output = field(default_factory=Output)
+    imperfection: Imperfection = field(default_factory=Imperfection)
     source: Path | None = field(default=None, compare=False)
 
     def __post_init__(self):
@@ -540,6 +639,7 @@ class Case:
             if value is not None and value > self.geometry.thickness:
                 raise CaseError(f"mesh.{size} = {_fmt(value)} must not exceed "
                                 f"geometry.thickness = {_fmt(self.geometry.thickness)}")
+        self.imperfection.check_geometry(self.geometry)
         cover_mass = self.material.density * self.geometry.cover_area * self.geometry.width
         if self.core.total_mass <= cover_mass:
             raise CaseError(f"core.total_mass = {_fmt(self.core.total_mass)} must exceed the cover's mass "
@@ -566,12 +666,23 @@ class Case:
         return self.load.force_at(t) / self.geometry.width
 
     def to_dict(self):
-        """The case as plain TOML-like data (lists, numbers, strings); :func:`case_from_dict` reads it back."""
+        """The case as plain TOML-like data (lists, numbers, strings); :func:`case_from_dict` reads it back.
+
+        A perfect roll (the default ``imperfection``) has no ``imperfection`` table, so that the
+        data of cases from before that table existed (checkpoints, output files) compare equal.
+        """
         data = {name: getattr(self, name) for name in TOP_LEVEL_KEYS}
         for section in SECTIONS:
+            if section == "imperfection" and self.imperfection == Imperfection():
+                continue
             values = dataclasses.asdict(getattr(self, section))
-            data[section] = {key: list(v) if isinstance(v, tuple) else v for key, v in values.items() if v is not None}
+            data[section] = {key: _plain(v) for key, v in values.items() if v is not None}
         return data
+
+
+def _plain(value):
+    """Tuples (nested too) as lists, for TOML-like data."""
+    return [_plain(v) for v in value] if isinstance(value, tuple) else value
 
 
 # --- reading ------------------------------------------------------------------------------

@@ -186,7 +186,7 @@ def test_a_file_takes_defaults_and_its_stem_as_name(tmp_path):
     ("[materal]\nnu = 0.3\n", "unknown key 'materal' in case file {path} (did you mean 'material'?)"),
     ("[material]\nnux = 0.3\n", "unknown key 'material.nux' in case file {path} (did you mean 'material.nu'?)"),
     ("zzz = 1\n", "unknown key 'zzz' in case file {path} (allowed: name, description, end_time, geometry, "
-                     "mesh, material, core, load, rotation, contact, solver, output)"),
+                     "mesh, material, core, load, rotation, contact, solver, output, imperfection)"),
     ("material = 1\n", "material = 1 must be a table ([material])"),
 ])
 def test_unknown_keys_in_a_file(tmp_path, text, message):
@@ -274,3 +274,73 @@ def test_load_ramp():
     assert schedule.load(0.0, 50e3, 0.0) == 50e3
     assert load_case("default").load.force_at(0.025) == pytest.approx(25e3)
     assert math.isclose(load_case("paper-fig3").load.force_at(1.0), 25e3)
+
+
+# --- [imperfection] -------------------------------------------------------------------------------
+
+
+def test_imperfection_defaults_to_a_perfect_roll():
+    case = load_case("default")
+    assert case.imperfection == config.Imperfection() and case.imperfection.is_perfect
+    assert "imperfection" not in case.to_dict()      # old case data (checkpoints) compare equal
+
+
+def test_imperfection_overrides_and_round_trip():
+    case = load_case("default", ["imperfection.runout=5e-6", "imperfection.runout_phase=0.5",
+                                 "imperfection.cover_harmonics=[[9, 2e-6, 1.0], [3, -1e-6, 0]]",
+                                 "imperfection.taper=none", "imperfection.lower_eccentricity=3e-6",
+                                 "imperfection.lower_phase=-1"])
+    imp = case.imperfection
+    assert imp.runout == 5e-6 and imp.runout_phase == 0.5 and imp.taper == "none"
+    assert imp.cover_harmonics == ((9, 2e-6, 1.0), (3, -1e-6, 0.0))
+    assert type(imp.cover_harmonics[1][0]) is int and type(imp.cover_harmonics[1][2]) is float
+    assert imp.lower_eccentricity == 3e-6 and imp.lower_phase == -1.0 and not imp.is_perfect
+    data = case.to_dict()
+    assert data["imperfection"]["cover_harmonics"] == [[9, 2e-6, 1.0], [3, -1e-6, 0.0]]
+    assert case_from_dict(data, source=case.source) == case
+
+
+def test_imperfection_in_a_file(tmp_path):
+    path = write_case(tmp_path, "[imperfection]\nrunout = 1e-5\ncover_harmonics = [[9, 1e-6, 0.0]]\n")
+    imp = load_case(path).imperfection
+    assert imp.runout == 1e-5 and imp.cover_harmonics == ((9, 1e-6, 0.0),) and imp.taper == "linear"
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["imperfection.runout=-1e-6"], "imperfection.runout = -1e-06 must be >= 0"),
+    (["imperfection.runout=0.001"], "imperfection.runout = 0.001 must be < 0.1 x geometry.thickness = 0.0007"),
+    (["imperfection.lower_eccentricity=0.01"], "imperfection.lower_eccentricity = 0.01 must be < "
+                                               "0.1 x geometry.thickness = 0.0007"),
+    (["imperfection.runout_phase=90"], "imperfection.runout_phase = 90.0 is outside the allowed range "
+                                       "[-2π, 2π] (rad)"),
+    (["imperfection.lower_phase=nan"], "imperfection.lower_phase = nan must be a finite number"),
+    (["imperfection.taper=cubic"], 'imperfection.taper = "cubic" must be one of "linear", "none"'),
+    (["imperfection.cover_harmonics=3"], "imperfection.cover_harmonics = 3 must be a list of "
+                                         "[n, amplitude, phase] lists"),
+    (["imperfection.cover_harmonics=[[2, 1e-6]]"], "imperfection.cover_harmonics[0] = [2, 1e-06] must be a list "
+                                                   "[n, amplitude (m), phase (rad)]"),
+    (["imperfection.cover_harmonics=[[9.5, 1e-6, 0]]"], "imperfection.cover_harmonics[0][0] = 9.5 must be an "
+                                                        "integer"),
+    (["imperfection.cover_harmonics=[[1, 1e-6, 0], [1001, 1e-6, 0]]"],
+     "imperfection.cover_harmonics[1][0] = 1001 (the order n) is outside the allowed range 1..1000"),
+    (["imperfection.cover_harmonics=[[2, 1e-6, 0], [2, 1e-6, 1]]"],
+     "imperfection.cover_harmonics[1][0] = 2: order n = 2 is given twice"),
+    (["imperfection.cover_harmonics=[[2, \"a\", 0]]"], 'imperfection.cover_harmonics[0][1] = "a" must be a finite '
+                                                      'number'),
+    (["imperfection.cover_harmonics=[[2, 1e-6, 7]]"], "imperfection.cover_harmonics[0][2] = 7.0 is outside the "
+                                                      "allowed range [-2π, 2π] (rad)"),
+    (["imperfection.cover_harmonics=[[2, -1e-3, 0]]"], "imperfection.cover_harmonics[0][1] = -0.001 must be "
+                                                       "smaller in magnitude than 0.1 x geometry.thickness = 0.0007"),
+    (["imperfection.cover_harmonics=[[2, 4e-4, 0], [3, -4e-4, 0]]"],
+     "imperfection.cover_harmonics: sum of |amplitude| = 0.0008 must be < 0.1 x geometry.thickness = 0.0007"),
+    (["geometry.thickness=0.01", "imperfection.runout=0.0008"], None),     # the bound follows the thickness
+    (["imperfection.runot=1e-6"], "unknown key 'imperfection.runot' in override 'imperfection.runot=1e-6' "
+                                  "(did you mean 'imperfection.runout'?)"),
+])
+def test_invalid_imperfections(overrides, message):
+    if message is None:
+        assert load_case("default", overrides).imperfection.runout == 0.0008
+        return
+    with pytest.raises(CaseError) as err:
+        load_case("default", overrides)
+    assert str(err.value) == message and "\n" not in message
