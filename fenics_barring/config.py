@@ -195,6 +195,9 @@ class MeshSpec(_Section):
         size_inner: element size at the inner edge, m (> 0, at most the cover thickness).
         structured: layered (structured) mesh instead of an unstructured one.
         layers: number of element layers through the thickness (>= 0).
+        sectors: 0 (a free mesh), or the ring built of this many identical sectors, one meshed
+            with periodic radial edges and the others its exact rotated copies (>= 8; 64 is the
+            suggested value: docs/roundness.md).
     """
 
     SECTION: ClassVar[str] = "mesh"
@@ -203,9 +206,12 @@ class MeshSpec(_Section):
     size_inner: float | None = None
     structured: bool | None = None
     layers: int | None = None
+    sectors: int | None = None
 
     def _validate(self):
         _one_of("mesh.preset", self.preset, MESH_PRESETS)
+        if self.sectors is not None and not (self.sectors == 0 or self.sectors >= 8):  # 8 = mesh.MIN_SECTORS
+            raise CaseError(f"mesh.sectors = {_fmt(self.sectors)} must be 0 (a free mesh) or an integer >= 8")
         for name in ("size_outer", "size_inner"):
             if getattr(self, name) is not None:
                 _positive(f"{self.SECTION}.{name}", getattr(self, name))
@@ -214,7 +220,7 @@ class MeshSpec(_Section):
 
     def overrides(self):
         """The values given explicitly, replacing the preset's: {name: value}."""
-        names = ("size_outer", "size_inner", "structured", "layers")
+        names = ("size_outer", "size_inner", "structured", "layers", "sectors")
         return {name: getattr(self, name) for name in names if getattr(self, name) is not None}
 
     def params(self, geometry):

@@ -7,9 +7,16 @@ Conventions
   (curve |x| = r, bonded to the core) and :data:`OUTER_SURFACE` (curve |x| = R, the contact side).
   Boundary nodes lie exactly on their circles (to round-off).
 * Unstructured meshes (Frontal-Delaunay) have a target element size graded linearly in radius
-  from ``size_inner`` at r to ``size_outer`` at R. The structured variant has ``layers`` element
-  layers, nodes on ``layers + 1`` concentric circles at equal angular steps (about
-  ``size_outer`` at R), each quadrilateral cell split into two triangles with alternating diagonals.
+  from ``size_inner`` at r to ``size_outer`` at R. The free mesh (``sectors = 0``) is one gmsh
+  surface; it is not round: its cells' stiffness varies irregularly around the circumference.
+* A sector-periodic mesh (``sectors = M``) is M identical sectors: gmsh meshes 0 <= φ <= 2π/M with
+  its two radial edges periodic under the rotation by 2π/M, and the ring is M rotated copies, merged
+  along those edges. Every harmonic n of its mass and stiffness around the circumference that is not
+  a multiple of M vanishes to round-off (:mod:`fenics_barring.roundness` measures them).
+* The structured variant has ``layers`` element layers, nodes on ``layers + 1`` concentric circles
+  graded like the free mesh, an even number of nodes per circle at equal angular steps (about
+  ``size_outer`` at R), each quadrilateral split into two triangles with alternating diagonals:
+  periodic with n/2 sectors of two quadrilaterals.
 * Meshes are cached as gmsh MSH 4.1 files ``cover-<key>.msh``; :func:`load_mesh` reads the file
   on rank 0 and distributes it with :func:`dolfinx.io.gmshio.model_to_mesh`.
 * "Node" means a mesh-geometry node (a row of ``mesh.geometry.x``); for this P1 mesh nodes and
@@ -42,7 +49,10 @@ from .errors import InputError
 COVER, INNER_EDGE, OUTER_SURFACE = 1, 2, 3  # gmsh physical-group tags (surface, inner curve, outer curve)
 
 #: bump when the mesh generator changes, so that cached files are rebuilt (part of the key)
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2  # 2: structured meshes with an even node count per circle and radial grading
+
+#: smallest sector count of a sector-periodic mesh (``sectors = 0`` is the free mesh)
+MIN_SECTORS = 8
 
 
 @dataclass(frozen=True)
@@ -50,10 +60,12 @@ class MeshParams:
     """Parameters of the cover mesh (units m).
 
     size_outer / size_inner: target element size at the outer surface / inner edge, linear grading
-    in radius between them (unstructured). structured=True: a layered variant with ``layers``
-    element layers through the thickness, nodes on concentric circles, element size ``size_outer``
-    along the outer circumference (``size_inner`` is then unused); ``layers = 0`` chooses
-    ``max(3, round(thickness / size_outer))``. ``layers`` is ignored for unstructured meshes.
+    in radius between them. sectors: 0 for the free mesh, else the number M of identical sectors
+    (>= :data:`MIN_SECTORS`, at most :attr:`max_sectors`). structured=True: a layered variant with
+    ``layers`` element layers through the thickness on circles spaced by the same grading
+    (:func:`graded_radii`), :func:`structured_circle_nodes` nodes per circle (even; a multiple of
+    2 M when ``sectors`` is set); ``layers = 0`` chooses :func:`graded_layers`. ``layers`` is
+    ignored for unstructured meshes.
     """
 
     outer_radius: float = 0.21
@@ -62,12 +74,13 @@ class MeshParams:
     size_inner: float = 1.0e-3
     structured: bool = False
     layers: int = 0
+    sectors: int = 0
 
     def __post_init__(self):
         def bad(field, value, rule):
             raise InputError(f"mesh.{field} = {value!r} {rule}")
 
-        for name in ("outer_radius", "thickness", "size_outer", "size_inner", "layers"):
+        for name in ("outer_radius", "thickness", "size_outer", "size_inner", "layers", "sectors"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 bad(name, value, "must be a number")
@@ -89,6 +102,10 @@ class MeshParams:
             bad("layers", self.layers, "must be >= 0 (0 = automatic)")
         if self.structured and 0 < self.layers < 3:
             bad("layers", self.layers, "must be >= 3 for a structured mesh (or 0 = automatic)")
+        top = self.max_sectors
+        if not (float(self.sectors).is_integer() and (self.sectors == 0 or MIN_SECTORS <= self.sectors <= top)):
+            bad("sectors", self.sectors, f"must be 0 (a free mesh) or an integer from {MIN_SECTORS} to {top} "
+                                         "(at least 2 outer elements per sector)")
 
     @property
     def inner_radius(self) -> float:
@@ -96,17 +113,20 @@ class MeshParams:
         return self.outer_radius - self.thickness
 
     @property
+    def max_sectors(self) -> int:
+        """Largest allowed ``sectors``: 2 elements of ``size_outer`` along each sector's outer arc."""
+        return max(MIN_SECTORS, int(math.pi * self.outer_radius / self.size_outer))
+
+    @property
     def n_layers(self) -> int:
         """Element layers of the structured variant (the resolved value of ``layers``)."""
-        return int(self.layers) or max(3, round(self.thickness / self.size_outer))
+        return int(self.layers) or graded_layers(self)
 
     def key(self) -> str:
         """Short stable hash (10 hex digits) of the parameters that define the mesh."""
         d = {k: (float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v)
              for k, v in asdict(self).items()}
         d["layers"] = self.n_layers if self.structured else 0
-        if self.structured:
-            d["size_inner"] = 0.0
         d["generator"] = GENERATOR_VERSION
         text = json.dumps(d, sort_keys=True)
         return hashlib.sha1(text.encode()).hexdigest()[:10]
@@ -175,16 +195,9 @@ def _gmsh_model(name: str):
                 gmsh.model.setCurrent(previous)
 
 
-def _build_unstructured(gmsh, p: MeshParams) -> None:
-    R, r, t = p.outer_radius, p.inner_radius, p.thickness
-    occ = gmsh.model.occ
-    c_out = occ.addCircle(0.0, 0.0, 0.0, R)
-    c_in = occ.addCircle(0.0, 0.0, 0.0, r)
-    surface = occ.addPlaneSurface([occ.addCurveLoop([c_out]), occ.addCurveLoop([c_in])])
-    occ.synchronize()
-    gmsh.model.addPhysicalGroup(2, [surface], COVER)
-    gmsh.model.addPhysicalGroup(1, [c_in], INNER_EDGE)
-    gmsh.model.addPhysicalGroup(1, [c_out], OUTER_SURFACE)
+def _size_field(gmsh, p: MeshParams) -> None:
+    """Background size field: linear in radius from ``size_inner`` at r to ``size_outer`` at R; meshing options."""
+    r, t = p.inner_radius, p.thickness
     field = gmsh.model.mesh.field
     f = field.add("MathEval")
     field.setString(f, "F", f"{p.size_inner!r} + ({p.size_outer - p.size_inner!r})"
@@ -194,43 +207,174 @@ def _build_unstructured(gmsh, p: MeshParams) -> None:
                        ("Mesh.MeshSizeExtendFromBoundary", 0), ("Mesh.Algorithm", 6),
                        ("Mesh.ElementOrder", 1), ("General.NumThreads", 1)):
         gmsh.option.setNumber(opt, value)
+
+
+def _build_unstructured(gmsh, p: MeshParams) -> None:
+    R, r = p.outer_radius, p.inner_radius
+    occ = gmsh.model.occ
+    c_out = occ.addCircle(0.0, 0.0, 0.0, R)
+    c_in = occ.addCircle(0.0, 0.0, 0.0, r)
+    surface = occ.addPlaneSurface([occ.addCurveLoop([c_out]), occ.addCurveLoop([c_in])])
+    occ.synchronize()
+    gmsh.model.addPhysicalGroup(2, [surface], COVER)
+    gmsh.model.addPhysicalGroup(1, [c_in], INNER_EDGE)
+    gmsh.model.addPhysicalGroup(1, [c_out], OUTER_SURFACE)
+    _size_field(gmsh, p)
     gmsh.model.mesh.generate(2)
 
 
-def _build_structured(gmsh, p: MeshParams) -> None:
-    """Discrete gmsh model: nodes on concentric circles, quads split into two triangles."""
-    R, r = p.outer_radius, p.inner_radius
-    n = max(8, round(2.0 * math.pi * R / p.size_outer))  # nodes per circle
+def graded_radii(p: MeshParams, layers: int) -> np.ndarray:
+    """Radii (m) of ``layers + 1`` circles from r to R whose spacing follows the linear size grading.
+
+    With h(ρ) = h_i + (h_o - h_i)(ρ - r)/t the circles are equally spaced in ∫dρ/h, so the element
+    sizes h(ρ_k) form a geometric progression from ``size_inner`` to ``size_outer`` (uniform when
+    the two are equal). The first and last radii are exactly r and R.
+    """
+    r, R, t = p.inner_radius, p.outer_radius, p.thickness
+    hi, ho = p.size_inner, p.size_outer
+    s = np.arange(layers + 1) / layers
+    if math.isclose(hi, ho, rel_tol=1e-12):
+        radii = r + t * s
+    else:
+        radii = r + (hi * (ho / hi) ** s - hi) * t / (ho - hi)
+    radii[0], radii[-1] = r, R
+    return radii
+
+
+def graded_layers(p: MeshParams) -> int:
+    """Element layers that the size grading puts through the thickness: round(∫_r^R dρ / h(ρ)), >= 3."""
+    hi, ho, t = p.size_inner, p.size_outer, p.thickness
+    if math.isclose(hi, ho, rel_tol=1e-12):
+        return max(3, round(t / ho))
+    return max(3, round(t * math.log(hi / ho) / (hi - ho)))
+
+
+def structured_circle_nodes(p: MeshParams) -> int:
+    """Nodes on each circle of the structured variant: even (a multiple of 2 ``sectors`` when set),
+    the nearest such count to 2πR / ``size_outer``, so the period-2 diagonal pattern closes."""
+    period = 2 * max(int(p.sectors), 1)
+    return period * max(-(-8 // period), round(2.0 * math.pi * p.outer_radius / (p.size_outer * period)))
+
+
+def _structured_arrays(p: MeshParams):
+    """Nodes (N, 2), triangles (T, 3) and inner / outer boundary segments of the structured variant."""
+    n = structured_circle_nodes(p)
     L = p.n_layers
-    radii = r + (R - r) * np.arange(L + 1) / L
-    radii[-1] = R
+    radii = graded_radii(p, L)
     theta = 2.0 * math.pi * np.arange(n) / n
-    xy = np.stack([np.outer(radii, np.cos(theta)), np.outer(radii, np.sin(theta))], axis=-1)
-    coords = np.concatenate([xy, np.zeros((L + 1, n, 1))], axis=-1)          # (L+1, n, 3)
-    tags = 1 + np.arange((L + 1) * n).reshape(L + 1, n)                       # gmsh node tags
-
-    model = gmsh.model
-    model.addDiscreteEntity(1, INNER_EDGE)
-    model.addDiscreteEntity(1, OUTER_SURFACE)
-    model.addDiscreteEntity(2, COVER, [INNER_EDGE, OUTER_SURFACE])
-    model.mesh.addNodes(1, INNER_EDGE, tags[0], coords[0].ravel())
-    model.mesh.addNodes(1, OUTER_SURFACE, tags[L], coords[L].ravel())
-    model.mesh.addNodes(2, COVER, tags[1:L].ravel(), coords[1:L].ravel())
-
-    nxt = np.roll(tags, -1, axis=1)
-    a, b, c, d = tags[:-1], nxt[:-1], nxt[1:], tags[1:]       # quad corners, counter-clockwise
+    xy = np.stack([np.outer(radii, np.cos(theta)), np.outer(radii, np.sin(theta))], axis=-1)   # (L+1, n, 2)
+    idx = np.arange((L + 1) * n).reshape(L + 1, n)
+    nxt = np.roll(idx, -1, axis=1)
+    a, b, c, d = idx[:-1], nxt[:-1], nxt[1:], idx[1:]       # quad corners, counter-clockwise
     alt = ((np.arange(L)[:, None] + np.arange(n)[None, :]) % 2).astype(bool)
     t1 = np.where(alt[..., None], np.stack([a, b, c], -1), np.stack([a, b, d], -1))
     t2 = np.where(alt[..., None], np.stack([a, c, d], -1), np.stack([b, c, d], -1))
     tris = np.concatenate([t1.reshape(-1, 3), t2.reshape(-1, 3)])
-    lines_in = np.stack([tags[0], nxt[0]], -1).ravel()
-    lines_out = np.stack([tags[L], nxt[L]], -1).ravel()
-    model.mesh.addElementsByType(INNER_EDGE, 1, 1 + np.arange(n), lines_in)
-    model.mesh.addElementsByType(OUTER_SURFACE, 1, 1 + n + np.arange(n), lines_out)
-    model.mesh.addElementsByType(COVER, 2, 1 + 2 * n + np.arange(len(tris)), tris.ravel())
+    inner = np.stack([idx[0], nxt[0]], -1)
+    outer = np.stack([idx[L], nxt[L]], -1)
+    return xy.reshape(-1, 2), tris, inner, outer
+
+
+def _sector_arrays(gmsh, p: MeshParams):
+    """Mesh one sector 0 <= φ <= 2π/M with periodic radial edges; nodes, triangles and boundary
+    segments of the whole ring built from M rotated copies (slave-edge nodes merged with the next
+    copy's master-edge nodes through gmsh's periodic node map, checked against the coordinates)."""
+    M = int(p.sectors)
+    R, r = p.outer_radius, p.inner_radius
+    alpha = 2.0 * math.pi / M
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    geo = gmsh.model.geo
+    centre = geo.addPoint(0.0, 0.0, 0.0)
+    p0, p1 = geo.addPoint(r, 0.0, 0.0), geo.addPoint(R, 0.0, 0.0)
+    p2, p3 = geo.addPoint(R * ca, R * sa, 0.0), geo.addPoint(r * ca, r * sa, 0.0)
+    master, outer, slave, inner = (geo.addLine(p0, p1), geo.addCircleArc(p1, centre, p2),
+                                   geo.addLine(p3, p2), geo.addCircleArc(p3, centre, p0))
+    surface = geo.addPlaneSurface([geo.addCurveLoop([master, outer, -slave, inner])])
+    geo.synchronize()
+    # segment counts rounded to the size field (gmsh's own count rounds up: +19 % cells on coarse sectors)
+    n_out = max(2, round(alpha * R / p.size_outer))
+    n_in = max(2, round(alpha * r / p.size_inner))
+    n_rad = graded_layers(p)
+    for curve, segments in ((outer, n_out), (inner, n_in), (master, n_rad), (slave, n_rad)):
+        gmsh.model.mesh.setTransfiniteCurve(curve, segments + 1)
+    gmsh.model.mesh.setPeriodic(1, [slave], [master], [ca, -sa, 0, 0, sa, ca, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1])
+    _size_field(gmsh, p)
+    gmsh.model.mesh.generate(2)
+
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    pos = {int(tag): i for i, tag in enumerate(tags)}
+    xy0 = coords.reshape(-1, 3)[:, :2]
+
+    def elements(dim, tag):
+        types, _, nodes = gmsh.model.mesh.getElements(dim, tag)
+        width = 3 if dim == 2 else 2
+        return np.array([pos[int(t)] for t in nodes[0]], dtype=np.int64).reshape(-1, width)
+
+    tris0, inner0, outer0 = elements(2, surface), elements(1, inner), elements(1, outer)
+    _, slave_tags, master_tags, _ = gmsh.model.mesh.getPeriodicNodes(1, slave)
+    slaves = np.array([pos[int(t)] for t in slave_tags], dtype=np.int64)
+    masters = np.array([pos[int(t)] for t in master_tags], dtype=np.int64)
+    rotated = xy0[masters] @ np.array([[ca, sa], [-sa, ca]])
+    if len(slaves) != n_rad + 1 or not np.allclose(rotated, xy0[slaves], rtol=0.0, atol=1e-12 * R):
+        raise RuntimeError(f"gmsh did not mesh the sector's radial edges periodically (mesh.sectors = {M})")
+
+    used = np.unique(tris0)                                   # drops the arc centre's node
+    own = np.setdiff1d(used, slaves)
+    rho = np.linalg.norm(xy0[own], axis=1)
+    phi = np.arctan2(xy0[own, 1], xy0[own, 0])
+    rho[np.isin(own, inner0)] = r                             # boundary nodes exactly on their circles
+    rho[np.isin(own, outer0)] = R
+    n_own = len(own)
+    k = np.arange(M)[:, None]
+    angle = phi[None, :] + k * alpha
+    xy = np.stack([rho * np.cos(angle), rho * np.sin(angle)], axis=-1).reshape(-1, 2)
+    local = np.full(len(xy0), -1, dtype=np.int64)             # sector-0 node -> own index (slaves: next copy)
+    local[own] = np.arange(n_own)
+    copy_of = np.zeros(len(xy0), dtype=np.int64)
+    local[slaves] = local[masters]
+    copy_of[slaves] = 1
+
+    def ring(conn):
+        return ((k[..., None] + copy_of[conn][None]) % M * n_own + local[conn][None]).reshape(-1, conn.shape[1])
+
+    return xy, ring(tris0), ring(inner0), ring(outer0)
+
+
+def _add_discrete(gmsh, xy: np.ndarray, tris: np.ndarray, inner: np.ndarray, outer: np.ndarray) -> None:
+    """A discrete gmsh model of the given P1 mesh: nodes (N, 2), counter-clockwise-made triangles (T, 3),
+    boundary segments (., 2) tagged :data:`INNER_EDGE` / :data:`OUTER_SURFACE`; node tags are 1 + index."""
+    e1, e2 = xy[tris[:, 1]] - xy[tris[:, 0]], xy[tris[:, 2]] - xy[tris[:, 0]]
+    clockwise = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
+    tris = np.where(clockwise[:, None], tris[:, [0, 2, 1]], tris)
+    on_inner, on_outer = np.unique(inner), np.unique(outer)
+    interior = np.setdiff1d(np.arange(len(xy)), np.concatenate([on_inner, on_outer]))
+    coords = np.concatenate([xy, np.zeros((len(xy), 1))], axis=1)
+    model = gmsh.model
+    model.addDiscreteEntity(1, INNER_EDGE)
+    model.addDiscreteEntity(1, OUTER_SURFACE)
+    model.addDiscreteEntity(2, COVER, [INNER_EDGE, OUTER_SURFACE])
+    for dim, tag, nodes in ((1, INNER_EDGE, on_inner), (1, OUTER_SURFACE, on_outer), (2, COVER, interior)):
+        model.mesh.addNodes(dim, tag, 1 + nodes, coords[nodes].ravel())
+    n_in, n_out = len(inner), len(outer)
+    model.mesh.addElementsByType(INNER_EDGE, 1, 1 + np.arange(n_in), 1 + inner.ravel())
+    model.mesh.addElementsByType(OUTER_SURFACE, 1, 1 + n_in + np.arange(n_out), 1 + outer.ravel())
+    model.mesh.addElementsByType(COVER, 2, 1 + n_in + n_out + np.arange(len(tris)), 1 + tris.ravel())
     model.addPhysicalGroup(2, [COVER], COVER)
     model.addPhysicalGroup(1, [INNER_EDGE], INNER_EDGE)
     model.addPhysicalGroup(1, [OUTER_SURFACE], OUTER_SURFACE)
+
+
+def _build(gmsh, p: MeshParams) -> None:
+    """Build the mesh of ``p`` as the current gmsh model (free, sector-periodic or structured)."""
+    if p.structured:
+        _add_discrete(gmsh, *_structured_arrays(p))
+    elif p.sectors:
+        arrays = _sector_arrays(gmsh, p)
+        gmsh.model.remove()                                   # the sector's model; the ring replaces it
+        gmsh.model.add(f"cover-{p.key()}")
+        _add_discrete(gmsh, *arrays)
+    else:
+        _build_unstructured(gmsh, p)
 
 
 def _cache_dirs() -> list[Path]:
@@ -267,10 +411,7 @@ def mesh_file(params: MeshParams, cache_dir: Path | None = None) -> Path:
     os.close(fd)
     try:
         with _gmsh_model(f"cover-{params.key()}") as gmsh:
-            if params.structured:
-                _build_structured(gmsh, params)
-            else:
-                _build_unstructured(gmsh, params)
+            _build(gmsh, params)
             gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
             gmsh.option.setNumber("Mesh.Binary", 0)
             gmsh.option.setNumber("Mesh.SaveAll", 0)
