@@ -250,3 +250,27 @@ def test_case_inputs_reach_the_functions():
     Xp = imp.reference_geometry(ring(g.outer_radius, 1024), case.imperfection, g.inner_radius, g.outer_radius)
     assert Xp.mean(axis=0) == pytest.approx([5e-6, 0.0], abs=1e-16)
     assert imp.Imperfection is Imperfection
+
+
+def test_mapping_the_mesh_geometry_gives_the_imperfect_cover():
+    """The solver's recipe: map mesh.geometry.x before building the spaces; P1 nodes and masses follow."""
+    pytest.importorskip("dolfinx")
+    from fenics_barring.forms import Spaces, lumped_mass
+    from fenics_barring.mesh import load_mesh
+
+    a = 3e-6
+    case = load_case("default", ["imperfection.runout=5e-6", "imperfection.runout_phase=1.0",
+                                 f"imperfection.cover_harmonics=[[9, {a}, 0.5]]"])
+    g, rho = case.geometry, case.material.density
+    md = load_mesh(case.mesh_params())
+    nominal = Spaces(md.mesh)
+    X0, m0 = nominal.node_coordinates(), lumped_mass(nominal, rho)
+    x = md.mesh.geometry.x
+    x[:] = imp.reference_geometry(x, case.imperfection, g.inner_radius, g.outer_radius)
+    mapped = Spaces(md.mesh)
+    X = mapped.node_coordinates()
+    expected = imp.reference_geometry(X0, case.imperfection, g.inner_radius, g.outer_radius)
+    np.testing.assert_allclose(X, expected, rtol=0, atol=1e-16)
+    # the area grows by ∫∫ w A²/t dr dφ = π a²/2 (the terms linear in the amplitude integrate to zero)
+    growth = lumped_mass(mapped, rho).sum() / m0.sum() - 1.0
+    assert growth == pytest.approx(math.pi * a**2 / 2.0 / g.cover_area, rel=0.05)
