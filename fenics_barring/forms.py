@@ -9,8 +9,8 @@ Everything here is per unit axial width (plane strain): masses in kg/m, forces i
   (constant) strain, and Bᵀ s maps cell stresses s = (σ_xx, σ_yy, σ_xy) to the nodal
   internal forces of ∫ σ : ε(v) dx. The fast path reads its CSR arrays.
 * :class:`InternalForceForm`: the readable reference (the oracle): interpolate the cell
-  strains of ε_v(u) into DG0, and assemble ∫ σ_v·ε_v(v) dx from a DG0 stress Function
-  with dolfinx every step.
+  displacement gradients ∇u into DG0, and assemble ∫ P : ∇v dx from a DG0 stress Function
+  P (the first Piola-Kirchhoff stress, :mod:`fenics_barring.kinematics`) with dolfinx every step.
 
 Index conventions: nodes are the dofs of the blocked P1 space V (block size 2), local
 numbering with ghosts last (``V.dofmap.index_map``); cells are the dofs of the DG0 space
@@ -118,34 +118,35 @@ def _global_to_local_dofs(V, cols: np.ndarray) -> np.ndarray:
 
 
 class InternalForceForm:
-    """Reference internal force: dolfinx interpolation of strains and assembly of ∫ σ_v·ε_v(v) dx.
+    """Reference internal force: dolfinx interpolation of ∇u and assembly of ∫ P : ∇v dx.
 
-    ``strains(u_flat)`` returns the cell strain tensors (n_cells, 3) = (ε_xx, ε_yy, ε_xy);
-    ``forces(stress)`` takes cell stresses (n_cells, 3) = (σ_xx, σ_yy, σ_xy) and returns
-    the nodal forces (n_local*2,) with ghost contributions accumulated. Nothing is compiled
-    after construction.
+    ``gradients(u_flat)`` returns the cell displacement gradients H (n_cells, 2, 2) with
+    H[c, i, j] = ∂u_i/∂X_j; ``forces(P)`` takes cell stresses P (n_cells, 2, 2) (Pa) and returns
+    the nodal forces (n_local*2,) (N/m) with ghost contributions accumulated. For a symmetric
+    P = σ this is ∫ σ : ε(v) dx. Nothing is compiled after construction.
     """
 
     def __init__(self, spaces: Spaces):
-        V, W = spaces.V, spaces.W
+        V = spaces.V
+        T = fem.VectorFunctionSpace(spaces.mesh, ("DG", 0), dim=4)  # (xx, xy, yx, yy) row-major
         self.n_cells = spaces.n_cells
         self.u = fem.Function(V)
-        self.eps = fem.Function(W)
-        self.sigma = fem.Function(W)
-        self._eps_expr = fem.Expression(eps_v(self.u), W.element.interpolation_points())
-        self._form = fem.form(ufl.inner(self.sigma, eps_v(ufl.TestFunction(V))) * ufl.dx)
+        self.grad = fem.Function(T)
+        self.P = fem.Function(T)
+        g = ufl.grad(self.u)
+        self._grad_expr = fem.Expression(ufl.as_vector([g[0, 0], g[0, 1], g[1, 0], g[1, 1]]),
+                                         T.element.interpolation_points())
+        P = ufl.as_matrix([[self.P[0], self.P[1]], [self.P[2], self.P[3]]])
+        self._form = fem.form(ufl.inner(P, ufl.grad(ufl.TestFunction(V))) * ufl.dx)
         self._vec = fem.petsc.create_vector(self._form)
 
-    def strains(self, u_flat: np.ndarray) -> np.ndarray:
+    def gradients(self, u_flat: np.ndarray) -> np.ndarray:
         self.u.x.array[:] = u_flat
-        self.eps.interpolate(self._eps_expr)
-        e = self.eps.x.array.reshape(-1, 3)[: self.n_cells].copy()
-        e[:, 2] *= 0.5
-        return e
+        self.grad.interpolate(self._grad_expr)
+        return self.grad.x.array.reshape(-1, 2, 2)[: self.n_cells].copy()
 
-    def forces(self, stress: np.ndarray) -> np.ndarray:
-        arr = self.sigma.x.array.reshape(-1, 3)
-        arr[: self.n_cells] = stress
+    def forces(self, P: np.ndarray) -> np.ndarray:
+        self.P.x.array.reshape(-1, 4)[: self.n_cells] = P.reshape(-1, 4)
         with self._vec.localForm() as loc:
             loc.set(0.0)
         fem.petsc.assemble_vector(self._vec, self._form)

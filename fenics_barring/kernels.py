@@ -1,9 +1,11 @@
 """Compiled (numba) kernels of the explicit step. Each has a readable twin elsewhere:
 
-* :func:`cover_forces` fuses strain → Prony update → stress → nodal force in one pass over
-  the cells, on the coefficients of the UFL strain operator B packed per cell by
+* :func:`cover_forces` fuses displacement gradient → strain (linear or Green-Lagrange) →
+  Prony update → stress → nodal force in one pass over the cells, on the coefficients of
+  the UFL strain operator B packed per cell by
   :func:`pack_strain_operator` (:class:`fenics_barring.forms.StrainOperator`). Its oracle
-  is :class:`fenics_barring.forms.InternalForceForm` + :mod:`fenics_barring.material`;
+  is :class:`fenics_barring.forms.InternalForceForm` + :mod:`fenics_barring.kinematics` +
+  :mod:`fenics_barring.material`;
   :func:`slow_update` is the multi-rate update of the slow Prony terms (SPEC §3).
 * :func:`advance_nodes` is the node part of the central-difference step (paper Eqs. 3-5)
   with kinematic contact (SPEC §4); :mod:`fenics_barring.contact` holds the formulas.
@@ -83,13 +85,15 @@ _THIRD = 1.0 / 3.0
 
 
 @_jit_fma
-def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
-                 l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, f):
-    """Internal nodal forces f = Bᵀσ (N/m, body frame) and the every-step Prony update, fused per cell.
+def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
+                 l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, f):
+    """Internal nodal forces f_a = A P ∇N_a (N/m, body frame) and the every-step Prony update, fused per cell.
 
-    One pass over the cells: strain from the packed strain operator (:func:`pack_strain_operator`),
-    exact exponential update of the every-step Prony terms for strain linear over the step
-    (SPEC §3), stress with the instantaneous moduli, scatter of Bᵀσ into f. The multi-rate
+    One pass over the cells: displacement gradient H from the packed strain operator
+    (:func:`pack_strain_operator`), strain E of the kinematics ``kin`` (0 linear ε = ½(H + Hᵀ),
+    1 Green-Lagrange E = ½(H + Hᵀ + HᵀH); :mod:`fenics_barring.kinematics`), exact exponential
+    update of the every-step Prony terms for strain linear over the step (SPEC §3), stress S
+    with the instantaneous moduli, P = S (linear) or (I + H) S, scatter into f. The multi-rate
     terms enter through their held stress S: the *short-interval* ones (a few steps) are
     advanced here in the calls ``due1``, by the same exact update over their interval, from
     the strain E1 stored at their previous update; :func:`slow_update` advances the others.
@@ -103,12 +107,13 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w
             (Pa), rows 6-8 the strain E1 at the short-interval terms' last update, rows
             hrow + 3i + (0, 1, 2) the deviatoric internal variable h_i (xx, yy, xy) of shear term i,
             row vrow + i the volumetric v_i of bulk term i.
-        G0, K0: instantaneous moduli (Pa).
+        G0, K0: instantaneous moduli (Pa). kin: the kinematics, 0 linear, 1 Green-Lagrange.
         l0_g, w0_g, c0_g: tuples of the every-step shear terms: index, weight g_i and
-            (a, β-a, 1-β, 4 G_i τ_i/Δt); l0_k, w0_k, c0_k the same for bulk (K_i τ_i/Δt). A tuple
+            (a, β-a, 1-β, G_i); l0_k, w0_k, c0_k the same for bulk (last entry ½K_i). A tuple
             must not be empty: a term with weight 0 and coefficients (1, 0, 0, 0) is a no-op.
-            (4 G_i τ_i/Δt: the dissipation 2G_iτ_i|q|²/Δt with |q|² = 2(q_xx(q_xx+q_yy) + q_yy² + q_xy²)
-            for the traceless increment q.)
+            (G_i, ½K_i: the booked dissipation of :func:`fenics_barring.material.dissipation_increment`,
+            G_i (a^n + a^{n+1}):q with p:q = p_xx q_xx + p_yy q_yy + (p_xx+p_yy)(q_xx+q_yy) + 2 p_xy q_xy
+            for traceless tensors, a = e - h, q the increment of h.)
         advance: advance the every-step terms (Δt > 0).
         l1_g, w1_g, c1_g, l1_k, w1_k, c1_k: the short-interval terms, as l0_* with the coefficients
             over their interval m Δt; ``due1``: advance them in this call (E1 → this call's strain).
@@ -116,10 +121,13 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w
             slow terms: ``accumulate`` adds this step's (e^{n-1} + e^n)/2; with a short-interval
             group, acc1 = m/2 instead adds (E1 + e^n) m/2 in its calls (its interval as one
             trapezoid: the slow intervals are multiples of it).
+        dS, cross: (3, n_cells) the change of the held stress S by the :func:`slow_update` of this
+            call (set there); ``cross``: there was one, so book its share -½ ΔS:(e^n - e^{n-1}) of
+            the dissipation (the update's h changed between the two ends of the step).
         f: (2 n_local,) output, zeroed here.
     Returns:
-        Energy dissipated by the terms advanced in this call per unit width (J/m): midpoint
-        rule over each term's interval Δ, 2G_iτ_i|Δh_i|²/Δ + K_iτ_i Δv_i²/Δ, summed over the cells.
+        Energy dissipated by the terms advanced in this call per unit width (J/m), booked as the
+        discrete free-energy decrease of the update performed (see c0_g), summed over the cells.
     """
     f[:] = 0.0
     G2 = 2.0 * G0
@@ -132,9 +140,15 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w
         ux1, uy1 = u[2 * i1], u[2 * i1 + 1]
         ux2, uy2 = u[2 * i2], u[2 * i2 + 1]
         inv_a = geo[c, 6]
-        exx = (b0 * ux0 + b1 * ux1 + b2 * ux2) * inv_a
-        eyy = (d0 * uy0 + d1 * uy1 + d2 * uy2) * inv_a
-        exy = 0.5 * (d0 * ux0 + b0 * uy0 + d1 * ux1 + b1 * uy1 + d2 * ux2 + b2 * uy2) * inv_a
+        hxx = (b0 * ux0 + b1 * ux1 + b2 * ux2) * inv_a
+        hxy = (d0 * ux0 + d1 * ux1 + d2 * ux2) * inv_a
+        hyx = (b0 * uy0 + b1 * uy1 + b2 * uy2) * inv_a
+        hyy = (d0 * uy0 + d1 * uy1 + d2 * uy2) * inv_a
+        exx, eyy, exy = hxx, hyy, 0.5 * (hxy + hyx)
+        if kin == 1:
+            exx += 0.5 * (hxx * hxx + hyx * hyx)
+            eyy += 0.5 * (hxy * hxy + hyy * hyy)
+            exy += 0.5 * (hxx * hxy + hyx * hyy)
         phi = exx + eyy
         dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
         oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
@@ -152,7 +166,8 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w
                 ny = a * hy + co * pyy + cn * dyy
                 ns = a * hs + co * oxy + cn * exy
                 qx, qy, qs = nx - hx, ny - hy, ns - hs
-                dcell += dg * (qx * (qx + qy) + qy * qy + qs * qs)  # dg = 4 G_i τ_i / Δt: ½|q|²
+                ax, ay, az = pxx - hx + dxx - nx, pyy - hy + dyy - ny, oxy - hs + exy - ns
+                dcell += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)  # G_i (a⁻ + a⁺):q
                 Z[r, c], Z[r + 1, c], Z[r + 2, c] = nx, ny, ns
                 hx, hy, hs = nx, ny, ns
             sxx += w0_g[j] * hx
@@ -165,7 +180,7 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w
             if advance:
                 nv = a * vi + co * ophi + cn * phi
                 q = nv - vi
-                dcell += dk * q * q
+                dcell += dk * (ophi - vi + phi - nv) * q  # ½K_i (b⁻ + b⁺) q
                 Z[r, c] = nv
                 vi = nv
             sv += w0_k[j] * vi
@@ -189,7 +204,8 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w
                 qx = a * hx + co * lxx + cn * dxx - hx
                 qy = a * hy + co * lyy + cn * dyy - hy
                 qs = a * hs + co * lxy + cn * exy - hs
-                dcell += dg * (qx * (qx + qy) + qy * qy + qs * qs)
+                ax, ay, az = pxx - hx + dxx - hx - qx, pyy - hy + dyy - hy - qy, oxy - hs + exy - hs - qs
+                dcell += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)
                 Z[r, c], Z[r + 1, c], Z[r + 2, c] = hx + qx, hy + qy, hs + qs
                 gi = G2 * w1_g[j]
                 tx -= gi * qx
@@ -200,26 +216,33 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, l0_g, w0_g, c0_g, l0_k, w
                 a, co, cn, dk = c1_k[j]
                 vi = Z[r, c]
                 q = a * vi + co * lphi + cn * phi - vi
-                dcell += dk * q * q
+                dcell += dk * (ophi - vi + phi - vi - q) * q
                 Z[r, c] = vi + q
                 tv = K0 * w1_k[j] * q
                 tx -= tv
                 ty -= tv
             Z[3, c], Z[4, c], Z[5, c] = tx, ty, ts
             Z[6, c], Z[7, c], Z[8, c] = exx, eyy, exy
+        if cross:  # the slow update's share: its h jumped between the two ends of the step
+            dcell -= 0.5 * (dS[0, c] * (exx - oxx) + dS[1, c] * (eyy - oyy) + 2.0 * dS[2, c] * (exy - oxy))
         p = K0 * (phi - sv)
         s0 = G2 * (dxx - sxx) + p + tx
         s1 = G2 * (dyy - syy) + p + ty
         s2 = G2 * (exy - sxy) + ts
         diss += dcell * geo[c, 7]
         Z[0, c], Z[1, c], Z[2, c] = exx, eyy, exy
-        # f = Bᵀσ: row xx (b on x), yy (d on y), 2xy (d on x, b on y)
-        f[2 * i0] += b0 * s0 + d0 * s2
-        f[2 * i0 + 1] += d0 * s1 + b0 * s2
-        f[2 * i1] += b1 * s0 + d1 * s2
-        f[2 * i1 + 1] += d1 * s1 + b1 * s2
-        f[2 * i2] += b2 * s0 + d2 * s2
-        f[2 * i2 + 1] += d2 * s1 + b2 * s2
+        # P = (I + H) S (Green-Lagrange) or S (linear); f_a = A P ∇N_a, A ∇N_a = (b_a, d_a)
+        if kin == 1:
+            pxx_, pxy_ = (1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1
+            pyx_, pyy_ = hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1
+        else:
+            pxx_, pxy_, pyx_, pyy_ = s0, s2, s2, s1
+        f[2 * i0] += b0 * pxx_ + d0 * pxy_
+        f[2 * i0 + 1] += b0 * pyx_ + d0 * pyy_
+        f[2 * i1] += b1 * pxx_ + d1 * pxy_
+        f[2 * i1 + 1] += b1 * pyx_ + d1 * pyy_
+        f[2 * i2] += b2 * pxx_ + d2 * pxy_
+        f[2 * i2 + 1] += b2 * pyx_ + d2 * pyy_
     return diss
 
 
@@ -229,7 +252,7 @@ SLOW_BLOCK = 512
 
 @_jit_fma
 def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck,
-                El, Ei, IL, rebase, resum, slow_g, slow_k, W):
+                El, Ei, IL, rebase, resum, slow_g, slow_k, W, dS):
     """Multi-rate update of the slow Prony terms of the levels due, and their held stress S (SPEC §3).
 
     Called before :func:`cover_forces` of step n, it advances each due level's terms from its
@@ -246,13 +269,17 @@ def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_c
         Z, hrow, vrow, G0, K0: as in :func:`cover_forces`; g, k: all the Prony weights; area: cell areas (m²).
         due, inv_m: the levels updated now (rows of El, IL) and 1/m of each.
         g_ptr, sl_g, sl_cg: the shear terms of level due[j] are sl_g[g_ptr[j]:g_ptr[j+1]], with
-            (a, 1-a, κ, 4 G_i τ_i/Δ) in sl_cg; k_ptr, sl_k, sl_ck: the same for bulk (K_i τ_i/Δ).
+            (a, 1-a, κ, G_i) in sl_cg; k_ptr, sl_k, sl_ck: the same for bulk (last entry ½K_i).
         El, IL: (n_levels, 3, n_cells) strain and Ei at each level's previous update; set here.
         rebase: every level is due: Ei and IL restart at 0 (keeps the sums short).
         slow_g, slow_k: all slow terms (for ``resum``).
-        W: (9, SLOW_BLOCK) scratch.
+        W: (13, SLOW_BLOCK) scratch.
+        dS: (3, n_cells) set to the change of S by this update, for the share of the dissipation
+            that :func:`cover_forces` books (``cross``).
     Returns:
-        Energy dissipated by the updated terms per unit width (J/m): midpoint rule over Δ.
+        Energy dissipated by the updated terms per unit width (J/m) at the strain e^{n-1}: the
+        free-energy decrease G_i (2e - h_i - h_i'):(h_i' - h_i) + ½K_i (2φ - v_i - v_i')(v_i' - v_i)
+        (with :func:`cover_forces`' share, the booking of :func:`fenics_barring.material.dissipation_increment`).
     """
     G2 = 2.0 * G0
     n = Z.shape[1]
@@ -260,7 +287,11 @@ def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_c
     for c0 in range(0, n, SLOW_BLOCK):
         c1 = min(c0 + SLOW_BLOCK, n)
         for c in range(c0, c1):
-            W[6, c - c0] = 0.0  # dissipation
+            b = c - c0
+            W[6, b] = 0.0  # dissipation
+            phi = Z[0, c] + Z[1, c]
+            W[9, b], W[10, b], W[11, b], W[12, b] = Z[0, c] - phi * _THIRD, Z[1, c] - phi * _THIRD, Z[2, c], phi
+            dS[0, c], dS[1, c], dS[2, c] = 0.0, 0.0, 0.0
         for jl in range(due.shape[0]):
             lv, im = due[jl], inv_m[jl]
             for c in range(c0, c1):  # the interval's mean strain and change of strain (deviatoric, volumetric)
@@ -284,11 +315,15 @@ def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_c
                     ny = a * hy + cm * W[1, b] + ck * W[4, b]
                     ns = a * hs + cm * W[2, b] + ck * W[5, b]
                     qx, qy, qs = nx - hx, ny - hy, ns - hs
-                    W[6, b] += dg * (qx * (qx + qy) + qy * qy + qs * qs)  # dg = 4 G_i τ_i / Δ: ½|q|²
+                    ax, ay, az = 2.0 * W[9, b] - hx - nx, 2.0 * W[10, b] - hy - ny, 2.0 * W[11, b] - hs - ns
+                    W[6, b] += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)  # G_i (a + a'):q
                     Z[r, c], Z[r + 1, c], Z[r + 2, c] = nx, ny, ns
                     Z[3, c] -= gi * qx
                     Z[4, c] -= gi * qy
                     Z[5, c] -= gi * qs
+                    dS[0, c] -= gi * qx
+                    dS[1, c] -= gi * qy
+                    dS[2, c] -= gi * qs
             for j in range(k_ptr[jl], k_ptr[jl + 1]):
                 r = vrow + sl_k[j]
                 a, cm, ck, dk = sl_ck[j, 0], sl_ck[j, 1], sl_ck[j, 2], sl_ck[j, 3]
@@ -298,10 +333,12 @@ def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_c
                     vi = Z[r, c]
                     nv = a * vi + cm * W[7, b] + ck * W[8, b]
                     q = nv - vi
-                    W[6, b] += dk * q * q
+                    W[6, b] += dk * (2.0 * W[12, b] - vi - nv) * q  # ½K_i (b + b') q
                     Z[r, c] = nv
                     Z[3, c] -= ki * q
                     Z[4, c] -= ki * q
+                    dS[0, c] -= ki * q
+                    dS[1, c] -= ki * q
             for c in range(c0, c1):
                 El[lv, 0, c], El[lv, 1, c], El[lv, 2, c] = Z[0, c], Z[1, c], Z[2, c]
                 if rebase:
@@ -337,7 +374,7 @@ def tied_force_y(f_body, tied_owned, c, s):
 
 @_jit
 def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_outer, tied, X, n_owned, dt,
-                  c1, s1, y1, contact_on, cx, cy, radius, out):
+                  c1, s1, y1, contact_on, cx, cy, radius, cm, sm, out):
     """Advance all local nodes one central-difference step; contact on the outer free nodes.
 
     The body-frame internal force is turned to the lab, f = R(θ^n) f_body (stored in f_lab).
@@ -347,16 +384,25 @@ def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_ou
     velocity that goes with the corrected position (SPEC §4, formulas in contact.py). Tied
     nodes: x = R(θ^{n+1}) X + (0, y^{n+1}), v⁺ = Δx/Δt.
 
-    ``out`` (float64[8]) receives owned-node sums: [0] tied Σ ½m(|v⁺|²-|v⁻|²) + f·v̄Δt (J/m),
+    ``out`` (float64[9]) receives owned-node sums: [0] tied Σ ½m(|v⁺|²-|v⁻|²) + f·v̄Δt (J/m),
     [1] contact work Σ f_c·v̄Δt (J/m), [2] vertical contact force (N/m), [3] nodes in
     contact, [4] min and [5] max lab x of the contact nodes (m), [6] contact torque about
-    the origin (N m/m), [7] largest penetration before correction (m).
+    the origin (N m/m), [7] largest penetration before correction (m), [8] the rotation's
+    share of the internal-force work over all nodes (J/m, cm, sm = cos, sin θ^{n-1}):
+
+        W_rot = Σ ½ f_body·[(R_nᵀ - R_{n+1}ᵀ) x^{n+1} - (R_nᵀ - R_{n-1}ᵀ) x^{n-1}],
+
+    the part of the scheme's internal-force work Σ (R_n f_body)·(x^{n+1} - x^{n-1})/2 that is not
+    Σ f_body·(u^{n+1} - u^{n-1})/2, the stored energy's. It vanishes with an objective strain
+    (Σ (X + u) × f_body = 0) up to O(Δθ Δu); with linear strain it is the power of the second-order
+    internal torque, which the prescribed rotation supplies (booked in the drive work).
     """
     out[:] = 0.0
     out[4] = np.inf
     out[5] = -np.inf
     r2 = radius * radius
     inv_dt = 1.0 / dt
+    dc1, ds1, dcm, dsm = c0 - c1, s0 - s1, c0 - cm, s0 - sm
     for j in range(free.shape[0]):
         i = free[j]
         fx = c0 * f_body[i, 0] - s0 * f_body[i, 1]
@@ -389,6 +435,10 @@ def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_ou
                     out[5] = max(out[5], x[i, 0])
                     out[6] += x[i, 0] * fcy - x[i, 1] * fcx
                     out[7] = max(out[7], radius - np.sqrt(d2))
+        if i < n_owned:
+            qx, qy = x[i, 0] - dt * vmx, x[i, 1] - dt * vmy  # x^{n-1}
+            out[8] += 0.5 * (f_body[i, 0] * (dc1 * px + ds1 * py - dcm * qx - dsm * qy)
+                             + f_body[i, 1] * (-ds1 * px + dc1 * py + dsm * qx - dcm * qy))
         x[i, 0], x[i, 1] = px, py
         vel[i, 0], vel[i, 1] = vx, vy
     for j in range(tied.shape[0]):
@@ -403,6 +453,9 @@ def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_ou
             vbx, vby = 0.5 * (vx + vel[i, 0]), 0.5 * (vy + vel[i, 1])
             out[0] += (0.5 * mass[i] * (vx * vx + vy * vy - vel[i, 0] ** 2 - vel[i, 1] ** 2)
                        + dt * (fx * vbx + fy * vby))
+            qx, qy = x[i, 0] - dt * vel[i, 0], x[i, 1] - dt * vel[i, 1]
+            out[8] += 0.5 * (f_body[i, 0] * (dc1 * xn + ds1 * yn - dcm * qx - dsm * qy)
+                             + f_body[i, 1] * (-ds1 * xn + dc1 * yn + dsm * qx - dcm * qy))
         x[i, 0], x[i, 1] = xn, yn
         vel[i, 0], vel[i, 1] = vx, vy
 

@@ -136,9 +136,24 @@ def free_energy_density(dev, phi, h, v, prony: Prony) -> np.ndarray:
     return psi
 
 
-def dissipation_increment(h_old, h_new, v_old, v_new, dt: float, prony: Prony) -> np.ndarray:
-    """Energy (J/m³) dissipated per cell over dt: midpoint rule on Σ 2G_iτ_i|ḣ_i|² + K_iτ_i v̇_i²."""
-    dh2 = norm2(h_new - h_old)
-    dv2 = (v_new - v_old) ** 2
-    return (np.einsum("m,nm->n", 2.0 * prony.G0 * prony.g * prony.tau_g, dh2)
-            + np.einsum("m,nm->n", prony.K0 * prony.k * prony.tau_k, dv2)) / dt
+def dissipation_increment(dev_old, phi_old, h_old, v_old, dev_new, phi_new, h_new, v_new,
+                          prony: Prony) -> np.ndarray:
+    """Energy (J/m³) dissipated per cell by one update of the internal variables, booked exactly.
+
+    The stress work of the step in trapezoidal form, ½(σ^n + σ^{n+1}):(ε^{n+1} - ε^n), equals
+    Δψ plus this, to round-off, whatever update took h^n to h^{n+1} (SPEC §3):
+
+        D = Σ G_i (a_i^n + a_i^{n+1}):(h_i^{n+1} - h_i^n) + Σ ½K_i (b_i^n + b_i^{n+1})(v_i^{n+1} - v_i^n)
+
+    with a_i = e - h_i, b_i = φ - v_i: the discrete free-energy decrease of the update it
+    performs. For Δ ≪ τ_i it is the midpoint rule of Σ 2G_iτ_i|ḣ_i|² + K_iτ_i v̇_i². The central-
+    difference scheme books the stress work in that form (its boundary terms stay bounded), so
+    the energy balance closes with this ECD (docs/formulation.md).
+
+    Args: deviatoric strains (n, 3) and volumetric strains (n,) before and after, internal
+    variables h (n, m_g, 3), v (n, m_k) before and after.
+    """
+    a = (dev_old[:, None, :] - h_old) + (dev_new[:, None, :] - h_new)
+    shear = _full(a) * _full(h_new - h_old) @ TENSOR_NORM_WEIGHTS            # (n, m_g)
+    b = (phi_old[:, None] - v_old) + (phi_new[:, None] - v_new)
+    return shear @ (prony.g * prony.G0) + (b * (v_new - v_old)) @ (0.5 * prony.k * prony.K0)

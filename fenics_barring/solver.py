@@ -40,7 +40,7 @@ import numpy as np
 from dolfinx import fem, la
 from mpi4py import MPI
 
-from fenics_barring import analysis, energy, kernels, material, stability
+from fenics_barring import analysis, energy, kernels, kinematics, material, stability
 from fenics_barring.contact import lower_centre
 from fenics_barring.forms import InternalForceForm, Spaces, StrainOperator, ghost_accumulate, lumped_mass
 from fenics_barring.mesh import INNER_EDGE, OUTER_SURFACE, load_mesh, mesh_stats, stable_dt_estimate
@@ -80,6 +80,11 @@ class Cover:
         self.X = sp.node_coordinates()
         self.mass = lumped_mass(sp, mat.density)
         self.area = sp.cell_areas()
+        self.kinematics = case.solver.kinematics
+        B = StrainOperator(sp)
+        # the per-cell strain operator (kernels.pack_strain_operator): the fast kernel's and kinematics.cell_gradients'
+        self.cell_nodes, self.cell_geo = kernels.pack_strain_operator(B.indptr, B.indices, B.data, self.area)
+        del B
         ft = self.mesh_data.facet_tags
         V = sp.V
         self.mesh_data.mesh.topology.create_connectivity(1, 2)
@@ -116,6 +121,10 @@ class Cover:
     def n_cells(self) -> int:
         return self.spaces.n_cells
 
+    def cell_gradients(self, u: np.ndarray) -> np.ndarray:
+        """(n_cells, 2, 2) body-frame displacement gradients H = ∂u/∂X of the displacements u (n_local, 2)."""
+        return kinematics.cell_gradients(self.cell_nodes, self.cell_geo, u)
+
 
 def _tagged_nodes(V, facet_tags, tag) -> np.ndarray:
     """(n_local,) bool: nodes on facets with ``tag``, the same on every rank that holds the node.
@@ -136,28 +145,32 @@ def _tagged_nodes(V, facet_tags, tag) -> np.ndarray:
 
 
 class ReferenceForce:
-    """Internal force by dolfinx every step (the oracle): interpolate ε, update Prony, assemble."""
+    """Internal force by dolfinx every step (the oracle): interpolate ∇u, strain, update Prony, assemble ∫P:∇v."""
 
     def __init__(self, cover: Cover):
         self.form = InternalForceForm(cover.spaces)
-        self.prony, self.area = cover.prony, cover.area
+        self.prony, self.area, self.kind = cover.prony, cover.area, cover.kinematics
 
     def __call__(self, u_flat: np.ndarray, state: MaterialState, dt: float) -> tuple[np.ndarray, float]:
         """Forces (2 n_local,) N/m in the body frame and dissipation (J/m, owned cells) over dt.
 
-        dt = 0 evaluates the stress without advancing the internal variables.
+        The strain E of the cover's kinematics (:mod:`fenics_barring.kinematics`) drives the Prony
+        law; its stress S gives the nodal forces through P. dt = 0 evaluates the stress without
+        advancing the internal variables. ``state.eps`` holds E.
         """
-        eps = self.form.strains(u_flat)
-        dev, phi = material.split(eps)
+        H = self.form.gradients(u_flat)
+        E = kinematics.strain(H, self.kind)
+        dev, phi = material.split(E)
         diss = 0.0
         if dt > 0.0:
             dev0, phi0 = material.split(state.eps)
             h, v = material.update_internal(state.h, state.v, dev0, phi0, dev, phi, dt, self.prony)
-            diss = float(material.dissipation_increment(state.h, h, state.v, v, dt, self.prony) @ self.area)
+            diss = float(material.dissipation_increment(dev0, phi0, state.h, state.v, dev, phi, h, v,
+                                                        self.prony) @ self.area)
             state.h, state.v = h, v
-        state.eps = eps
-        sig = material.stress(dev, phi, state.h, state.v, self.prony)
-        return self.form.forces(sig[:, [0, 1, 3]]), diss
+        state.eps = E
+        S = material.stress(dev, phi, state.h, state.v, self.prony)
+        return self.form.forces(kinematics.first_piola(H, S[:, [0, 1, 3]], self.kind)), diss
 
 
 class FastForce:
@@ -198,16 +211,17 @@ class FastForce:
     #: is cheaper advanced inline with the force pass ...
     MIN_INTERVAL = 16
     #: ... every step or every few steps (the short-interval group), m_i Δt ≤ τ_i / SHORT_RATE_FACTOR
-    SHORT_RATE_FACTOR = 16.0
+    #: (16 gave the τ = 1e-4 s terms 8 steps at the paper mesh's step and +1.1 % of dissipation over
+    #: the every-step update in tests/test_multirate.py, 64 gives 2 steps and +0.19 %)
+    SHORT_RATE_FACTOR = 64.0
     #: longest multi-rate interval, steps (a power of 2)
     MAX_INTERVAL = 64
     #: the slow stress S is re-summed from the internal variables every RESUM_INTERVAL steps (a power of 2)
     RESUM_INTERVAL = 4096
 
     def __init__(self, cover: Cover, multirate: bool = False):
-        B = StrainOperator(cover.spaces)
-        self.nodes, self.geo = kernels.pack_strain_operator(B.indptr, B.indices, B.data, cover.area)
-        del B
+        self.nodes, self.geo = cover.cell_nodes, cover.cell_geo
+        self.kin = kinematics.KERNEL_CODE[cover.kinematics]
         self.prony, self.area = cover.prony, cover.area
         self.multirate = bool(multirate)
         p, n = self.prony, cover.spaces.n_cells
@@ -221,6 +235,7 @@ class FastForce:
         self._H = self.Z[self.hrow:self.vrow].reshape(mg + 1, 3, n)
         self._V = self.Z[self.vrow:]
         self.H, self.V = self._H[:mg], self._V[:mk]
+        self.dS = np.zeros((3, n))  # the held stress's change by this call's slow update
         self.vec = la.vector(cover.spaces.V.dofmap.index_map, 2)
         self.f = self.vec.array
         self.exchange = cover.spaces.V.mesh.comm.size > 1
@@ -273,19 +288,19 @@ class FastForce:
         self.El = np.zeros((len(levels), 3, n))
         self.IL = np.zeros((len(levels), 3, n))
         self.Ei = np.zeros((3, n)) if levels else np.zeros((3, 0))
-        self._scratch = np.zeros((9, kernels.SLOW_BLOCK))
+        self._scratch = np.zeros((13, kernels.SLOW_BLOCK))
         lev = {m: i for i, m in enumerate(levels)}
 
-        # the kernels' dissipation weights d: 4 G_i τ_i/Δ (shear), K_i τ_i/Δ (bulk)
+        # the kernels' dissipation weights d: G_i (shear), ½K_i (bulk)
         def linear_coef(tau, weight, modulus, m):  # (a, β - a, 1 - β, d) over m steps
             if dt <= 0:
                 return np.zeros((len(tau), 4))
             a, beta = material.exponential_weights(m * dt, tau)
-            return np.column_stack([a, beta - a, 1.0 - beta, modulus * weight * tau / (m * dt)])
+            return np.column_stack([a, beta - a, 1.0 - beta, modulus * weight])
 
         def slow_coef(tau, weight, modulus, m):  # (a, 1 - a, κ, d) over m steps
             a, beta = material.exponential_weights(m * dt, tau)
-            return np.column_stack([a, 1.0 - a, 0.5 * (1.0 + a) - beta, modulus * weight * tau / (m * dt)])
+            return np.column_stack([a, 1.0 - a, 0.5 * (1.0 + a) - beta, modulus * weight])
 
         i64 = lambda a: np.asarray(a, dtype=np.int64).reshape(-1)  # noqa: E731
         c4 = lambda rows: np.ascontiguousarray(np.array(rows, dtype=float).reshape(-1, 4))  # noqa: E731
@@ -296,16 +311,16 @@ class FastForce:
                 return (spare,), (0.0,), ((1.0, 0.0, 0.0, 0.0),)
             return tuple(idx), tuple(float(w[i]) for i in idx), tuple(tuple(float(x) for x in c[i]) for i in idx)
 
-        l0g = group(mg == 1, linear_coef(p.tau_g, p.g, 4.0 * p.G0, 1), p.g, len(p.g))
-        l0k = group(mk == 1, linear_coef(p.tau_k, p.k, p.K0, 1), p.k, len(p.k))
+        l0g = group(mg == 1, linear_coef(p.tau_g, p.g, p.G0, 1), p.g, len(p.g))
+        l0k = group(mk == 1, linear_coef(p.tau_k, p.k, 0.5 * p.K0, 1), p.k, len(p.k))
         m1 = max(self.m1, 1)
-        l1g = group((mg > 1) & ~slow(mg), linear_coef(p.tau_g, p.g, 4.0 * p.G0, m1), p.g, len(p.g))
-        l1k = group((mk > 1) & ~slow(mk), linear_coef(p.tau_k, p.k, p.K0, m1), p.k, len(p.k))
+        l1g = group((mg > 1) & ~slow(mg), linear_coef(p.tau_g, p.g, p.G0, m1), p.g, len(p.g))
+        l1k = group((mk > 1) & ~slow(mk), linear_coef(p.tau_k, p.k, 0.5 * p.K0, m1), p.k, len(p.k))
         self.slow_g, self.slow_k = i64(np.flatnonzero(slow(mg))), i64(np.flatnonzero(slow(mk)))
         # the terms held in S: slow and short-interval ones
         self.held_g, self.held_k = i64(np.flatnonzero(mg > 1)), i64(np.flatnonzero(mk > 1))
-        cg = {m: slow_coef(p.tau_g, p.g, 4.0 * p.G0, m) for m in levels}
-        ck = {m: slow_coef(p.tau_k, p.k, p.K0, m) for m in levels}
+        cg = {m: slow_coef(p.tau_g, p.g, p.G0, m) for m in levels}
+        ck = {m: slow_coef(p.tau_k, p.k, 0.5 * p.K0, m) for m in levels}
         # the strain sum of the slow terms: every step, or per short-interval update (one trapezoid)
         acc_each = len(levels) > 0 and not self.m1
         acc1 = 0.5 * self.m1 if levels and self.m1 else 0.0
@@ -326,7 +341,7 @@ class FastForce:
                 i64(np.cumsum([0] + [len(t) for t in k_terms])), i64(sum(k_terms, [])),
                 c4([ck[m][i] for m, t in zip(due, k_terms) for i in t]),
                 self.El, self.Ei, self.IL, len(due) == len(levels), 2**tz >= self.RESUM_INTERVAL,
-                self.held_g, self.held_k, self._scratch) if due else None)
+                self.held_g, self.held_k, self._scratch, self.dS) if due else None)
         self._dt = dt
         self._restart_intervals()
 
@@ -364,16 +379,18 @@ class FastForce:
             self._k += 1
             diss = 0.0
             j = self._k - 1  # the slow levels are advanced to t^{n-1}, before the step's force
+            cross = False
             if j > 0 and self._slow:
                 args = self._slow[min((j & -j).bit_length() - 1, len(self._slow) - 1)]
                 if args is not None:
                     diss += kernels.slow_update(Z, self.hrow, self.vrow, p.G0, p.K0, *args)
+                    cross = True
             every = self._every_due1 if self.m1 and self._k % self.m1 == 0 else self._every
-            diss += kernels.cover_forces(self.nodes, self.geo, u_flat, Z, self.hrow, self.vrow, p.G0, p.K0,
-                                         *every, self.f)
+            diss += kernels.cover_forces(self.nodes, self.geo, u_flat, Z, self.hrow, self.vrow, p.G0, p.K0, self.kin,
+                                         *every, self.dS, cross, self.f)
         else:
-            diss = kernels.cover_forces(self.nodes, self.geo, u_flat, Z, self.hrow, self.vrow, p.G0, p.K0,
-                                        *self._idle, self.f)
+            diss = kernels.cover_forces(self.nodes, self.geo, u_flat, Z, self.hrow, self.vrow, p.G0, p.K0, self.kin,
+                                        *self._idle, self.dS, False, self.f)
             if self._k == 0:
                 self.El[:] = self.E
                 self.E1[:] = self.E
@@ -384,7 +401,7 @@ class FastForce:
 
     def nbytes(self) -> int:
         """Bytes of the per-cell and per-node arrays this path keeps (kernel data, Prony state, forces)."""
-        return sum(a.nbytes for a in (self.nodes, self.geo, self.Z, self.El, self.Ei, self.IL, self.f))
+        return sum(a.nbytes for a in (self.nodes, self.geo, self.Z, self.El, self.Ei, self.IL, self.dS, self.f))
 
 
 @dataclass
@@ -425,7 +442,7 @@ class Solver:
         n = cv.spaces.n_local
         self.u = np.zeros((n, 2))
         self.f_lab = np.zeros((n, 2))
-        self.out = np.zeros(8)
+        self.out = np.zeros(9)
         # per-step kernel inputs, fixed for the run: Δt/m per local node (s m/kg), the free, tied
         # and owned tied nodes as uint32 (unsigned: no negative-index handling), the reduction buffer
         self._dt_over_mass = self.dt / cv.mass
@@ -541,10 +558,11 @@ class Solver:
         kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, self._free,
                               cv.is_outer, self._tied, cv.X, cv.spaces.n_owned, dt, c1, s1, y_new,
                               self.contact_active((self.n + 1) * dt), self.centre[0], self.centre[1],
-                              self.case.geometry.lower_radius, self.out)
+                              self.case.geometry.lower_radius, cm, sm, self.out)
         w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
         root = comm.rank == 0
-        inc = (diss, self.out[0] + (drive_core if root else 0.0), self.out[1],
+        # drive work: the core-to-cover forces' share, less the rotation's share of the internal-force work
+        inc = (diss, self.out[0] - self.out[8] + (drive_core if root else 0.0), self.out[1],
                w_load if root else 0.0, ev if root else 0.0)
         if record:
             self._record(f_body, ke_minus, np.array(inc), vm, vp, th0)

@@ -80,7 +80,8 @@ def test_ramp_and_relaxation_are_exact(prony, nsteps):
 
 
 def test_free_energy_and_dissipation_balance_the_stress_work(prony):
-    """Σ σ:Δε (stress power, midpoint) = Δψ + dissipation, for an oscillating strain history."""
+    """Σ σ:Δε (trapezoidal stress work) = Δψ + booked dissipation to round-off, for an oscillating
+    strain history, and the booked dissipation is the analytic one (midpoint rule of Σ 2G_iτ_i|ḣ_i|²)."""
     n = 4000
     times = np.linspace(0.0, 2e-3, n + 1)
     w = 2 * np.pi * 3e3
@@ -93,18 +94,22 @@ def test_free_energy_and_dissipation_balance_the_stress_work(prony):
     eps = strain(0.0)
     d, p = material.split(eps)
     sig_old = material.stress(d, p, h, v, prony)
-    work, diss = 0.0, 0.0
+    work, diss, rate = 0.0, 0.0, 0.0
     weights = np.array([1.0, 1.0, 2.0])
     for t0, t1 in zip(times[:-1], times[1:]):
         e1 = strain(t1)
         d0, p0 = material.split(eps)
         d1, p1 = material.split(e1)
         h1, v1 = material.update_internal(h, v, d0, p0, d1, p1, t1 - t0, prony)
-        diss += material.dissipation_increment(h, h1, v, v1, t1 - t0, prony)[0]
+        diss += material.dissipation_increment(d0, p0, h, v, d1, p1, h1, v1, prony)[0]
+        dh, dv = (h1 - h) / (t1 - t0), (v1 - v) / (t1 - t0)
+        rate += (material.norm2(dh[0]) @ (2 * prony.G0 * prony.g * prony.tau_g)
+                 + dv[0] ** 2 @ (prony.K0 * prony.k * prony.tau_k)) * (t1 - t0)
         sig = material.stress(d1, p1, h1, v1, prony)
         work += 0.5 * (sig + sig_old)[0, [0, 1, 3]] @ (weights * (e1 - eps)[0])
         h, v, eps, sig_old = h1, v1, e1, sig
     d, p = material.split(eps)
     psi = material.free_energy_density(d, p, h, v, prony)[0]
     assert diss > 0
-    assert psi + diss == pytest.approx(work, rel=2e-5)
+    assert psi + diss == pytest.approx(work, rel=1e-12)
+    assert diss == pytest.approx(rate, rel=1e-3)

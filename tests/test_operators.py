@@ -1,4 +1,5 @@
-"""V1 patch test, V3 lumped mass and rigid motion, and the fast path against the dolfinx oracle."""
+"""V1 patch test, V3 lumped mass and rigid motion, and the fast path against the dolfinx oracle,
+with both kinematics (linear and Green-Lagrange)."""
 
 from types import SimpleNamespace
 
@@ -7,10 +8,10 @@ import pytest
 from dolfinx import mesh
 from mpi4py import MPI
 
-from fenics_barring import kernels, material
-from fenics_barring.forms import Spaces, StrainOperator, lumped_mass
+from fenics_barring import kernels, kinematics
+from fenics_barring.forms import StrainOperator, lumped_mass
 from fenics_barring.solver import FastForce, MaterialState, ReferenceForce
-from tests.test_material import PAPER_G, PAPER_TAU
+from tests.blocks import cover_of
 
 RHO = 9000.0
 
@@ -24,14 +25,11 @@ def block():
     inner = (x[:, 0] > 1e-9) & (x[:, 0] < 7e-3 - 1e-9) & (x[:, 1] > 1e-9) & (x[:, 1] < 3e-3 - 1e-9)
     rng = np.random.default_rng(1)
     x[inner, :2] += rng.uniform(-1.5e-4, 1.5e-4, (inner.sum(), 2))
-    sp = Spaces(msh)
-    E0, nu = 3.5166e9, 0.35
-    prony = material.Prony(G0=E0 / (2 * (1 + nu)), K0=E0 / (3 * (1 - 2 * nu)), g=PAPER_G, tau_g=PAPER_TAU,
-                           k=PAPER_G.copy(), tau_k=PAPER_TAU.copy())
-    cover = SimpleNamespace(spaces=sp, prony=prony, area=sp.cell_areas())
+    covers = {kind: cover_of(msh, kind) for kind in kinematics.KINDS}
+    sp, prony = covers["linear"].spaces, covers["linear"].prony
     X = sp.node_coordinates()
     boundary = ~((X[:, 0] > 1e-9) & (X[:, 0] < 7e-3 - 1e-9) & (X[:, 1] > 1e-9) & (X[:, 1] < 3e-3 - 1e-9))
-    return SimpleNamespace(sp=sp, cover=cover, X=X, boundary=boundary, prony=prony)
+    return SimpleNamespace(sp=sp, covers=covers, cover=covers["linear"], X=X, boundary=boundary, prony=prony)
 
 
 def test_lumped_mass_sums_to_density_times_area(block):
@@ -41,7 +39,9 @@ def test_lumped_mass_sums_to_density_times_area(block):
     assert block.cover.area.sum() == pytest.approx(7e-3 * 3e-3, rel=1e-13)
 
 
-def test_patch_linear_field_gives_exact_strain_and_zero_interior_force(block):
+@pytest.mark.parametrize("kind", kinematics.KINDS)
+def test_patch_linear_field_gives_exact_strain_and_zero_interior_force(block, kind):
+    """A linear field: the exact constant strain of the kinematics in every cell, no interior force."""
     A = np.array([[2e-3, -1e-3], [3e-3, -4e-4]])
     u = block.X @ A.T + np.array([1e-5, -2e-5])
     B = StrainOperator(block.sp)
@@ -52,14 +52,16 @@ def test_patch_linear_field_gives_exact_strain_and_zero_interior_force(block):
     strain = Bu.reshape(-1, 3) / block.cover.area[:, None]
     exact = np.array([A[0, 0], A[1, 1], A[0, 1] + A[1, 0]])
     np.testing.assert_allclose(strain, np.broadcast_to(exact, strain.shape), rtol=0, atol=1e-15)
+    E = 0.5 * (A + A.T) + (0.5 * A.T @ A if kind == "green-lagrange" else 0.0)
     for Force in (FastForce, ReferenceForce):
         state = MaterialState.zeros(block.sp.n_cells, block.prony)
-        f, _ = Force(block.cover)(u.ravel(), state, 0.0)
+        f, _ = Force(block.covers[kind])(u.ravel(), state, 0.0)
         f = f.reshape(-1, 2)
         fscale = np.abs(f).max()
         assert fscale > 0
         assert np.abs(f[~block.boundary]).max() < 1e-11 * fscale
-        np.testing.assert_allclose(state.eps, np.broadcast_to(exact * [1, 1, 0.5], state.eps.shape), atol=1e-15)
+        np.testing.assert_allclose(state.eps, np.broadcast_to([E[0, 0], E[1, 1], E[0, 1]], state.eps.shape),
+                                   rtol=0, atol=1e-15)
 
 
 def test_rigid_motion_gives_zero_internal_force(block):
@@ -80,10 +82,27 @@ def test_rigid_motion_gives_zero_internal_force(block):
     assert np.abs(f).max() < 1e-12 * np.abs(ref).max()
 
 
-def test_fast_path_equals_reference_with_prony_history(block):
+def test_finite_rigid_rotation_leaves_no_green_lagrange_strain(block):
+    """u = (R(α) - I) X for α = 0.3 rad: Green-Lagrange strain and forces vanish to round-off,
+    while the linear strain sees -(1 - cos α) ≈ 4.5 % of spurious compression."""
+    a = 0.3
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    u = block.X @ (R - np.eye(2)).T
+    for kind, expected in (("green-lagrange", 0.0), ("linear", np.cos(a) - 1.0)):
+        state = MaterialState.zeros(block.sp.n_cells, block.prony)
+        f, _ = FastForce(block.covers[kind])(u.ravel(), state, 0.0)
+        np.testing.assert_allclose(state.eps[:, :2], expected, rtol=0, atol=1e-14)  # |H| ≈ 0.3
+        if kind == "green-lagrange":
+            stretch = FastForce(block.cover)((1e-3 * block.X).ravel(),
+                                             MaterialState.zeros(block.sp.n_cells, block.prony), 0.0)[0]
+            assert np.abs(f).max() < 1e-11 * np.abs(stretch).max()
+
+
+@pytest.mark.parametrize("kind", kinematics.KINDS)
+def test_fast_path_equals_reference_with_prony_history(block, kind):
     """Same forces and dissipation over 30 steps of a random strain history with all 10 terms."""
     rng = np.random.default_rng(7)
-    fast, ref = FastForce(block.cover), ReferenceForce(block.cover)
+    fast, ref = FastForce(block.covers[kind]), ReferenceForce(block.covers[kind])
     s_fast = MaterialState.zeros(block.sp.n_cells, block.prony)
     s_ref = MaterialState.zeros(block.sp.n_cells, block.prony)
     dt = 5e-7
