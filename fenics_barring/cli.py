@@ -112,8 +112,12 @@ def build_parser():
     which = mesh.add_mutually_exclusive_group(required=True)
     which.add_argument("--preset", metavar="NAME", help=f"mesh preset: {', '.join(config.MESH_PRESETS)}")
     which.add_argument("--case", metavar="NAME|PATH", help="take the mesh (and material) of a case")
+    mesh.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
+                      help="override a value, e.g. --set mesh.sectors=64 (a round, sector-periodic mesh; repeatable)")
     mesh.add_argument("--out", type=Path, metavar="FILE",
                       help="XDMF file (default: meshes/<preset or case name>.xdmf)")
+    mesh.add_argument("--no-roundness", action="store_true",
+                      help="do not compute the out-of-roundness spectrum (a sparse solve per outer node)")
 
     sub.add_parser("cases", parents=[verbose], help="list the shipped cases")
     sub.add_parser("info", parents=[verbose], help="print library versions and the MPI rank count")
@@ -207,14 +211,20 @@ def cmd_run(args, comm):
     return 0
 
 
+def _mesh_label(params):
+    """Short suffix naming a mesh variant: ``-sectors64``, ``-structured``, or nothing."""
+    return ("-structured" if params.structured else "") + (f"-sectors{params.sectors}" if params.sectors else "")
+
+
 def cmd_mesh(args, comm):
-    """Build a mesh from a preset or a case, write it as XDMF and print its statistics."""
+    """Build a mesh from a preset or a case, write it as XDMF, print its statistics and its roundness."""
     if args.case is not None:
-        case = config.load_case(args.case)
-        params, material, default_name = case.mesh_params(), case.material, case.name
+        case = config.load_case(args.case, args.set)
+        default_name = case.name
     else:
-        spec = config.MeshSpec(preset=args.preset)
-        params, material, default_name = spec.params(config.Geometry()), config.Material(), args.preset
+        case = config.case_from_dict(config.apply_overrides({"mesh": {"preset": args.preset}}, args.set))
+        default_name = args.preset + _mesh_label(case.mesh_params())
+    params, material = case.mesh_params(), case.material
 
     from fenics_barring import mesh  # lazy: gmsh and dolfinx
 
@@ -229,10 +239,20 @@ def cmd_mesh(args, comm):
     logger.info("%s", params)
     logger.info("elements: %d", stats["elements"])
     logger.info("nodes: %d", stats["nodes"])
+    logger.info("outer nodes: %d, inner nodes: %d", stats["outer_nodes"], stats["inner_nodes"])
     logger.info("element size: min %.4g mm, max %.4g mm", 1e3 * stats["h_min"], 1e3 * stats["h_max"])
     logger.info("smallest altitude: %.4g mm", 1e3 * stats["min_altitude"])
     logger.info("stable time step estimate: %.4g s (c_d = %.4g m/s, E0 = %.4g Pa, nu = %g, density = %g kg/m^3)",
                 dt, material.c_d, material.E0, material.nu, material.density)
+    if not args.no_roundness:
+        from fenics_barring import roundness
+
+        spec = on_root(comm, lambda: roundness.spectrum(params, material.E0, material.nu))
+        for line in roundness.format_table(spec):
+            logger.info("%s", line)
+        static = spec["mean_nip_compliance"] * case.load.force / case.geometry.width
+        logger.info(" its static nip deflection under load.force = %.4g N: %.4g um (elastic E0, fixed load width)",
+                    case.load.force, 1e6 * static)
     logger.info("wrote %s", path)
     return 0
 

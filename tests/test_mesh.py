@@ -1,5 +1,6 @@
 """Tests of fenics_barring.mesh: preset counts, tags, area, parallel consistency, cache, validation."""
 
+import dataclasses
 import json
 import math
 import os
@@ -12,12 +13,15 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from fenics_barring.mesh import (COVER, INNER_EDGE, OUTER_SURFACE, PRESETS, MeshParams, load_mesh,
-                                 mesh_file, mesh_stats, stable_dt_estimate, tagged_vertices,
-                                 write_xdmf)
+from fenics_barring.mesh import (COVER, INNER_EDGE, MIN_SECTORS, OUTER_SURFACE, PRESETS, MeshParams, load_mesh,
+                                 mesh_file, mesh_stats, stable_dt_estimate, structured_circle_nodes,
+                                 tagged_vertices, write_xdmf)
+from fenics_barring.roundness import mesh_arrays
 
 PAPER_ELEMENTS, PAPER_NODES = 27160, 15103
 STRUCTURED = MeshParams(structured=True, layers=5)
+SECTORS = 64
+COARSE_SECTORS = dataclasses.replace(PRESETS["coarse"], sectors=SECTORS)
 
 
 @pytest.fixture(scope="session")
@@ -41,7 +45,7 @@ def build_times(cache_dir):
 def loaded(cache_dir, build_times):
     """name -> (CoverMesh, stats) for every preset and the structured variant, loaded on COMM_SELF."""
     out = {}
-    for name, params in [*PRESETS.items(), ("structured", STRUCTURED)]:
+    for name, params in [*PRESETS.items(), ("structured", STRUCTURED), ("coarse-sectors", COARSE_SECTORS)]:
         cm = load_mesh(params, MPI.COMM_SELF, cache_dir)
         out[name] = (cm, mesh_stats(cm))
     return out
@@ -86,7 +90,7 @@ def test_coarse_size_layers_and_speed(loaded, build_times):
     assert build_times["coarse"] < 2.0, build_times
 
 
-@pytest.mark.parametrize("name", [*PRESETS, "structured"])
+@pytest.mark.parametrize("name", [*PRESETS, "structured", "coarse-sectors"])
 def test_area_tags_and_circles(loaded, name):
     cm, s = loaded[name]
     p = cm.params
@@ -106,29 +110,103 @@ def test_area_tags_and_circles(loaded, name):
     assert np.sum(np.abs(radii - r) < 1e-9) == s["inner_nodes"]
     assert np.sum(np.abs(radii - R) < 1e-9) == s["outer_nodes"]
     assert np.all((radii > r - 1e-9) & (radii < R + 1e-9))
-    # boundary spacing follows the target sizes (structured: n equal steps on every circle)
-    if not p.structured:
+    # boundary spacing follows the target sizes (structured: n equal steps on every circle; sectors:
+    # a whole number of segments on each sector's arc)
+    if p.sectors and not p.structured:
+        assert s["inner_nodes"] == p.sectors * round(2 * math.pi * r / p.sectors / p.size_inner)
+        assert s["outer_nodes"] == p.sectors * round(2 * math.pi * R / p.sectors / p.size_outer)
+    elif not p.structured:
         assert s["inner_nodes"] == pytest.approx(2 * math.pi * r / p.size_inner, rel=0.02)
-    assert s["outer_nodes"] == pytest.approx(2 * math.pi * R / p.size_outer, rel=0.02)
+    assert s["outer_nodes"] == pytest.approx(2 * math.pi * R / p.size_outer, rel=0.05 if p.sectors else 0.02)
     assert 0 < s["min_altitude"] <= s["h_min"] <= s["h_max"]
 
 
 def test_structured_layers(loaded):
     cm, s = loaded["structured"]
-    L = STRUCTURED.n_layers
+    p = STRUCTURED
+    L = p.n_layers
     assert L == 5
     radii = np.linalg.norm(cm.mesh.geometry.x[:, :2], axis=1)
     levels = np.unique(np.round(radii, 9))
     assert len(levels) == L + 1
-    np.testing.assert_allclose(np.diff(levels), STRUCTURED.thickness / L, atol=1e-9)
+    # graded: equal steps of ∫dρ/h for h linear in ρ, i.e. layer thicknesses in geometric progression
+    # from the inner edge to the outer surface with ratio (size_outer / size_inner)^(1/L), summing to t
+    gaps = np.diff(levels)
+    np.testing.assert_allclose(gaps[1:] / gaps[:-1], (p.size_outer / p.size_inner) ** (1 / L), rtol=1e-6)
+    assert gaps.sum() == pytest.approx(p.thickness, abs=1e-9)
     n = s["outer_nodes"]
+    assert n % 2 == 0
     assert s["inner_nodes"] == n and s["nodes"] == n * (L + 1) and s["elements"] == 2 * n * L
     assert np.all(radial_cell_crossings(cm, n_angles=90) == 2 * L)
 
 
 def test_structured_auto_layers():
-    assert MeshParams(structured=True).n_layers == round(0.007 / 7.5e-4)
-    assert MeshParams(structured=True, size_outer=0.005).n_layers == 3
+    # round(∫_r^R dρ / h(ρ)) with h linear from size_inner to size_outer (numerical quadrature here)
+    for kwargs in ({}, {"size_outer": 0.005}, {"size_outer": 1.5e-3, "size_inner": 2e-3}, {"size_inner": 7.5e-4}):
+        p = MeshParams(structured=True, **kwargs)
+        rho = np.linspace(p.inner_radius, p.outer_radius, 100001)
+        h = p.size_inner + (p.size_outer - p.size_inner) * (rho - p.inner_radius) / p.thickness
+        assert p.n_layers == max(3, round(np.trapz(1 / h, rho))), kwargs
+    assert MeshParams(structured=True).n_layers == 8
+
+
+@pytest.mark.parametrize("size_outer", [0.75e-3, 1.5e-3, 2.2e-3, 1.234e-3, 0.5e-3])
+def test_structured_even_nodes_per_circle(size_outer):
+    """Every circle of the structured variant has the same even node count (the period-2 diagonal pattern
+    closes at the seam: odd 2πR/h = 1759.3 for the paper size used to break it), nearest to 2πR / h;
+    with sectors = M a multiple of 2 M."""
+    p = MeshParams(structured=True, size_outer=size_outer, size_inner=size_outer)
+    n = structured_circle_nodes(p)
+    assert n % 2 == 0 and abs(n - 2 * math.pi * p.outer_radius / size_outer) <= 1
+    q = dataclasses.replace(p, sectors=SECTORS)
+    assert structured_circle_nodes(q) % (2 * SECTORS) == 0
+    assert abs(structured_circle_nodes(q) - 2 * math.pi * p.outer_radius / size_outer) <= SECTORS
+
+
+def test_structured_paper_size_mesh(cache_dir):
+    """The structured variant at the paper's sizes: 1760 nodes on each of its 9 circles, graded."""
+    x, cells, inner, outer = mesh_arrays(mesh_file(MeshParams(structured=True), cache_dir))
+    radii = np.linalg.norm(x, axis=1)
+    levels, counts = np.unique(np.round(radii, 9), return_counts=True)
+    assert len(levels) == 9 and np.all(counts == 1760)
+    assert len(inner) == len(outer) == 1760 and len(cells) == 2 * 1760 * 8
+    assert np.diff(levels)[0] > np.diff(levels)[-1]  # 1.0 mm at the inner edge, 0.75 mm outside
+
+
+# ------------------------------------------------------------------------------- sector meshes
+def _rotation_map(x, angle):
+    """Index of the node that each node's rotation by ``angle`` lands on (-1 if none within 1e-12 m)."""
+    from scipy.spatial import cKDTree
+    c, s = math.cos(angle), math.sin(angle)
+    rotated = x @ np.array([[c, s], [-s, c]])
+    dist, idx = cKDTree(x).query(rotated)
+    return np.where(dist < 1e-12, idx, -1)
+
+
+@pytest.mark.parametrize("name", list(PRESETS))
+def test_sector_mesh_is_rotated_copies(cache_dir, name):
+    """sectors = 64: the rotation by 2π/64 maps nodes onto nodes and triangles onto triangles, the seams
+    are closed (each interior edge in exactly 2 triangles, boundary edges only on the circles), and
+    the element count is within 10 % of the free preset's (and of the paper's 27160 for "paper")."""
+    p = dataclasses.replace(PRESETS[name], sectors=SECTORS)
+    x, cells, inner, outer = mesh_arrays(mesh_file(p, cache_dir))
+    to = _rotation_map(x, 2 * math.pi / SECTORS)
+    assert np.all(to >= 0) and len(np.unique(to)) == len(x)
+    as_set = {tuple(sorted(t)) for t in cells}
+    assert {tuple(sorted(t)) for t in to[cells]} == as_set
+    edges = np.sort(np.concatenate([cells[:, [0, 1]], cells[:, [1, 2]], cells[:, [2, 0]]]), axis=1)
+    unique, count = np.unique(edges, axis=0, return_counts=True)
+    assert set(count) <= {1, 2}
+    boundary = unique[count == 1]
+    radii = np.linalg.norm(x, axis=1)
+    on_circle = np.isclose(radii, p.inner_radius, rtol=0, atol=1e-12) | np.isclose(radii, p.outer_radius,
+                                                                                      rtol=0, atol=1e-12)
+    assert np.all(on_circle[boundary]) and len(boundary) == len(inner) + len(outer)
+    assert len(cells) % SECTORS == 0 and len(x) % SECTORS == 0
+    free_x, free_cells, _, _ = mesh_arrays(mesh_file(PRESETS[name], cache_dir))
+    assert abs(len(cells) / len(free_cells) - 1) < 0.10, (len(cells), len(free_cells))
+    if name == "paper":
+        assert abs(len(cells) / PAPER_ELEMENTS - 1) < 0.10 and abs(len(x) / PAPER_NODES - 1) < 0.10
 
 
 def test_tagged_vertices_are_geometry_nodes(loaded):
@@ -178,8 +256,11 @@ def test_key_is_stable_and_distinguishes():
     assert a.key() == MeshParams(outer_radius=0.21, thickness=0.007).key()
     assert len(a.key()) == 10 and int(a.key(), 16) >= 0
     assert len({p.key() for p in PRESETS.values()} | {STRUCTURED.key(), a.key()}) == 4
+    assert MeshParams(sectors=64).key() != a.key() != MeshParams(sectors=48).key()
+    assert MeshParams(structured=True, sectors=64).key() != MeshParams(structured=True).key()
+    assert MeshParams(sectors=64).key() == MeshParams(sectors=64.0).key()
     assert MeshParams(layers=4).key() == a.key()  # layers is irrelevant when unstructured
-    assert MeshParams(structured=True, layers=9).key() == MeshParams(structured=True).key()
+    assert MeshParams(structured=True, layers=8).key() == MeshParams(structured=True).key()  # 8 = automatic
 
 
 def test_write_xdmf(loaded, tmp_path):
@@ -211,6 +292,11 @@ def test_write_xdmf(loaded, tmp_path):
     ({"size_outer": float("nan")}, "mesh.size_outer"),
     ({"size_inner": "1e-3"}, "mesh.size_inner"),
     ({"layers": float("inf")}, "mesh.layers"),
+    ({"sectors": 3}, "mesh.sectors"),
+    ({"sectors": -64}, "mesh.sectors"),
+    ({"sectors": 64.5}, "mesh.sectors"),
+    ({"sectors": 5000}, "mesh.sectors"),
+    ({"sectors": True}, "mesh.sectors"),
 ])
 def test_bad_parameters(kwargs, field):
     with pytest.raises(ValueError) as info:
@@ -224,6 +310,22 @@ def test_size_message_text():
         MeshParams(size_outer=-1)
     with pytest.raises(ValueError, match=r"^mesh\.size_outer = 0\.01 must not exceed geometry thickness 0\.007$"):
         MeshParams(size_outer=0.01)
+
+
+def test_sectors_message_text():
+    with pytest.raises(ValueError, match=r"^mesh\.sectors = 3 must be 0 \(a free mesh\) or an integer from 8 to 879 "):
+        MeshParams(sectors=3)
+    assert MeshParams(sectors=MIN_SECTORS).sectors == MIN_SECTORS == 8
+
+
+def test_case_sectors_validation():
+    from fenics_barring import config
+    params = config.load_case("default", ["mesh.sectors=64"]).mesh_params()
+    assert params == dataclasses.replace(PRESETS["coarse"], sectors=64)
+    for bad in ("3", "-1", "2.5", "true"):
+        with pytest.raises(ValueError) as info:
+            config.load_case("default", [f"mesh.sectors={bad}"])
+        assert str(info.value).startswith("mesh.sectors = ") and "\n" not in str(info.value)
 
 
 def test_stable_dt_estimate():
