@@ -4,8 +4,9 @@
 
 * a run directory (``timeseries.h5``, ``summary.json``, optionally ``profiles.h5``):
 
-  - ``displacement``: core displacement vs time with ω on a second axis, and the vibration
-    amplitude envelope with growth fits (paper Figs. 3 and 6);
+  - ``displacement``: core displacement vs time with ω on a second axis, the nipped phase
+    on its own scale when the contact is removed, and the vibration amplitude envelope with
+    growth fits (paper Figs. 3 and 6);
   - ``waterfall``: short-time amplitude spectra of the displacement (Fig. 4), as a 3-D
     waterfall and as a spectrogram with the lines N f_r(t) of the polygon orders;
   - ``energy``: the energy balance terms (paper Eq. 8) with the relative error on a
@@ -194,15 +195,33 @@ def _cd(case):
 def plot_displacement(cols, case, out_dir, formats=FORMATS, fit=None, info=None) -> list[Path]:
     """Core displacement (µm) and ω (rad/s) vs time; amplitude envelope with growth fits (Figs. 3, 6).
 
+    When the contact is removed before the end of the run, a second panel shows the nipped
+    phase (after the load ramp, up to the removal) on its own scale: the core's drop onto
+    its spring (≈ 1 mm) would otherwise flatten the µm vibration of the top panel.
     ``fit`` = (t0, t1) s of the growth fit; default the settled nipped window if ω is
     constant there, else no fit.
     """
     plt = _mpl()
     t, y = cols["t"], cols["y"]
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(9, 7), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    removal = case.contact.removal_time if case is not None else None
+    zoom = removal is not None and removal < t[-1]
+    ratios = [3, 2, 2] if zoom else [3, 2]
+    fig, axes = plt.subplots(len(ratios), 1, figsize=(9, 1.4 * sum(ratios)), sharex=True,
+                             gridspec_kw={"height_ratios": ratios})
+    ax, ax2 = axes[0], axes[-1]
     ax.plot(*_minmax(t, 1e6 * y), lw=0.5, color="C0")
     ax.set_ylabel("core vertical displacement (µm)")
     ax.grid(alpha=0.3)
+    if zoom:
+        t_a, t_b = _contact_window(case, cols)
+        sel = (t >= t_a) & (t < t_b)
+        axz = axes[1]
+        axz.plot(*_minmax(t[sel], 1e6 * y[sel]), lw=0.5, color="C0")
+        axz.set_ylabel("nipped phase (µm)")
+        axz.grid(alpha=0.3)
+        ax.axvline(removal, color="k", lw=0.8, ls=":")
+        axz.axvline(removal, color="k", lw=0.8, ls=":", label=f"contact removed at {removal:g} s")
+        axz.legend(fontsize=8, loc="best")
     if "omega" in cols:
         axw = ax.twinx()
         axw.plot(*_minmax(t, cols["omega"]), color="C3", lw=1.2)

@@ -206,6 +206,26 @@ def test_render_cover(tmp_path):
         plots.render_cover(pts, tris, disp, vm[:-1], tmp_path / "bad.png")
 
 
+def test_displacement_plot_zooms_on_the_nipped_phase(tmp_path, monkeypatch):
+    """After the contact removal the core drops about 1 mm: the nipped µm vibration gets its own panel."""
+    case = write_run(tmp_path / "run", profiles=False)
+    cols = io.read_time_series(tmp_path / "run" / "timeseries.h5")
+    cols["y"] = cols["y"] - 1e-3 * (cols["t"] >= REMOVAL)
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, *args: figures.append(fig) or [])
+    plots.plot_displacement(cols, case, tmp_path, formats=("png",))
+    axes = {ax.get_ylabel(): ax for ax in figures[0].axes}
+    zoom, full = axes["nipped phase (µm)"], axes["core vertical displacement (µm)"]
+    nipped = 1e6 * cols["y"][(cols["t"] >= case.load.ramp_time) & (cols["t"] < REMOVAL)]
+    lo, hi = zoom.get_ylim()
+    assert lo <= nipped.min() and nipped.max() <= hi and hi - lo < 2 * np.ptp(nipped)
+    assert np.ptp(full.get_ylim()) > 10 * (hi - lo)
+    # no removal within the run: no extra panel
+    figures.clear()
+    plots.plot_displacement({k: v[cols["t"] < REMOVAL] for k, v in cols.items()}, case, tmp_path, formats=("png",))
+    assert "nipped phase (µm)" not in {ax.get_ylabel() for ax in figures[0].axes}
+
+
 def test_a_profile_just_before_contact_removal_counts_as_nipped():
     """Profiles are taken one step after their record: the nearest sample decides, not the next one."""
     from fenics_barring.plots import _nip_present
