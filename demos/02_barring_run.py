@@ -46,7 +46,6 @@ import sys
 import time
 from pathlib import Path
 
-import h5py
 import numpy as np
 from IPython.display import Image, display
 
@@ -185,25 +184,15 @@ display(Image(filename=str(OUT / "surface_harmonics.png"), width=1000))
 
 # ## The deformed cover at the nip (pyvista, off screen)
 #
-# The last XDMF snapshot holds the body-frame displacement and the von Mises stress of
-# every cell. Rotated by θ into the lab frame, the nip is at the bottom; the radial
+# The last snapshot of `cover.xdmf` (`io.read_snapshot`) holds the body-frame displacement
+# and the von Mises stress of every cell. Rotated by θ into the lab frame, the nip is at the bottom; the radial
 # displacement is magnified 30 times. `plots.render_cover` renders in a child process
 # (VTK and dolfinx do not share a process well).
 
 # +
-snapshots = []
-for h5path in sorted(run_dir.rglob("*.h5")):
-    with h5py.File(h5path, "r") as h5:
-        if "Function/displacement_body" in h5 and "Mesh" in h5:
-            for key in h5["Function/displacement_body"]:
-                snapshots.append((float(key.replace("_", ".")), h5path, key))
-t_snap, h5path, key = max(snapshots)
-with h5py.File(h5path, "r") as h5:
-    mesh_name = next(iter(h5["Mesh"]))
-    X = h5[f"Mesh/{mesh_name}/geometry"][:, :2]
-    tri = h5[f"Mesh/{mesh_name}/topology"][()]
-    U = h5[f"Function/displacement_body/{key}"][:, :2]
-    vm = h5[f"Function/von_mises/{key}"][()].ravel()
+snap = io.read_snapshot(run_dir / "cover.xdmf")
+t_snap, X, tri = snap["t"], snap["points"], snap["triangles"]
+U, vm = snap["displacement_body"], snap["von_mises"]
 th = float(case.rotation.to_schedule().theta(t_snap))
 rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
 png = plots.render_cover(X @ rot.T, tri, U @ rot.T, vm, OUT / "cover_nip.png", magnify=30.0,

@@ -181,54 +181,104 @@ def cell_stress(solver) -> np.ndarray:
     return material.stress(dev, phi, st.h, st.v, solver.cover.prony)
 
 
-class FieldWriter:
-    """XDMF (+ HDF5) snapshots of the cover for ParaView, at the times of ``OutputTimes``.
+#: node fields of a snapshot: (name, number of components written); vectors padded to 3 (z = 0)
+NODE_FIELDS = (("displacement_body", 3), ("displacement_lab", 3), ("velocity", 3), ("contact_gap", 1))
+#: cell fields of a snapshot (Pa)
+CELL_FIELDS = ("sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "pressure", "von_mises")
 
-    Node fields (P1): ``displacement_body`` u = R(θ)ᵀx - X (the deformation pattern, m),
-    ``displacement_lab`` x - X (Warp By Vector shows the roll turning and the nip in place,
-    m), ``velocity`` (lab, half-step, m/s), ``contact_gap`` |x - c| - R_l (m): the distance of
-    every node from the lower cylinder, on the outer surface the contact gap (no NaN: XDMF
-    output interpolates, and a NaN would spread to its neighbours). Cell fields (DG0, body
-    frame, Pa): ``sigma_xx``, ``sigma_yy``, ``sigma_zz``, ``sigma_xy``, ``pressure`` (-tr σ / 3)
-    and ``von_mises``. Collective: every rank calls.
+
+class FieldWriter:
+    """Snapshots of the cover for ParaView: one XDMF segment ``path`` (.xdmf) over ``path.with_suffix(".h5")``.
+
+    Every snapshot is one grid of a temporal collection: the triangles, the nodes and all
+    fields, node- and cell-centred, with its time (s), so VTK's XDMF readers (ParaView,
+    pyvista) show one dataset per output time (dolfinx's XDMFFile writes a grid per function,
+    which ParaView shows as one block per field). Node fields: ``displacement_body``
+    u = R(θ)ᵀx - X (the deformation pattern, m), ``displacement_lab`` x - X (Warp By Vector
+    shows the roll turning and the nip in place, m), ``velocity`` (lab, half-step, m/s),
+    vectors with a zero third component (ParaView warps by 3-vectors only); ``contact_gap``
+    |x - c| - R_l (m): the distance of every node from the lower cylinder, on the outer
+    surface the contact gap. Cell fields (body frame, Pa, from :func:`cell_stress`):
+    ``sigma_xx``, ``sigma_yy``, ``sigma_zz``, ``sigma_xy``, ``pressure`` (-tr σ / 3) and
+    ``von_mises``.
+
+    Rank 0 gathers the owned nodes and cells of every rank (no ghost twice) and writes them
+    in the mesh file's order (gmsh node and element order, whatever the number of ranks);
+    the HDF5 file holds ``/mesh/geometry`` (n, 2) m and ``/mesh/topology`` (m, 3) once and
+    ``/step/<j>/<field>`` per snapshot, with the time as attribute ``t``. The XDMF file is
+    written at :meth:`close` only (atomically): until then the segment is not readable, and
+    after a crash it is incomplete; :func:`write_xdmf_index` lists closed segments only.
+    Collective: every rank calls; a failed write (OSError) is raised on every rank.
     """
 
     def __init__(self, path: Path, solver):
-        from dolfinx import fem  # here, not at module level: reading outputs must not need dolfinx
-        from dolfinx.io import XDMFFile
-        cv = solver.cover
-        msh = cv.spaces.mesh
-        self.file = XDMFFile(msh.comm, str(path), "w")
-        self.file.write_mesh(msh)
-        V = cv.spaces.V
-        P1 = fem.FunctionSpace(msh, ("CG", 1))
-        DG0 = fem.FunctionSpace(msh, ("DG", 0))
-        assert np.allclose(P1.tabulate_dof_coordinates()[:, :2], cv.X, rtol=0, atol=1e-12), \
-            "P1 and vector-P1 node orders differ"
-        self.vec = {name: fem.Function(V, name=name) for name in ("displacement_body", "displacement_lab", "velocity")}
-        self.gap = fem.Function(P1, name="contact_gap")
-        self.cell = {name: fem.Function(DG0, name=name) for name in
-                     ("sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "pressure", "von_mises")}
-        self.n_cells = cv.n_cells
+        cv, comm = solver.cover, solver.comm
+        msh, sp = cv.spaces.mesh, cv.spaces
+        self.path, self.comm = Path(path), comm
+        self.h5_path = self.path.with_suffix(".h5")
+        n_cells = msh.topology.index_map(msh.topology.dim).size_local
+        assert n_cells == cv.n_cells, "owned cells and DG0 dofs differ"
+        # the mesh file's index of every local node (P1 dofs and geometry nodes of a cell in the same order)
+        cell_nodes = sp.V.dofmap.list.array.reshape(-1, 3)
+        geo_nodes = msh.geometry.dofmap.array.reshape(-1, 3)
+        file_index = np.empty(sp.n_local, np.int64)
+        file_index[cell_nodes] = np.asarray(msh.geometry.input_global_indices, np.int64)[geo_nodes]
+        assert np.allclose(msh.geometry.x[geo_nodes, :2], cv.X[cell_nodes], rtol=0, atol=1e-12), \
+            "P1 dofs and geometry nodes of a cell differ"
+        self.n_owned = sp.n_owned
+        self.cell_rows = sp.W.dofmap.list.array[:n_cells]      # row of each owned cell in cell_stress
+        gathered = comm.gather((file_index[: sp.n_owned], cv.X[: sp.n_owned],
+                                np.asarray(msh.topology.original_cell_index[:n_cells], np.int64),
+                                file_index[cell_nodes[:n_cells]]), root=0)
+        self.times = []
+        self.h5 = None
+        if comm.rank == 0:
+            node_id = np.concatenate([g[0] for g in gathered])
+            cell_id = np.concatenate([g[2] for g in gathered])
+            self.node_order, self.cell_order = np.argsort(node_id), np.argsort(cell_id)
+            sorted_id = node_id[self.node_order]
+            self.geometry = np.vstack([g[1] for g in gathered])[self.node_order]
+            self.topology = np.searchsorted(sorted_id, np.vstack([g[3] for g in gathered])[self.cell_order])
+        on_root(comm, self._create, catch=OSError)
+
+    def _create(self) -> None:
+        self.h5 = h5py.File(self.h5_path, "w")
+        self.h5.create_dataset("mesh/geometry", data=self.geometry).attrs["units"] = "m"
+        self.h5.create_dataset("mesh/topology", data=self.topology.astype(np.int64))
 
     def write(self, solver) -> None:
-        cv, t = solver.cover, solver.t
-        self.vec["displacement_body"].x.array[:] = solver.body_displacement().ravel()
-        self.vec["displacement_lab"].x.array[:] = (solver.x - cv.X).ravel()
-        self.vec["velocity"].x.array[:] = solver.v.ravel()
-        self.gap.x.array[:] = np.linalg.norm(solver.x - solver.centre, axis=1) - solver.case.geometry.lower_radius
-        sig = cell_stress(solver)
-        values = {"sigma_xx": sig[:, 0], "sigma_yy": sig[:, 1], "sigma_zz": sig[:, 2], "sigma_xy": sig[:, 3],
-                  "pressure": -sig[:, :3].mean(axis=1),
-                  "von_mises": analysis.von_mises_plane_strain(sig[:, 0], sig[:, 1], sig[:, 3], sig[:, 2])}
-        for name, f in self.cell.items():
-            f.x.array[: self.n_cells] = values[name]
-            f.x.scatter_forward()
-        for f in (*self.vec.values(), self.gap, *self.cell.values()):
-            self.file.write_function(f, t)
+        """Add the snapshot at ``solver.t`` (collective)."""
+        cv = solver.cover
+        gap = np.linalg.norm(solver.x - solver.centre, axis=1) - solver.case.geometry.lower_radius
+        nodes = np.column_stack([solver.body_displacement(), solver.x - cv.X, solver.v, gap])[: self.n_owned]
+        sig = cell_stress(solver)[self.cell_rows]
+        cells = np.column_stack([sig, -sig[:, :3].mean(axis=1),
+                                 analysis.von_mises_plane_strain(sig[:, 0], sig[:, 1], sig[:, 3], sig[:, 2])])
+        gathered = self.comm.gather((nodes, cells), root=0)
+        t = solver.t
+
+        def save():
+            node_values = np.vstack([g[0] for g in gathered])[self.node_order]
+            cell_values = np.vstack([g[1] for g in gathered])[self.cell_order]
+            step = self.h5.create_group(f"step/{len(self.times)}")
+            step.attrs["t"] = t
+            for (name, size), block in zip(NODE_FIELDS, np.split(node_values, [2, 4, 6], axis=1)):
+                step.create_dataset(name, data=np.pad(block, ((0, 0), (0, 1))) if size == 3 else block[:, 0])
+            for k, name in enumerate(CELL_FIELDS):
+                step.create_dataset(name, data=cell_values[:, k])
+            self.times.append(t)
+        on_root(self.comm, save, catch=OSError)
 
     def close(self) -> None:
-        self.file.close()
+        """Close the HDF5 file and write the segment's XDMF file (collective)."""
+        def finish():
+            if self.h5 is None:
+                return
+            self.h5.close()
+            self.h5 = None
+            _write_xdmf(self.path, [_snapshot_grid(self.h5_path.name, j, t, len(self.geometry), len(self.topology))
+                                    for j, t in enumerate(self.times)])
+        on_root(self.comm, finish, catch=OSError)
 
 
 class ProfileWriter:
@@ -296,45 +346,94 @@ class ProfileWriter:
             tmp.unlink(missing_ok=True)
 
 
-def write_xdmf_index(path: Path, segments: list[Path]) -> None:
-    """One XDMF file ``path`` listing the time steps of the XDMF ``segments`` (written by FieldWriter).
+def _snapshot_grid(h5_name: str, step: int, t: float, n_nodes: int, n_cells: int):
+    """The XDMF grid of snapshot ``step`` of a FieldWriter HDF5 file: mesh, all fields, time."""
+    import xml.etree.ElementTree as ET
 
-    The segments hold the same mesh; the index takes the first segment's mesh grid and
-    appends each segment's time-step grids to the temporal collection of the same name,
-    with the HDF5 references made relative to ``path``'s directory. ParaView opens the index
-    as one time series. Written atomically; with no segment, no file.
+    def data(parent, path, dims, number="Float"):
+        ET.SubElement(parent, "DataItem", Dimensions=dims, NumberType=number, Precision="8",
+                      Format="HDF").text = f"{h5_name}:{path}"
+
+    grid = ET.Element("Grid", Name="cover", GridType="Uniform")
+    ET.SubElement(grid, "Time", Value=repr(float(t)))
+    data(ET.SubElement(grid, "Topology", TopologyType="Triangle", NumberOfElements=str(n_cells)),
+         "/mesh/topology", f"{n_cells} 3", "Int")
+    data(ET.SubElement(grid, "Geometry", GeometryType="XY"), "/mesh/geometry", f"{n_nodes} 2")
+    for name, size in NODE_FIELDS:
+        kind = "Vector" if size > 1 else "Scalar"
+        data(ET.SubElement(grid, "Attribute", Name=name, AttributeType=kind, Center="Node"),
+             f"/step/{step}/{name}", f"{n_nodes} {size}" if size > 1 else str(n_nodes))
+    for name in CELL_FIELDS:
+        data(ET.SubElement(grid, "Attribute", Name=name, AttributeType="Scalar", Center="Cell"),
+             f"/step/{step}/{name}", str(n_cells))
+    return grid
+
+
+def _write_xdmf(path: Path, grids) -> None:
+    """An XDMF 3 file ``path`` (atomically) with one temporal collection ``cover`` of ``grids``."""
+    import xml.etree.ElementTree as ET
+    root = ET.Element("Xdmf", Version="3.0")
+    series = ET.SubElement(ET.SubElement(root, "Domain"), "Grid", Name="cover", GridType="Collection",
+                           CollectionType="Temporal")
+    series.extend(grids)
+    ET.indent(root)
+    path, tmp = _atomic(path)
+    tmp.write_text('<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n")
+    os.replace(tmp, path)
+
+
+def write_xdmf_index(path: Path, segments: list[Path]) -> None:
+    """One XDMF file ``path`` with the snapshots of the XDMF ``segments`` (written by FieldWriter), in order.
+
+    Each snapshot stays one grid (mesh and all fields at one time) of a single temporal
+    collection, its HDF5 references made relative to ``path``'s directory: ParaView opens
+    the index as one dataset with a time series. Written atomically; with no segment, no file.
     """
     import xml.etree.ElementTree as ET
     path = Path(path)
     if not segments:
         path.unlink(missing_ok=True)
         return
-    ET.register_namespace("xi", "http://www.w3.org/2001/XInclude")
-    root = domain = None
-    collections = {}
-    for seg in segments:
-        seg = Path(seg)
+    grids = []
+    for seg in map(Path, segments):
         rel = os.path.relpath(seg.parent, path.parent)
-        doc = ET.parse(seg).getroot()
-        for item in doc.iter("DataItem"):
-            if item.text and ":/" in item.text:
-                item.text = f"{rel}/{item.text.strip()}" if rel != "." else item.text.strip()
-        dom = doc.find("Domain")
-        if root is None:
-            root, domain = doc, dom
-            collections = {g.get("Name"): g for g in dom.findall("Grid") if g.get("GridType") == "Collection"}
-            continue
-        for grid in dom.findall("Grid"):
-            if grid.get("GridType") != "Collection":
-                continue
-            target = collections.get(grid.get("Name"))
-            if target is None:
-                collections[grid.get("Name")] = target = ET.SubElement(domain, "Grid", grid.attrib)
-            target.extend(list(grid))
-    tmp = _atomic(path)[1]
-    tmp.write_text('<?xml version="1.0"?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
-                   + ET.tostring(root, encoding="unicode") + "\n")
-    os.replace(tmp, path)
+        for grid in ET.parse(seg).getroot().find("Domain/Grid"):
+            for item in grid.iter("DataItem"):
+                item.text = item.text.strip() if rel == "." else f"{rel}/{item.text.strip()}"
+            grids.append(grid)
+    _write_xdmf(path, grids)
+
+
+def read_snapshot(path: Path, t: float | None = None) -> dict:
+    """The snapshot of an XDMF file of :class:`FieldWriter` (a segment or the index) nearest to ``t`` s.
+
+    Default: the last one. Returns ``t`` (s), ``points`` (n, 2) reference coordinates (m),
+    ``triangles`` (m, 3) and every field by name, vectors as (n, 2): the arrays of the file,
+    read with h5py (no VTK, no dolfinx).
+
+    Raises:
+        ValueError: the file lists no snapshot.
+    """
+    import xml.etree.ElementTree as ET
+    path = Path(path)
+    grids = list(ET.parse(path).getroot().iter("Grid"))
+    grids = [g for g in grids if g.find("Time") is not None]
+    if not grids:
+        raise ValueError(f"{path}: no snapshot")
+    times = np.array([float(g.find("Time").get("Value")) for g in grids])
+    k = times.size - 1 if t is None else int(np.argmin(np.abs(times - t)))
+    grid = grids[k]
+
+    def read(element):
+        h5_name, dataset = element.find("DataItem").text.strip().rsplit(":", 1)
+        with h5py.File(path.parent / h5_name, "r") as h5:
+            return h5[dataset][()]
+
+    out = {"t": float(times[k]), "points": read(grid.find("Geometry")), "triangles": read(grid.find("Topology"))}
+    for attr in grid.findall("Attribute"):
+        values = read(attr)
+        out[attr.get("Name")] = values[:, :2] if values.ndim == 2 else values
+    return out
 
 
 def demo_output(name: str) -> Path:

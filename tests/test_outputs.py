@@ -47,38 +47,45 @@ def test_summary_and_time_series(short_run):
         assert json.loads(h5.attrs["case"])["name"] == "default"
 
 
-def _xdmf_data(index):
-    """{(field name, time string): (h5 file, dataset path)} of the time steps an XDMF file lists."""
-    text = index.read_text()
-    refs = re.findall(r'>([^<>]+\.h5):(/Function/(\w+)/([\w.+-]+))</DataItem>', text)
-    return {(name, step): (index.parent / h5, path) for h5, path, name, step in refs}
+def _read_xdmf(index):
+    """{time: pyvista dataset} of an XDMF file, read as ParaView reads it (VTK's XDMF reader)."""
+    import pyvista
+    reader = pyvista.get_reader(str(index))
+    out = {}
+    for t in reader.time_values:
+        reader.set_active_time_value(t)
+        out[t] = reader.read()
+    return out
 
 
-def test_xdmf_has_the_fields_at_the_output_times(short_run):
-    index = short_run / "cover.xdmf"
-    xdmf = index.read_text()
-    names = set(re.findall(r'Attribute Name="(\w+)"', xdmf))
-    assert names == CELL_FIELDS | NODE_FIELDS
-    mesh = re.search(r'>([^<>]+\.h5):/Mesh/cover/geometry<', xdmf).group(1)
-    with h5py.File(short_run / mesh) as h5:
-        n_nodes, n_cells = h5["Mesh/cover/geometry"].shape[0], h5["Mesh/cover/topology"].shape[0]
-    data = _xdmf_data(index)
-    for name in NODE_FIELDS | CELL_FIELDS:
-        steps = {step: ref for (field, step), ref in data.items() if field == name}
-        assert len(steps) in (3, 4)                      # t ≈ 0, 0.002, 0.004 (and 0.006 = end)
-        for h5_file, path in steps.values():
-            with h5py.File(h5_file) as h5:
-                values = h5[path][()]
-            assert values.shape[0] == (n_cells if name in CELL_FIELDS else n_nodes)
-            assert np.all(np.isfinite(values))
-    times = sorted(float(step.replace("_", ".")) for field, step in data if field == "velocity")
+def test_xdmf_is_one_dataset_per_output_time(short_run):
+    import pyvista
+    steps = _read_xdmf(short_run / "cover.xdmf")
+    times = np.array(sorted(steps))
+    assert len(times) in (3, 4)                                  # t ≈ 0, 0.002, 0.004 (and 0.006 = end)
     np.testing.assert_allclose(times, 0.002 * np.arange(len(times)), atol=2e-4)
-    h5_file, path = data[("contact_gap", max((s for f, s in data if f == "contact_gap"),
-                                              key=lambda k: float(k.replace("_", "."))))]
-    with h5py.File(h5_file) as h5:
-        last = h5[path][()]
-    assert last.min() > -1e-9          # kinematic contact: no node left inside the lower cylinder
-    assert last.min() < 1e-6           # and some node touches it
+    with h5py.File(short_run / "fields" / "cover.0.h5") as h5:
+        X, tri = h5["mesh/geometry"][()], h5["mesh/topology"][()]
+    summary = json.loads((short_run / "summary.json").read_text())
+    assert X.shape[0] == summary["nodes"] and tri.shape[0] == summary["elements"]   # no ghost twice
+    for t, grid in steps.items():
+        assert isinstance(grid, pyvista.UnstructuredGrid)       # one dataset, not a block per field
+        assert (grid.n_points, grid.n_cells) == (X.shape[0], tri.shape[0])
+        assert set(grid.point_data.keys()) == NODE_FIELDS and set(grid.cell_data.keys()) == CELL_FIELDS
+        for name in NODE_FIELDS | CELL_FIELDS:
+            assert np.all(np.isfinite(grid[name]))
+        assert grid["displacement_lab"].shape == (X.shape[0], 3)   # ParaView warps by 3-vectors
+        np.testing.assert_array_equal(grid.points[:, :2], X)
+    # the lab displacement is the body one turned by θ(t), about the origin
+    last = steps[times[-1]]
+    th = read_time_series(short_run / "timeseries.h5")["theta"]
+    p, q = X + last["displacement_body"][:, :2], X + last["displacement_lab"][:, :2]
+    turn = np.arctan2(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]), np.sum(p * q))
+    assert turn == pytest.approx(th[-1], abs=1e-4)          # θ at the last record (to one step)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), np.linalg.norm(p, axis=1), rtol=0, atol=1e-15)
+    gap = last["contact_gap"]
+    assert gap.min() > -1e-9          # kinematic contact: no node left inside the lower cylinder
+    assert gap.min() < 1e-6           # and some node touches it
 
 
 def test_profiles(short_run):
@@ -91,3 +98,55 @@ def test_profiles(short_run):
         # the nip is the most compressed place, at the body-frame angle -π/2 - θ
         phi_nip = np.mod(-np.pi / 2 - h5["theta"][-1], 2 * np.pi)
         assert abs(np.angle(np.exp(1j * (s[np.argmin(ur[-1])] / R - phi_nip)))) < 0.05
+
+
+def test_xdmf_after_kill9_lists_only_readable_times(tmp_path):
+    """A run killed (-9) while a segment is open: cover.xdmf lists the closed segments' times, all readable."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "fenics_barring", "run", "--case", "default", "--set", "end_time=0.3",
+                             "--set", "output.xdmf_interval=0.001", "--set", "output.checkpoint_interval=0.5",
+                             "--set", "output.progress=false", "--no-plots", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    t0 = time.time()
+    while not (out / "cover.xdmf").exists():
+        assert proc.poll() is None and time.time() - t0 < 300
+        time.sleep(0.05)
+    time.sleep(0.7)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    steps = _read_xdmf(out / "cover.xdmf")
+    listed = np.array(sorted(steps))
+    assert listed.size > 0
+    for grid in steps.values():
+        assert set(grid.point_data.keys()) == NODE_FIELDS and set(grid.cell_data.keys()) == CELL_FIELDS
+        assert all(np.all(np.isfinite(grid[name])) for name in NODE_FIELDS | CELL_FIELDS)
+    # each output time once, up to the last checkpoint, from closed segments only (the open one,
+    # which kill -9 left without its XDMF file, is not referenced)
+    np.testing.assert_allclose(listed, 0.001 * np.arange(listed.size), atol=2e-4)
+    assert listed[-1] <= read_time_series(out / "timeseries.h5")["t"][-1] + 1e-5     # (records lag t by a step)
+    for h5_name in set(re.findall(r">([^<>:]+\.h5):", (out / "cover.xdmf").read_text())):
+        assert (out / h5_name).with_suffix(".xdmf").exists(), h5_name
+
+
+@pytest.mark.mpi
+def test_xdmf_on_two_ranks_matches_one_rank(short_run, run_cli, tmp_path):
+    """Gathered on rank 0 in the mesh file's order: the same grids on 2 ranks as on 1, no ghost twice."""
+    out = tmp_path / "run2"
+    res = run_cli(["run", "--case", "default", "--set", "end_time=0.006", "--set", "output.xdmf_interval=0.002",
+                   "--set", "output.profile_interval=0", "--no-plots", "--out", out], nranks=2)
+    assert res.returncode == 0, res.stderr
+    one, two = _read_xdmf(short_run / "cover.xdmf"), _read_xdmf(out / "cover.xdmf")
+    assert list(one) == list(two)
+    for t in one:
+        assert two[t].n_points == one[t].n_points and two[t].n_cells == one[t].n_cells
+        np.testing.assert_allclose(two[t].points, one[t].points, rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(two[t].cells, one[t].cells)
+        for name in NODE_FIELDS | CELL_FIELDS:
+            scale = max(np.abs(one[t][name]).max(), 1e-30)
+            np.testing.assert_allclose(two[t][name], one[t][name], rtol=0, atol=1e-6 * scale, err_msg=name)
