@@ -11,7 +11,9 @@ directory:
 * ``checkpoint.h5`` (:mod:`fenics_barring.checkpoint`) every ``output.checkpoint_interval``
   wall seconds, on SIGTERM/SIGINT (then the run stops with :class:`RunStopped`) and at the end.
 
-``run_case(..., restart=True)`` continues from the checkpoint: same ranks, bit for bit.
+``run_case(..., restart=True)`` continues from the checkpoint: on the same number of ranks
+bit for bit; on another number (a run moved to a bigger machine) to round-off, the state
+redistributed by node and cell (:mod:`fenics_barring.checkpoint`).
 The guard (:func:`check_record`) stops a run whose core displacement or energy error is
 not finite or beyond the case's bounds, keeping the last checkpoint.
 """
@@ -234,7 +236,8 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
     if restart:
         cols, extra = checkpoint.load(ck_path, solver, meta)
         solver.records = records_from_series(cols)
-        log.info("restarted from %s at t = %.6g s (step %d)", ck_path, solver.t, solver.n)
+        moved = "" if meta["ranks"] == comm.size else f"; written on {meta['ranks']} ranks, continued on {comm.size}"
+        log.info("restarted from %s at t = %.6g s (step %d%s)", ck_path, solver.t, solver.n, moved)
     # a continued run is not finished until it ends; a new one must not meet an old checkpoint
     on_root(comm, lambda: [(out_dir / name).unlink(missing_ok=True)
                            for name in ("summary.json",) + (() if restart else (checkpoint.NAME,))], catch=OSError)

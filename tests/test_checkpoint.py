@@ -1,9 +1,13 @@
-"""Long runs that survive (issue #6): checkpoint/restart, kill -9, the instability guard, bad input.
+"""Long runs that survive (issue #6): checkpoint/restart, kill -9, the instability guard, bad input;
+a run moved to another rank count (issue #14).
 
-The reference is always an uninterrupted run of the same case on the same ranks: a restart
-must reproduce it bit for bit (positions, velocities, Prony state, time series).
+The reference is always an uninterrupted run of the same case: on the same ranks a restart
+must reproduce it bit for bit (positions, velocities, Prony state, time series); a
+checkpoint written on 2 ranks and continued on 1 or 8 must restore the written state
+exactly and then follow the 2-rank history to round-off.
 """
 
+import json
 import os
 import re
 import shutil
@@ -44,6 +48,46 @@ def _state(run_dir):
         state = {f"{g}/{k}": h5[g][k][()] for g in h5 for k in h5[g]}
         state["n"] = int(h5.attrs["n"])
     return state
+
+
+def _global_state(run_dir):
+    """The checkpoint's state in input order, whatever the rank count that wrote it.
+
+    Node arrays (x, v) from their owners' rows by ``node_key``, per-cell arrays (last axis
+    n_cells) by ``cell_key``, the energy accumulators summed over the ranks, the rest (the
+    step counter k) from rank 0.
+    """
+    with h5py.File(run_dir / "checkpoint.h5") as h5:
+        groups = [h5[f"rank{r}"] for r in range(int(h5.attrs["ranks"]))]
+        keys = [(g["node_key"][()], g["cell_key"][()], int(g.attrs["n_owned"])) for g in groups]
+        n_nodes = 1 + max(nk.max() for nk, _, _ in keys)
+        n_cells = 1 + max(ck.max() for _, ck, _ in keys)
+        state = {}
+        for name in groups[0]:
+            if name in ("node_key", "cell_key", "out"):     # the keys, and the step outputs (rewritten each step)
+                continue
+            data = [g[name][()] for g in groups]
+            if name in ("x", "v"):
+                out = np.full((n_nodes, *data[0].shape[1:]), np.nan)
+                for a, (nk, _, n_owned) in zip(data, keys):
+                    out[nk[:n_owned]] = a[:n_owned]
+            elif name == "work":
+                out = np.sum(data, axis=0)
+            elif data[0].ndim and all(a.shape[-1] == len(ck) for a, (_, ck, _) in zip(data, keys)):
+                out = np.full((*data[0].shape[:-1], n_cells), np.nan)
+                for a, (_, ck, _) in zip(data, keys):
+                    out[..., ck] = a
+            else:
+                out = data[0]
+            state[name] = out
+        state["n"] = int(h5.attrs["n"])
+        state.update({key: float(h5.attrs[key]) for key in ("y", "ydot", "theta_prev", "E0")})
+    return state
+
+
+def _time_series(run_dir):
+    with h5py.File(run_dir / "timeseries.h5") as h5:
+        return {key: h5[key][()] for key in h5}
 
 
 def _assert_same(a, b):
@@ -138,9 +182,17 @@ def test_bad_checkpoints_and_mismatches_are_one_line_errors(reference, tmp_path)
     # a finished run has nothing left to do
     res = _run(["run", "--restart", ref, "--no-plots"])
     assert res.returncode == 2 and "past end_time" in res.stderr
-    # another rank count
-    res = _run(["run", "--restart", ref, "--set", "end_time=0.06", "--no-plots"], nranks=2)
-    assert res.returncode == 2 and "written by 1 MPI ranks, this run has 2" in res.stderr
+    # another rank count from a checkpoint of format 1 (no partition keys)
+    old = tmp_path / "format1"
+    shutil.copytree(ref, old)
+    with h5py.File(old / "checkpoint.h5", "r+") as h5:
+        h5.attrs["format"] = 1
+        for key in ("node_key", "cell_key"):
+            del h5["rank0"][key]
+    res = _run(["run", "--restart", old, "--set", "end_time=0.06", "--no-plots"], nranks=2)
+    assert res.returncode == 2, res.stderr
+    assert (f"error: {old}/checkpoint.h5: written by 1 MPI ranks in format 1 (no partition keys), this run has 2; "
+            "restart with mpirun -n 1") in res.stderr.splitlines()      # then mpirun's own notice
     # truncated checkpoint: refused, nothing else touched
     bad = tmp_path / "bad"
     shutil.copytree(ref, bad)
@@ -198,3 +250,80 @@ def test_guard_stops_a_run_with_a_too_large_time_step(tmp_path):
     assert re.match(r"error: instability at t = [0-9.e-]+ s: ", line), line
     assert "solver.safety_factor = 1.6" in line and "time step too large" in line
     assert not (out / "summary.json").exists()
+
+
+#: the rank-count test: 2 ranks to HALF, then continued to the end of CASE on 1 and on 8 ranks
+HALF = 0.025
+
+
+@pytest.fixture(scope="module")
+def half_run(tmp_path_factory):
+    """CASE stopped at t = HALF on 2 ranks (a finished run with its final checkpoint)."""
+    out = tmp_path_factory.mktemp("half") / "r2"
+    res = _run(["run", *CASE, "--set", f"end_time={HALF}", "--out", out], nranks=2)
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+def test_redistributed_state_is_the_written_one(half_run):
+    """A 2-rank checkpoint loaded on 1 rank: every node's x, v and every cell's Prony state bit for bit."""
+    from fenics_barring import checkpoint, config
+    from fenics_barring.solver import Solver
+
+    meta = checkpoint.read_meta(half_run / checkpoint.NAME)
+    case = config.case_from_dict(meta["case"], source=None)
+    solver = Solver(case)
+    series, extra = checkpoint.load(half_run / checkpoint.NAME, solver, meta)
+    written = _global_state(half_run)
+    node_key, cell_key, n_owned = checkpoint.partition_keys(solver)
+    assert n_owned == len(node_key) == len(written["x"])          # 1 rank: every node owned, no ghost
+    assert np.array_equal(solver.x, written["x"][node_key]) and np.array_equal(solver.v, written["v"][node_key])
+    for name in checkpoint.FORCE_STATE:
+        assert np.array_equal(getattr(solver.force, name), written[name][..., cell_key]), name
+    assert solver.force._k == int(written["k"]) and solver.n == written["n"] and solver.y == written["y"]
+    assert np.array_equal([getattr(solver.work, key) for key in checkpoint.WORK], written["work"])
+    assert np.array_equal(series["t"], _time_series(half_run)["t"]) and extra == meta["extra"]
+
+
+def test_redistributed_state_on_eight_ranks_ghosts_included(half_run):
+    """The same on 8 ranks (tests/checkpoint_mpi.py): owned and ghost nodes, owned cells, totals on rank 0."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    res = subprocess.run([shutil.which("mpirun"), "-n", "8", sys.executable, "-m", "tests.checkpoint_mpi",
+                          str(half_run)], env=_env(), capture_output=True, text=True, timeout=900, cwd=root)
+    assert res.returncode == 0, res.stderr
+    line = [ln for ln in res.stdout.splitlines() if ln.startswith("{")][-1]
+    result = json.loads(line)
+    assert result["ranks"] == 8 and result["written"] == 2
+    assert all(result["same"].values()), result
+
+
+@pytest.mark.parametrize("nranks", [1, 8])
+def test_restart_on_another_rank_count_continues_to_round_off(reference, half_run, tmp_path, nranks):
+    """2 → 1 and 2 → 8 ranks: the continued history is the uninterrupted 2-rank one to round-off."""
+    out = tmp_path / "run"
+    shutil.copytree(half_run, out)
+    res = _run(["run", "--restart", out, "--set", "end_time=0.05", "--no-plots"], nranks=nranks if nranks > 1 else None)
+    assert res.returncode == 0, res.stderr
+    assert f"written on 2 ranks, continued on {nranks}" in res.stdout
+    ref = reference(2)
+    a, b = _time_series(out), _time_series(ref)
+    assert a.keys() == b.keys()
+    assert np.array_equal(a["t"], b["t"]) and np.array_equal(a["n_contact"], b["n_contact"])
+    energies = ("EE", "ECD", "EV", "EKE", "EW", "EW_load", "EW_drive", "EPW", "ETOT")
+    e_scale = max(np.abs(b[key]).max() for key in energies)
+    for key in b:       # measured: ≤ 3e-11 of the scale; rel_error (itself a ratio, ≤ 5e-5) to 2e-14
+        scale = e_scale if key in energies else 1e-3 if key == "rel_error" else np.abs(b[key]).max()
+        err = np.abs(a[key] - b[key]).max()
+        assert err <= 1e-9 * scale + 1e-300, (key, err, scale)
+    # the final state, node by node and cell by cell: each row of each array to round-off of its scale
+    # (measured: x 6e-15, v 4e-11, the Prony store Z and the interval sums 2.4e-10)
+    sa, sb = _global_state(out), _global_state(ref)
+    assert sa.keys() == sb.keys() and sa["n"] == sb["n"]
+    for key in sb:
+        x, y = np.asarray(sa[key], float), np.asarray(sb[key], float)
+        if x.ndim >= 2:
+            axis = -1 if key != "x" and key != "v" else 0          # rows of the state block, or node columns
+            err, scale = np.abs(x - y).max(axis=axis), np.abs(y).max(axis=axis)
+        else:
+            err, scale = np.abs(x - y).max(initial=0.0), np.abs(y).max(initial=0.0)
+        assert np.all(err <= 1e-8 * scale + 1e-300), (key, np.max(err / np.maximum(scale, 1e-300)))

@@ -1,0 +1,38 @@
+"""Helper for tests/test_checkpoint.py: load a checkpoint on this rank count and check it bit for bit.
+
+Usage (from the repository root): mpirun -n N python -m tests.checkpoint_mpi RUN_DIR
+
+Every rank compares its local nodes (owned and ghost) and its owned cells with the written
+state in input order; rank 0 prints one JSON line: ranks, the written rank count, and
+whether every array matched on every rank.
+"""
+import json
+import sys
+from pathlib import Path
+
+from mpi4py import MPI
+
+import numpy as np
+
+from fenics_barring import checkpoint, config
+from fenics_barring.solver import Solver
+from tests.test_checkpoint import _global_state
+
+comm = MPI.COMM_WORLD
+path = Path(sys.argv[1]) / checkpoint.NAME
+meta = comm.bcast(checkpoint.read_meta(path) if comm.rank == 0 else None, root=0)
+solver = Solver(config.case_from_dict(meta["case"], source=None), comm)
+checkpoint.load(path, solver, meta)
+written = _global_state(path.parent)
+node_key, cell_key, n_owned = checkpoint.partition_keys(solver)
+same = {"x": np.array_equal(solver.x, written["x"][node_key]), "v": np.array_equal(solver.v, written["v"][node_key]),
+        "ghosts": n_owned < len(node_key) or comm.size == 1}
+for name in checkpoint.force_state_names(solver.force):
+    same[name] = np.array_equal(getattr(solver.force, name), written[name][..., cell_key])
+work = np.array([getattr(solver.work, key) for key in checkpoint.WORK])
+same["work"] = np.array_equal(work, written["work"] if comm.rank == 0 else np.zeros_like(work))
+same["scalars"] = (solver.force._k == int(written["k"]) and solver.n == written["n"] and solver.y == written["y"]
+                   and solver.ydot == written["ydot"] and solver.theta_prev == written["theta_prev"])
+result = {key: all(comm.allgather(value)) for key, value in same.items()}
+if comm.rank == 0:
+    print(json.dumps({"ranks": comm.size, "written": meta["ranks"], "same": result}))
