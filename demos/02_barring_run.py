@@ -184,20 +184,23 @@ display(Image(filename=str(OUT / "surface_harmonics.png"), width=1000))
 
 # ## The deformed cover at the nip (pyvista, off screen)
 #
-# The last snapshot of `cover.xdmf` (`io.read_snapshot`) holds the body-frame displacement
-# and the von Mises stress of every cell. Rotated by θ into the lab frame, the nip is at the bottom; the radial
-# displacement is magnified 30 times. `plots.render_cover` renders in a child process
-# (VTK and dolfinx do not share a process well).
+# The last snapshot of `cover.xdmf` (`io.read_snapshot`) holds the reference mesh, the
+# body- and lab-frame displacements and the von Mises stress of every cell;
+# `plots.cover_frame` turns it into the lab frame, relative to the core. Each node's change
+# of distance from the core centre is magnified 30 times, and the lower cylinder is drawn
+# through the same map, so the magnified dent touches it instead of crossing it.
+# `plots.render_cover` renders in a child process (VTK and dolfinx do not share a process
+# well); `python -m fenics_barring plot RUN_DIR` draws the same picture as `cover_nip.png`.
 
 # +
 snap = io.read_snapshot(run_dir / "cover.xdmf")
-t_snap, X, tri = snap["t"], snap["points"], snap["triangles"]
-U, vm = snap["displacement_body"], snap["von_mises"]
-th = float(case.rotation.to_schedule().theta(t_snap))
-rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
-png = plots.render_cover(X @ rot.T, tri, U @ rot.T, vm, OUT / "cover_nip.png", magnify=30.0,
-                         focus=(0.0, -R, 0.03), window_size=(1200, 900))
-print(f"snapshot t = {t_snap:.4f} s, θ = {th:.1f} rad; von Mises stress up to {vm.max() / 1e6:.1f} MPa -> {png}")
+frame = plots.cover_frame(snap, case)
+png = plots.render_cover(frame["mesh_points"], frame["triangles"], frame["displacement"], frame["cell_values"],
+                         OUT / "cover_nip.png", magnify=30.0, centre=frame["centre"], lower=frame["lower"],
+                         focus=(0.0, frame["centre"][1] - R, 0.03), title=f"t = {snap['t']:.4f} s",
+                         window_size=(1200, 900))
+print(f"snapshot t = {snap['t']:.4f} s, θ = {frame['theta']:.1f} rad; von Mises stress up to "
+      f"{snap['von_mises'].max() / 1e6:.1f} MPa -> {png}")
 display(Image(filename=str(png), width=700))
 # -
 

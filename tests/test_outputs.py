@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from fenics_barring.io import read_time_series
+from tests.test_plots import assert_dent_clear
 
 SUMMARY_KEYS = {"elements", "nodes", "ranks", "dt", "steps", "wall_s", "final_time", "max_rel_energy_error"}
 SERIES = {"t", "theta", "omega", "y", "ydot", "contact_force", "n_contact", "EE", "ECD", "EV", "EKE", "EW",
@@ -88,6 +89,25 @@ def test_xdmf_is_one_dataset_per_output_time(short_run):
     assert gap.min() < 1e-6           # and some node touches it
 
 
+def test_snapshot_reader_and_the_render_of_the_run(short_run):
+    """io.read_snapshot reads what VTK reads; the run's render draws the nip dent clear of the lower cylinder."""
+    from fenics_barring import config, plots
+    from fenics_barring.io import read_snapshot
+    steps = _read_xdmf(short_run / "cover.xdmf")
+    snap = read_snapshot(short_run / "cover.xdmf")
+    assert snap["t"] == max(steps)
+    for name in NODE_FIELDS | CELL_FIELDS:
+        vtk_values = steps[snap["t"]][name]
+        np.testing.assert_array_equal(snap[name], vtk_values[:, :2] if vtk_values.ndim == 2 else vtk_values)
+    assert (short_run / "plots" / "cover_nip.png").stat().st_size > 10000
+    frame = plots.cover_frame(snap, config.load_case("default"))
+    np.testing.assert_allclose(frame["centre"][1], read_time_series(short_run / "timeseries.h5")["y"][-1],
+                               rtol=1e-3)
+    scene = plots.render_scene(frame["mesh_points"], frame["triangles"], frame["displacement"], 100.0,
+                               frame["centre"], frame["lower"])
+    assert_dent_clear(scene, frame["centre"], frame["lower"])
+
+
 def test_profiles(short_run):
     with h5py.File(short_run / "profiles.h5") as h5:
         np.testing.assert_allclose(h5["t"][:3], [0.0, 0.003, 0.0045], atol=2e-4)   # (and 0.006 = end)
@@ -108,9 +128,10 @@ def test_xdmf_after_kill9_lists_only_readable_times(tmp_path):
     import sys
     import time
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "fenics_barring", "run", "--case", "default", "--set", "end_time=0.3",
-                             "--set", "output.xdmf_interval=0.001", "--set", "output.checkpoint_interval=0.5",
-                             "--set", "output.progress=false", "--no-plots", "--out", str(out)],
+    proc = subprocess.Popen([sys.executable, "-m", "fenics_barring", "run", "--case", "default",
+                             "--set", "end_time=0.3", "--set", "output.xdmf_interval=0.001",
+                             "--set", "output.checkpoint_interval=0.5", "--set", "output.progress=false",
+                             "--no-plots", "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     t0 = time.time()
     while not (out / "cover.xdmf").exists():

@@ -196,14 +196,67 @@ def test_render_cover(tmp_path):
     path = plots.render_cover(pts, tris, disp, vm, tmp_path / "cover.png", magnify=500, window_size=(400, 300))
     assert path.exists() and path.stat().st_size > 1000
     zoom = plots.render_cover(pts, tris, disp, vm, tmp_path / "nip.png", magnify=500, focus=(0.0, -0.21, 0.01),
-                              window_size=(400, 300))
+                              lower=(0.0, -0.61, 0.4), title="synthetic", window_size=(400, 300))
     assert zoom.stat().st_size > 1000
     # in a child process, as when dolfinx is already imported (VTK would abort in-process)
     child = plots.render_cover(pts, tris, disp, vm, tmp_path / "child.png", magnify=500, window_size=(400, 300),
-                               isolate=True)
+                               lower=(0.0, -0.61, 0.4), isolate=True)
     assert child.stat().st_size > 1000
     with pytest.raises(ValueError):
         plots.render_cover(pts, tris, disp, vm[:-1], tmp_path / "bad.png")
+
+
+def nipped_annulus(delta=60e-6, R=0.21, R_l=0.4):
+    """An annulus on a core lowered by ``delta`` (m) onto the lower cylinder, its outer nodes
+    that would lie inside the cylinder moved along their ray from the core centre onto it
+    (contact gap 0, as the kinematic contact leaves them). Returns X (on the core), triangles,
+    U, the core centre and the cylinder (c_x, c_y, R_l)."""
+    pts, tris = annulus(r_out=R, n_theta=2000)
+    o = np.array([0.0, -delta])
+    c = np.array([0.0, -(R + R_l)])
+    X = pts + o
+    x = X.copy()
+    e = pts / np.linalg.norm(pts, axis=1)[:, None]
+    b = e @ (o - c)
+    inside = np.linalg.norm(X - c, axis=1) < R_l
+    x[inside] = o + (-b[inside] - np.sqrt(b[inside] ** 2 - (o - c) @ (o - c) + R_l**2))[:, None] * e[inside]
+    assert inside.sum() >= 5
+    return X, tris, x - X, o, (*c, R_l)
+
+
+def assert_dent_clear(scene, centre, lower):
+    """On the geometry handed to the plotter: every drawn boundary node lies on the core's side
+    of the drawn lower cylinder (along its ray from the core centre) and some touch it."""
+    o = np.asarray(centre)
+    curve = scene["lower"] - o
+    phi_c, r_c = np.arctan2(curve[:, 1], curve[:, 0]), np.linalg.norm(curve, axis=1)
+    order = np.argsort(phi_c)
+    nodes = np.unique(scene["surface"].reshape(-1, 2), axis=0) - o
+    phi, r = np.arctan2(nodes[:, 1], nodes[:, 0]), np.linalg.norm(nodes, axis=1)
+    seen = (phi > phi_c.min()) & (phi < phi_c.max())
+    assert seen.sum() >= 5
+    room = np.interp(phi[seen], phi_c[order], r_c[order]) - r[seen]   # drawn gap along the ray, m
+    assert room.min() >= -1e-9, f"the drawn dent crosses the drawn cylinder by {-room.min():.3g} m"
+    assert room.min() < 1e-6                                          # and touches it
+    # the check can fail: a circle of radius R_l moved up to touch the drawn dent (a cylinder drawn
+    # at M times its approach, not mapped like the cover) is crossed on both sides of the nip
+    c, R_l = np.asarray(lower[:2]), lower[2]
+    down = (c - o) / np.linalg.norm(c - o)
+    bottom = np.argmax(nodes @ down / r)                                # the node on the ray towards c
+    moved = r[bottom] + R_l
+    assert np.linalg.norm(nodes - moved * down, axis=1).min() < R_l - 1e-5
+
+
+def test_render_draws_the_lower_cylinder_as_magnified_as_the_dent():
+    X, tris, U, o, lower = nipped_annulus()
+    scene = plots.render_scene(X, tris, U, 100.0, o, lower)
+    assert_dent_clear(scene, o, lower)
+    # the drawn nip dent is 100 times the true one
+    bottom = np.argmin(X[:, 1])
+    assert np.linalg.norm(scene["points"][bottom] - o) == pytest.approx(0.21 - 100 * 60e-6, abs=1e-9)
+    # a gap is drawn magnified too: the cylinder 10 µm below the undeformed roll is drawn 1 mm below
+    far = plots.render_scene(X - o, tris, 0 * U, 100.0, (0.0, 0.0), (0.0, -(0.21 + 0.4 + 1e-5), 0.4))
+    assert far["lower"][:, 1].max() == pytest.approx(-0.21 - 1e-3, abs=1e-8)
 
 
 def test_displacement_plot_zooms_on_the_nipped_phase(tmp_path, monkeypatch):
