@@ -158,9 +158,9 @@ def hertz_loads(phi_nodes, phi0, radius, half_width):
     return W
 
 
-def radial_flexibility(x, cells, inner, outer, E, nu):
-    """G (n_o × n_o): inward radial displacement of outer node i under a unit inward force at outer node j,
-    m per N/m of width, the inner edge fixed (one ``splu`` factorisation, n_o solves in blocks)."""
+def _radial_solver(x, cells, inner, outer, E, nu):
+    """``solve(F)``: inward radial displacements of the outer nodes (n_o × k) under inward radial nodal
+    forces F (n_o × k), the inner edge fixed; one ``splu`` factorisation, solves in blocks of :data:`BLOCK`."""
     K = plane_strain_stiffness(x, cells, E, nu)
     fixed = np.zeros(2 * len(x), dtype=bool)
     fixed[2 * inner], fixed[2 * inner + 1] = True, True
@@ -172,22 +172,38 @@ def radial_flexibility(x, cells, inner, outer, E, nu):
     rows = np.stack([index[2 * outer], index[2 * outer + 1]], 1)
     if np.any(rows < 0):
         raise InputError("roundness: an outer-surface node is also on the inner edge")
-    G = np.empty((len(outer), len(outer)))
-    for j0 in range(0, len(outer), BLOCK):
-        j = np.arange(j0, min(j0 + BLOCK, len(outer)))
-        rhs = np.zeros((len(free), len(j)))
-        rhs[rows[j, 0], np.arange(len(j))] = n_hat[j, 0]
-        rhs[rows[j, 1], np.arange(len(j))] = n_hat[j, 1]
-        u = lu.solve(rhs)
-        G[:, j] = n_hat[:, :1] * u[rows[:, 0]] + n_hat[:, 1:] * u[rows[:, 1]]
+
+    def solve(F):
+        out = np.empty_like(F)
+        for j0 in range(0, F.shape[1], BLOCK):
+            j = slice(j0, min(j0 + BLOCK, F.shape[1]))
+            rhs = np.zeros((len(free), F[:, j].shape[1]))
+            rhs[rows[:, 0]] = n_hat[:, :1] * F[:, j]
+            rhs[rows[:, 1]] = n_hat[:, 1:] * F[:, j]
+            u = lu.solve(rhs)
+            out[:, j] = n_hat[:, :1] * u[rows[:, 0]] + n_hat[:, 1:] * u[rows[:, 1]]
+        return out
+
+    return solve
+
+
+def radial_flexibility(x, cells, inner, outer, E, nu):
+    """G (n_o × n_o): inward radial displacement of outer node i under a unit inward force at outer node j,
+    m per N/m of width, the inner edge fixed (one factorisation, n_o solves in blocks)."""
+    G = _radial_solver(x, cells, inner, outer, E, nu)(np.eye(len(outer)))
     return 0.5 * (G + G.T)
 
 
 def nip_compliance(x, cells, inner, outer, E, nu, angles, half_width=NIP_HALF_WIDTH):
-    """C(φ) at the given ``angles`` (rad): wᵀ K⁻¹ w for the unit Hertz load of :func:`hertz_loads`, m per N/m."""
-    G = radial_flexibility(x, cells, inner, outer, E, nu)
+    """C(φ) at the given ``angles`` (rad): wᵀ K⁻¹ w for the unit Hertz load of :func:`hertz_loads`, m per N/m.
+
+    With fewer angles than outer nodes the loads are solved for directly, else through
+    :func:`radial_flexibility` (the cost is then independent of the number of angles)."""
     radius = float(np.mean(np.linalg.norm(x[outer], axis=1)))
     W = hertz_loads(polar_angle(x[outer]), np.asarray(angles, dtype=float), radius, half_width)
+    if W.shape[1] < len(outer):
+        return np.einsum("ij,ij->j", W, _radial_solver(x, cells, inner, outer, E, nu)(W))
+    G = radial_flexibility(x, cells, inner, outer, E, nu)
     return np.einsum("ij,ij->j", W, G @ W)
 
 
@@ -256,7 +272,9 @@ def spectrum_of_arrays(x, cells, inner, outer, E, nu, period=1, n_max=N_MAX, hal
         ``outer_radius``, ``mass`` (lists); their means ``mean_nip_compliance`` (m per N/m),
         ``mean_outer_radius`` (m), ``mass_per_width`` (kg/m per kg/m³ of density, i.e. the area, m²);
         ``max_nip_compliance`` etc. (the largest line not a multiple of ``period``, and its ``n``);
-        ``period``, ``samples``, ``half_width``, ``E``, ``nu``.
+        ``period_nip_compliance`` and ``period_mass``, the lines at n = ``period`` (when 1 < period
+        < samples / 2); ``period``, ``samples``, ``half_width``, ``E``, ``nu``. The relative lines do
+        not depend on E (C ∝ 1/E).
     """
     J = int(samples) if samples else sample_count(period)
     angles = 2 * math.pi * np.arange(J) / J
@@ -273,6 +291,9 @@ def spectrum_of_arrays(x, cells, inner, outer, E, nu, period=1, n_max=N_MAX, hal
     out = {"harmonics": n.tolist(), "period": int(period), "samples": J, "half_width": float(half_width),
            "E": float(E), "nu": float(nu), "mean_nip_compliance": float(np.mean(C)),
            "mean_outer_radius": float(np.mean(radius)), "mass_per_width": float(mass.sum())}
+    if period > 1 and 2 * period < J:  # the first harmonic the periodic mesh does force, n = period
+        out["period_nip_compliance"] = float(2 * abs(np.fft.rfft(C)[period]) / abs(np.sum(C)))
+        out["period_mass"] = float(point_lines(polar_angle(x[keep]), mass[keep], period)[-1])
     for name, line in lines.items():
         out[name] = [float(v) for v in line]
         i = int(np.argmax(np.where(odd, line, -1.0)))
@@ -311,5 +332,8 @@ def format_table(spec, rows=(1, 2, 3, 5, 9, 10, 15, 20, 25, 30, 40)):
     lines.append(f" max over n = 1..{len(spec['harmonics'])}{excl}: nip compliance {spec['max_nip_compliance']:.3e} "
                  f"(n = {spec['max_nip_compliance_n']}), outer radius {spec['max_outer_radius']:.3e}, "
                  f"lumped mass {spec['max_mass']:.3e}")
+    if "period_nip_compliance" in spec:
+        lines.append(f" at n = {spec['period']} (forced by the mesh's period): nip compliance "
+                     f"{spec['period_nip_compliance']:.3e}, lumped mass {spec['period_mass']:.3e}")
     lines.append(f" mean nip compliance {spec['mean_nip_compliance']:.4e} m per N/m")
     return lines

@@ -218,6 +218,25 @@ def test_tagged_vertices_are_geometry_nodes(loaded):
     np.testing.assert_array_equal(tagged_vertices(cm, OUTER_SURFACE), via_facets)
 
 
+def test_sector_partition_holds_whole_sectors(cache_dir):
+    """With 64 sectors, the angular partition into 2, 4, 8 or 16 ranks gives each rank 64/nparts whole
+    sectors, so the ranks' pieces are exact rotated copies of one another (deterministic, as for any mesh)."""
+    from fenics_barring.mesh import sector_partition
+    x, cells, _, _ = mesh_arrays(mesh_file(COARSE_SECTORS, cache_dir))
+    to = _rotation_map(x, 2 * math.pi / SECTORS)
+    for nparts in (2, 4, 8, 16):
+        dest = sector_partition(cells, x, nparts)
+        np.testing.assert_array_equal(dest, sector_partition(cells, x, nparts))
+        assert np.all(np.bincount(dest) == len(cells) // nparts)
+        step = to.copy()
+        for _ in range(SECTORS // nparts - 1):
+            step = to[step]                                   # rotation by 2π/nparts
+        pieces = [{tuple(sorted(t)) for t in cells[dest == k]} for k in range(nparts)]
+        for k in range(nparts):
+            rotated = {tuple(sorted(t)) for t in step[cells[dest == k]]}
+            assert rotated == pieces[(k + 1) % nparts]
+
+
 # ------------------------------------------------------------------------------- parallel
 @pytest.mark.mpi
 def test_two_ranks_match_serial(loaded, cache_dir):
