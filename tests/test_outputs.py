@@ -171,3 +171,23 @@ def test_xdmf_on_two_ranks_matches_one_rank(short_run, run_cli, tmp_path):
         for name in NODE_FIELDS | CELL_FIELDS:
             scale = max(np.abs(one[t][name]).max(), 1e-30)
             np.testing.assert_allclose(two[t][name], one[t][name], rtol=0, atol=1e-6 * scale, err_msg=name)
+
+
+@pytest.mark.mpi
+def test_xdmf_of_a_run_continued_on_another_rank_count(run_cli, tmp_path):
+    """Segments written on 2 ranks and continued on 1 index as one series on the same grid."""
+    out = tmp_path / "run"
+    case = ["--case", "default", "--set", "output.xdmf_interval=0.002", "--set", "output.profile_interval=0",
+            "--no-plots"]
+    res = run_cli(["run", *case, "--set", "end_time=0.004", "--out", out], nranks=2)
+    assert res.returncode == 0, res.stderr
+    res = run_cli(["run", "--restart", out, "--set", "end_time=0.008", "--no-plots"])
+    assert res.returncode == 0, res.stderr
+    steps = _read_xdmf(out / "cover.xdmf")
+    assert len(list((out / "fields").glob("cover.*.xdmf"))) == 2
+    np.testing.assert_allclose(sorted(steps), 0.002 * np.arange(5), atol=2e-4)    # each time once
+    first = steps[min(steps)]
+    for grid in steps.values():
+        np.testing.assert_array_equal(grid.cells, first.cells)
+        np.testing.assert_allclose(grid.points, first.points, rtol=0, atol=1e-15)
+        assert set(grid.point_data.keys()) == NODE_FIELDS and set(grid.cell_data.keys()) == CELL_FIELDS
