@@ -257,6 +257,31 @@ def test_two_ranks_match_serial(loaded, cache_dir):
             assert par[key] == pytest.approx(ser[key], rel=1e-12), (name, key)
 
 
+_SECTOR_STATS = """
+import dataclasses, json, sys
+from mpi4py import MPI
+from fenics_barring.mesh import PRESETS, load_mesh, mesh_stats
+params = dataclasses.replace(PRESETS["coarse"], sectors=int(sys.argv[1]))
+stats = mesh_stats(load_mesh(params, MPI.COMM_WORLD, cache_dir=sys.argv[2]))
+if MPI.COMM_WORLD.rank == 0:
+    print(json.dumps(stats))
+"""
+
+
+@pytest.mark.mpi
+def test_sector_mesh_two_ranks_match_serial(loaded, cache_dir):
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1")
+    proc = subprocess.run(["mpirun", "-n", "2", sys.executable, "-c", _SECTOR_STATS, str(SECTORS), str(cache_dir)],
+                          capture_output=True, text=True, env=env, timeout=300, cwd=Path(__file__).parents[1])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    par, ser = json.loads(proc.stdout.strip().splitlines()[-1]), loaded["coarse-sectors"][1]
+    for key in ("elements", "nodes", "inner_nodes", "outer_nodes"):
+        assert par[key] == ser[key], key
+    for key in ("area", "h_min", "h_max", "min_altitude"):
+        assert par[key] == pytest.approx(ser[key], rel=1e-12), key
+
+
 # ------------------------------------------------------------------------------- cache / io
 def test_cache_reuses_file(tmp_path):
     params = PRESETS["coarse"]
