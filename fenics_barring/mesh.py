@@ -306,7 +306,7 @@ def _sector_arrays(gmsh, p: MeshParams):
     xy0 = coords.reshape(-1, 3)[:, :2]
 
     def elements(dim, tag):
-        types, _, nodes = gmsh.model.mesh.getElements(dim, tag)
+        _, _, nodes = gmsh.model.mesh.getElements(dim, tag)
         width = 3 if dim == 2 else 2
         return np.array([pos[int(t)] for t in nodes[0]], dtype=np.int64).reshape(-1, width)
 
