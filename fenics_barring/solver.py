@@ -40,8 +40,7 @@ import numpy as np
 from dolfinx import fem, la
 from mpi4py import MPI
 
-from fenics_barring import analysis, energy, kernels, kinematics, material, stability
-from fenics_barring.contact import lower_centre
+from fenics_barring import analysis, energy, imperfections, kernels, kinematics, material, stability
 from fenics_barring.forms import InternalForceForm, Spaces, StrainOperator, ghost_accumulate, lumped_mass
 from fenics_barring.mesh import INNER_EDGE, OUTER_SURFACE, load_mesh, mesh_stats, stable_dt_estimate
 
@@ -73,6 +72,10 @@ class Cover:
     def __init__(self, case, comm: MPI.Comm = MPI.COMM_WORLD):
         self.case, self.comm = case, comm
         self.mesh_data = load_mesh(case.mesh_params(), comm)
+        # the stress-free reference geometry of the imperfect cover (SPEC §2.2), before any operator
+        g = case.geometry
+        x = self.mesh_data.mesh.geometry.x
+        x[:] = imperfections.reference_geometry(x, case.imperfection, g.inner_radius, g.outer_radius)
         self.stats = mesh_stats(self.mesh_data)
         self.spaces = sp = Spaces(self.mesh_data.mesh)
         mat = case.material
@@ -437,7 +440,12 @@ class Solver:
             raise InputError(f"core.total_mass = {case.core.total_mass} must exceed the cover's mass "
                              f"{cv.cover_mass * case.geometry.width:.4g} kg")
         self.m_rigid = self.m_core + cv.tied_mass
-        self.centre = lower_centre(case.geometry.outer_radius, case.geometry.lower_radius)
+        g, imp = case.geometry, case.imperfection
+        # the lower cylinder's lab centre, at t^{n+1} during a step (moves with its eccentricity),
+        # lowered by `drop` where the imperfect roll would start inside it
+        c0 = imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius)
+        self.drop = comm.allreduce(imperfections.touching_drop(cv.X[cv.is_outer], c0, g.lower_radius), op=MPI.MAX)
+        self.centre = np.array(imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius, self.drop))
         self.dt = cv.dt
         n = cv.spaces.n_local
         self.u = np.zeros((n, 2))
@@ -489,12 +497,14 @@ class Solver:
     #: steps per block of precomputed schedule values (θ, load)
     SCHEDULE_BLOCK = 4096
 
-    def _schedule_at(self, n: int) -> tuple[float, float, float]:
-        """(θ(t^n), θ(t^{n+1}), F(t^n) per width), t^n = n Δt, from blocks of vectorised schedule values.
+    def _schedule_at(self, n: int) -> tuple[float, float, float, float, float]:
+        """(θ(t^n), θ(t^{n+1}), F(t^n) per width, c_x, c_y(t^{n+1})), t^n = n Δt, from blocks of
+        vectorised schedule values.
 
         The same schedule functions as :meth:`theta`, evaluated on arrays of SCHEDULE_BLOCK
         steps at a time instead of twice per step. F is the load ramp (N/m) over the step
-        [t^n, t^{n+1}), plus the kick (load.kick_impulse, N s) as a one-step force.
+        [t^n, t^{n+1}), plus the kick (load.kick_impulse, N s) as a one-step force; c the lower
+        cylinder's centre (m, :func:`fenics_barring.imperfections.lower_centre`).
         """
         blk = self._sched
         if blk is None or not blk[0] <= n < blk[0] + self.SCHEDULE_BLOCK:
@@ -505,9 +515,12 @@ class Solver:
             if kick.kick_impulse > 0:   # the kick: a one-step force over the step holding kick_time
                 load[(t <= kick.kick_time) & (kick.kick_time < t + self.dt)] += (
                     kick.kick_impulse / self.case.geometry.width / self.dt)
-            blk = self._sched = (n, theta.tolist(), load.tolist())
+            g = self.case.geometry
+            cx, cy = imperfections.lower_centre(theta, self.case.imperfection, g.outer_radius, g.lower_radius,
+                                                self.drop)
+            blk = self._sched = (n, theta.tolist(), load.tolist(), (cx * np.ones_like(t)).tolist(), cy.tolist())
         i = n - blk[0]
-        return blk[1][i], blk[1][i + 1], blk[2][i]
+        return blk[1][i], blk[1][i + 1], blk[2][i], blk[3][i + 1], blk[4][i + 1]
 
     def body_displacement(self) -> np.ndarray:
         """A new (n_local, 2) array of the body-frame displacements u = R(θ)ᵀx - X at the current time (m)."""
@@ -536,10 +549,8 @@ class Solver:
         allocated unless ``record``.
         """
         cv, dt, comm = self.cover, self.dt, self.comm
-        th0, th1, F = self._schedule_at(self.n)
+        th0, th1, F, cx, cy = self._schedule_at(self.n)
         c0, s0, c1, s1 = math.cos(th0), math.sin(th0), math.cos(th1), math.sin(th1)
-        if record:
-            ke_minus = kernels.kinetic_energy(self.v, cv.mass, cv.spaces.n_owned)
         f_body, diss = self.internal_force()
         fy_tied = kernels.tied_force_y(f_body, self._tied_owned, c0, s0)
         if comm.size > 1:
@@ -557,7 +568,7 @@ class Solver:
         y_new = self.y + dt * vp
         kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, self._free,
                               cv.is_outer, self._tied, cv.X, cv.spaces.n_owned, dt, c1, s1, y_new,
-                              self.contact_active((self.n + 1) * dt), self.centre[0], self.centre[1],
+                              self.contact_active((self.n + 1) * dt), cx, cy,
                               self.case.geometry.lower_radius, cm, sm, self.out)
         w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
         root = comm.rank == 0
@@ -565,7 +576,7 @@ class Solver:
         inc = (diss, self.out[0] - self.out[8] + (drive_core if root else 0.0), self.out[1],
                w_load if root else 0.0, ev if root else 0.0)
         if record:
-            self._record(f_body, ke_minus, np.array(inc), vm, vp, th0)
+            self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new)
         wk = self.work
         wk.ECD += inc[0]
         wk.EW_drive += inc[1]
@@ -573,25 +584,36 @@ class Solver:
         wk.EW_load += inc[3]
         wk.EV += inc[4]
         self.theta_prev = th0
+        self.centre[0], self.centre[1] = cx, cy
         self.y, self.ydot = y_new, vp
         self.n += 1
 
-    def _record(self, f_body, ke_minus, inc, vm, vp, th0) -> None:
-        """Sample the state at t^n (energies at integer steps: KE^n = ½(KE^{n-½} + KE^{n+½}))."""
+    def _record(self, f_body, inc, vm, vp, th0, th1, y_new) -> None:
+        """Sample the state of step n: y, forces at t^n; the energies at t^{n+½}, the step's midpoint.
+
+        The energies are the ones the central-difference scheme conserves: kinetic energy of the
+        half-step velocities v^{n+½}, stored energy Ψ(u^n) + ½ f^n·(u^{n+1} - u^n) (for a linear
+        elastic cover ½ u^n·K u^{n+1}: then the balance closes to round-off whatever vibrates,
+        where Ψ(u^n) + ½(KE^{n-½} + KE^{n+½}) would carry an error growing with the energy of the
+        high-frequency modes) and spring ½ k y^n y^{n+1}, the work accumulators through step n.
+        """
         cv, comm, W = self.cover, self.comm, self.case.geometry.width
         ke_plus = kernels.kinetic_energy(self.v, cv.mass, cv.spaces.n_owned)
         psi = self.material.free_energy(cv.prony, cv.area)
+        u_next = np.empty_like(self.u)
+        kernels.body_displacement(self.x, cv.X, math.cos(th1), math.sin(th1), u_next)
+        own = cv.spaces.n_owned
+        half_work = 0.5 * float(np.sum(f_body[:own] * (u_next[:own] - self.u[:own])))
         wk = self.work
-        local = np.array([0.5 * (ke_minus + ke_plus), psi, wk.ECD + inc[0], wk.EV + 0.5 * inc[4],
-                          wk.EW_load + 0.5 * inc[3], wk.EW_drive + 0.5 * inc[1], wk.EPW + 0.5 * inc[2],
-                          self.out[2], self.out[3]])
+        local = np.array([ke_plus, psi + half_work, wk.ECD + inc[0], wk.EV + inc[4], wk.EW_load + inc[3],
+                          wk.EW_drive + inc[1], wk.EPW + inc[2], self.out[2], self.out[3]])
         tot = comm.allreduce(local, op=MPI.SUM)
         xmin = comm.allreduce(self.out[4], op=MPI.MIN)
         xmax = comm.allreduce(self.out[5], op=MPI.MAX)
         pen = comm.allreduce(self.out[7], op=MPI.MAX)
         vbar = 0.5 * (vm + vp)
-        ke = tot[0] + 0.5 * self.m_core * vbar**2
-        ee = tot[1] + 0.5 * self.k * self.y**2
+        ke = tot[0] + 0.5 * self.m_core * vp**2
+        ee = tot[1] + 0.5 * self.k * self.y * y_new
         e = energy.balance(W * ee, W * tot[2], W * tot[3], W * ke, W * tot[4], W * tot[5], W * tot[6])
         if self.E0 is None:
             self.E0 = e["ETOT"]

@@ -22,9 +22,10 @@ def test_compiled_contact_equals_the_readable_correction():
     mass = rng.uniform(0.01, 0.02, phi.size)                # kg/m
     n = phi.size
     x0, v0 = x.copy(), v.copy()
-    out = np.zeros(8)
+    out = np.zeros(9)
     kernels.advance_nodes(x, v, f_body, 1.0, 0.0, np.zeros_like(x), DT / mass, mass, np.arange(n), np.ones(n, bool),
-                          np.arange(0), x0.copy(), n, DT, 1.0, 0.0, 0.0, True, centre[0], centre[1], R_LOWER, out)
+                          np.arange(0), x0.copy(), n, DT, 1.0, 0.0, 0.0, True, centre[0], centre[1], R_LOWER, 1.0, 0.0,
+                          out)
     v_pred = v0 - DT * f_body / mass[:, None]
     x_pred = x0 + DT * v_pred
     x_ref, shift, active = contact.correct(x0, x_pred, centre, R_LOWER)
