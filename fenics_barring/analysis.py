@@ -5,6 +5,8 @@
 * the settled-load figures of a run: :func:`settled_window`, :func:`settled_load_summary`;
 * vibration amplitude: :func:`amplitude_envelope`, :func:`amplitude_at` (Fig. 9) and the
   growth fit :func:`fit_growth` (exponential rate 1/s and linear rate m/s, Figs. 3, 6);
+  :func:`fit_free_and_forced` separates a damped (or growing) free vibration from a steady
+  forced harmonic (a forced resonance from a self-excited root, SPEC §6 V10);
 * cover surface profiles u_r(s) in the body frame: :func:`harmonic_content` (Fig. 8),
   :func:`nip_position`, :func:`nip_body_coordinate`, :func:`front_speed` of the nip waves
   (Fig. 7), :func:`profile_shift`, :func:`core_translation_radial` (the core's rigid
@@ -222,6 +224,72 @@ def amplitude_at(t: np.ndarray, y: np.ndarray, times, window: float | None = Non
             continue
         out[i] = 0.5 * (fast[inner].max() - fast[inner].min())
     return out
+
+
+@dataclass(frozen=True)
+class FreeForcedFit:
+    """y(t) ≈ c0 + c1 t + A e^{σ(t - t0)} cos(2π f t + φ) + B cos(2π f_F t + φ_F) over [t0, t1] (s).
+
+    Attributes:
+        sigma: growth rate σ of the free vibration (1/s; negative: damped). f: its frequency (Hz).
+        free_amplitude: A (m) at t0. forced_frequency: f_F (Hz, given). forced_amplitude: B (m),
+        the steady harmonic. r2: coefficient of determination of the fit. t0, t1: the window (s).
+    """
+
+    sigma: float
+    f: float
+    free_amplitude: float
+    forced_frequency: float
+    forced_amplitude: float
+    r2: float
+    t0: float
+    t1: float
+
+
+def fit_free_and_forced(t: np.ndarray, y: np.ndarray, forced_frequency: float, t0: float | None = None,
+                        t1: float | None = None, f_guess: float | None = None) -> FreeForcedFit:
+    """Fit a free vibration of unknown σ and f plus a steady harmonic at ``forced_frequency`` (Hz).
+
+    Variable projection: for each (σ, f) the offset, trend and the two harmonics' cosine and
+    sine amplitudes are a linear least-squares problem; (σ, f) are found by
+    scipy.optimize.least_squares from f_guess (default: the dominant frequency above 20 Hz)
+    and σ = 0. The two frequencies need not be far apart: a free vibration that decays over the
+    window is told from a steady one by its envelope, so a window of a few 1/|σ| separates them
+    when f ≈ f_F (the resonance). y in m, t in s (resampled if not uniform).
+    """
+    from scipy.optimize import least_squares
+    t, y, _ = _uniform(t, y)
+    t0 = t[0] if t0 is None else t0
+    t1 = t[-1] if t1 is None else t1
+    sel = (t >= t0) & (t <= t1)
+    tt, yy = t[sel] - t0, y[sel]
+    wF = 2 * np.pi * forced_frequency
+
+    def design(p):
+        sigma, f = p
+        env = np.exp(sigma * tt)
+        w = 2 * np.pi * f
+        return np.column_stack([np.ones_like(tt), tt, env * np.cos(w * tt), env * np.sin(w * tt),
+                                np.cos(wF * tt), np.sin(wF * tt)])
+
+    def solve(p):
+        A = design(p)
+        scale = np.abs(A).max(axis=0)
+        coef = np.linalg.lstsq(A / scale, yy, rcond=None)[0] / scale
+        return A, coef
+
+    def residual(p):
+        A, coef = solve(p)
+        return (A @ coef - yy) / (np.abs(yy).max() + 1e-300)
+
+    f0 = dominant_frequency(tt, yy, fmin=20.0) if f_guess is None else f_guess
+    best = min((least_squares(residual, [s0, f0], x_scale=[1.0, 1.0], method="lm") for s0 in (-2.0, 0.0, 2.0)),
+               key=lambda r: float(r.cost))
+    A, coef = solve(best.x)
+    model = A @ coef
+    return FreeForcedFit(sigma=float(best.x[0]), f=float(best.x[1]), free_amplitude=float(np.hypot(coef[2], coef[3])),
+                         forced_frequency=float(forced_frequency), forced_amplitude=float(np.hypot(coef[4], coef[5])),
+                         r2=_r2(yy, model), t0=float(t0), t1=float(t1))
 
 
 @dataclass(frozen=True)

@@ -38,3 +38,35 @@ def run_cli(tmp_path):
                               timeout=timeout)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def default_runs(tmp_path_factory):
+    """``default_runs(name, sets, end_time)``: the time series of the shipped ``default`` case with
+    the overrides ``sets``, run once per session on 2 ranks (no field output) and cached by name.
+
+    Every run's energy error must stay below 1e-3 (SPEC §6 V8).
+    """
+    from fenics_barring import io
+
+    if shutil.which("mpirun") is None:
+        pytest.skip("mpirun not found")
+    root = tmp_path_factory.mktemp("default-runs")
+    done = {}
+    quiet = ["output.xdmf_interval=0", "output.profile_interval=0", "output.progress=false",
+             "output.checkpoint_interval=0"]
+
+    def run(name, sets, end_time):
+        if name not in done:
+            args = [a for s in [*quiet, f"end_time={end_time}", *sets] for a in ("--set", s)]
+            out = root / name
+            proc = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "fenics_barring", "run", "--case",
+                                   "default", *args, "--out", str(out)], env={**os.environ, **MPI_ENV},
+                                  capture_output=True, text=True, timeout=1200)
+            assert proc.returncode == 0, proc.stderr[-2000:]
+            cols = io.read_time_series(out / "timeseries.h5")
+            assert cols["rel_error"].max() < 1e-3, name
+            done[name] = cols
+        return done[name]
+
+    return run

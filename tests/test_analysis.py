@@ -216,3 +216,15 @@ def test_von_mises_plane_strain():
     assert analysis.von_mises_plane_strain(1.0, 0.0, 0.0, 0.0) == pytest.approx(1.0)
     assert analysis.von_mises_plane_strain(0.0, 0.0, 1.0, 0.0) == pytest.approx(np.sqrt(3.0))
     assert analysis.von_mises_plane_strain(2.0, 2.0, 0.0, 2.0) == pytest.approx(0.0)
+
+
+def test_free_and_forced_fit_separates_a_decaying_resonance_from_a_steady_harmonic():
+    """0.67 Hz apart (the N = 9 resonance): σ, f and both amplitudes come back from 0.7 s of signal."""
+    t = np.arange(0.0, 0.7, 1e-4)
+    free = 1e-6 * np.exp(-1.8 * t) * np.cos(2 * np.pi * 208.6 * t + 0.3)
+    y = -70e-6 + 2e-6 * t + free + 0.4e-6 * np.cos(2 * np.pi * 209.27 * t + 1.0)
+    fit = analysis.fit_free_and_forced(t, y, 209.27)
+    assert fit.sigma == pytest.approx(-1.8, rel=1e-6) and fit.f == pytest.approx(208.6, rel=1e-9)
+    assert fit.free_amplitude == pytest.approx(1e-6, rel=1e-6)
+    assert fit.forced_amplitude == pytest.approx(0.4e-6, rel=1e-6)
+    assert analysis.fit_free_and_forced(t, -70e-6 + free, 209.27).forced_amplitude < 1e-15

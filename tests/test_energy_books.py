@@ -1,0 +1,70 @@
+"""Energy books that close (SPEC §5, paper Eq. 8): every term of ETOT is booked by an identity the
+discrete scheme satisfies, so ETOT does not drift in a rolling run.
+
+* the rotation's share of the internal-force work (kernels.advance_nodes, out[8]) is the
+  difference between the scheme's lab-frame work and the stored energy's body-frame work,
+  computed independently here;
+* coarse mesh, rolling with contact at 146.1 rad/s after a 50 ms ramp, 0.5 s: the slope of
+  ETOT over [0.2, 0.5] s is below 0.05 W with an elastic cover and below 0.1 W with the
+  paper's cover, with the multi-rate Prony update on and off (docs/validation.md: the
+  session-2 books drifted +2.0 W and -1.2 W on the same runs).
+"""
+
+import numpy as np
+import pytest
+
+from fenics_barring import kernels
+
+ELASTIC = ["material.g=[0,0,0,0,0,0,0,0,0,0]", "material.k=[0,0,0,0,0,0,0,0,0,0]"]
+
+
+def rot(th):
+    return np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+
+
+def test_rotation_share_of_the_internal_work():
+    """out[8] = Σ (R_n f)·(x^{n+1} - x^{n-1})/2 - Σ f·(u^{n+1} - u^{n-1})/2 over all owned nodes."""
+    rng = np.random.default_rng(11)
+    n, dt = 40, 1.5e-6
+    X = 0.2 * np.column_stack([np.cos(np.linspace(0, 6, n)), np.sin(np.linspace(0, 6, n))])
+    thm, th0, th1 = 3.0, 3.0 + 2.2e-4, 3.0 + 4.5e-4
+    u0 = rng.normal(0, 5e-5, X.shape)
+    x = (X + u0) @ rot(th0).T
+    v = rng.normal(0, 30.0, X.shape)
+    f = rng.normal(0, 1e4, X.shape)
+    mass = rng.uniform(0.01, 0.02, n)
+    free, tied = np.arange(n - 5, dtype=np.uint32), np.arange(n - 5, n, dtype=np.uint32)
+    xm = x - dt * v
+    out = np.zeros(9)
+    xs, vs = x.copy(), v.copy()
+    kernels.advance_nodes(xs, vs, f, np.cos(th0), np.sin(th0), np.zeros_like(x), dt / mass, mass, free,
+                          np.zeros(n, bool), tied, X, n, dt, np.cos(th1), np.sin(th1), 1e-5, False, 0.0, -0.61, 0.4,
+                          np.cos(thm), np.sin(thm), out)
+    lab = 0.5 * np.sum((f @ rot(th0).T) * (xs - xm))
+    body = 0.5 * np.sum(f * ((xs @ rot(th1)) - (xm @ rot(thm))))
+    assert out[8] == pytest.approx(lab - body, rel=1e-9)
+    assert abs(out[8]) > 1e-6 * abs(lab)  # not trivially zero: f is not an objective force here
+
+
+def drift(cols):
+    sel = (cols["t"] >= 0.2) & (cols["t"] <= 0.5)
+    return float(np.polyfit(cols["t"][sel], cols["ETOT"][sel], 1)[0])
+
+
+@pytest.mark.slow
+@pytest.mark.mpi
+@pytest.mark.parametrize("name, sets, bound", [
+    ("elastic-linear", [*ELASTIC, "solver.kinematics=linear"], 0.05),
+    ("elastic-gl", [*ELASTIC, "solver.safety_factor=0.5"], 0.05),
+    ("paper-multirate", [], 0.1),
+    ("paper-every-step", ["solver.prony_multirate=false"], 0.1),
+    ("paper-linear", ["solver.kinematics=linear"], 0.1),
+])
+def test_etot_does_not_drift_in_a_rolling_run(default_runs, name, sets, bound):
+    cols = default_runs("books-" + name, ["mesh.sectors=0", "imperfection.cover_harmonics=[]", *sets], 0.5)
+    assert cols["n_contact"][-1] > 0 and cols["EPW"][-1] < 0  # rolling in contact, impacts booked
+    assert abs(drift(cols)) < bound, drift(cols)
+    if "elastic" not in name:
+        # the books are a real check: the cover dissipates hundreds of W
+        sel = cols["t"] >= 0.2
+        assert np.polyfit(cols["t"][sel], cols["ECD"][sel], 1)[0] > 100.0
