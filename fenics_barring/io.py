@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from fenics_barring import analysis, material
+from fenics_barring import analysis, kinematics, material
 from fenics_barring.errors import on_root
 
 log = logging.getLogger("fenics_barring")
@@ -175,10 +175,15 @@ class OutputTimes:
 
 
 def cell_stress(solver) -> np.ndarray:
-    """(n_cells, 4) Cauchy stress (σ_xx, σ_yy, σ_zz, σ_xy) in the body frame (Pa) of the current state."""
-    st = solver.material
+    """(n_cells, 4) Cauchy stress (σ_xx, σ_yy, σ_zz, σ_xy) in the body frame (Pa) of the current state.
+
+    The material's stress is the one paired with the solver's strain (second Piola-Kirchhoff for
+    Green-Lagrange); :func:`fenics_barring.kinematics.cauchy` turns it into σ = F S Fᵀ / J.
+    """
+    st, cv = solver.material, solver.cover
     dev, phi = material.split(st.eps)
-    return material.stress(dev, phi, st.h, st.v, solver.cover.prony)
+    S = material.stress(dev, phi, st.h, st.v, cv.prony)
+    return kinematics.cauchy(cv.cell_gradients(solver.body_displacement()), S, cv.kinematics)
 
 
 #: node fields of a snapshot: (name, number of components written); vectors padded to 3 (z = 0)
