@@ -311,10 +311,13 @@ def test_restart_on_another_rank_count_continues_to_round_off(reference, half_ru
     assert np.array_equal(a["t"], b["t"]) and np.array_equal(a["n_contact"], b["n_contact"])
     energies = ("EE", "ECD", "EV", "EKE", "EW", "EW_load", "EW_drive", "EPW", "ETOT")
     e_scale = max(np.abs(b[key]).max() for key in energies)
-    for key in b:       # measured: ≤ 3e-11 of the scale; rel_error (itself a ratio, ≤ 5e-5) to 2e-14
-        scale = e_scale if key in energies else 1e-3 if key == "rel_error" else np.abs(b[key]).max()
+    # measured: y 1e-12, ydot and contact force 3e-11 of their largest values; the energies 3.3e-14 of the
+    # largest energy (EW); rel_error (itself a ratio, ≤ 5e-5) to 2e-14
+    for key in b:
+        bound = (1e-11 * e_scale if key in energies else 1e-12 if key == "rel_error"
+                 else 1e-9 * np.abs(b[key]).max())
         err = np.abs(a[key] - b[key]).max()
-        assert err <= 1e-9 * scale + 1e-300, (key, err, scale)
+        assert err <= bound + 1e-300, (key, err, bound)
     # the final state, node by node and cell by cell: each row of each array to round-off of its scale
     # (measured: x 6e-15, v 4e-11, the Prony store Z and the interval sums 2.4e-10)
     sa, sb = _global_state(out), _global_state(ref)
