@@ -246,8 +246,8 @@ def load(path: Path, solver, meta: dict) -> tuple[dict, dict]:
         except (OSError, KeyError) as err:
             error = f"{path}: the checkpoint is truncated or corrupt ({err})"
         _raise_any(comm, error)
-        same = (not has_keys or (np.array_equal(arrays.pop("node_key"), node_key)
-                                 and np.array_equal(arrays.pop("cell_key"), cell_key)))
+        keys = arrays.pop("node_key", None), arrays.pop("cell_key", None)
+        same = not has_keys or (np.array_equal(keys[0], node_key) and np.array_equal(keys[1], cell_key))
         exact = comm.allreduce(bool(same), op=MPI.LAND)
     else:
         if not has_keys:
