@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
 
-from fenics_barring import schedule
+from fenics_barring import kinematics, schedule
 from fenics_barring.errors import InputError
 
 #: Directory of the case files shipped with the package.
@@ -42,7 +42,7 @@ PAPER_PRONY_TAU = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0, 10000
 ROTATION_SCHEDULES = ("table", "constant", *schedule.NAMED_SCHEDULES)
 SOLVER_PATHS = ("fast", "reference")
 STABLE_STEPS = ("power", "altitude")
-KINEMATICS = ("green-lagrange", "linear")
+KINEMATICS = kinematics.KINDS
 IMPERFECTION_TAPERS = ("linear", "none")
 #: largest order n of a cover out-of-roundness harmonic
 MAX_HARMONIC_ORDER = 1000
@@ -736,7 +736,7 @@ def case_from_dict(data, source=None):
 
 def shipped_cases():
     """The case files shipped with the package: {name: path}, sorted by name."""
-    return {path.stem: path for path in sorted(CASES_DIR.glob("*.toml"))}
+    return {path.stem: path for path in sorted(CASES_DIR.glob("*.toml"), key=lambda p: p.stem)}
 
 
 def _display(path):

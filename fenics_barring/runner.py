@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from fenics_barring import __version__, checkpoint, io
+from fenics_barring import __version__, checkpoint, io, roundness
 from fenics_barring.errors import InputError, RunStopped, on_root
 from fenics_barring.solver import Solver, records_from_series, series, summarize
 
@@ -249,6 +249,10 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
     summary = summarize(solver, cols, wall, steps_run=solver.n - n_start)
     summary["setup_s"] = t_loop - t_start
     summary["restarted_at"] = float(meta["t"]) if meta else None
+    # how round the (nominal) mesh is: the forcing the mesh adds to the stated imperfections
+    summary["roundness"] = on_root(comm, lambda: roundness.spectrum(case.mesh_params(), case.material.E0,
+                                                                     case.material.nu))
+    summary["imperfection"] = case.to_dict().get("imperfection", {})
     try:
         on_root(comm, lambda: io.write_json(out_dir / "summary.json", summary), catch=OSError)
     except OSError as err:

@@ -25,8 +25,9 @@ def test_cases(run_cli):
     result = run_cli(["cases"])
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert [line.split()[0] for line in lines] == ["default", "paper-fig3", "paper-fig6"]
-    assert "end_time=1 " in lines[0] and "mesh=coarse" in lines[0] and "barring growth" in lines[0]
+    assert [line.split()[0] for line in lines] == ["default", "paper-fig3", "paper-fig3-sectors", "paper-fig6",
+                                                 "paper-fig6-sectors"]
+    assert "end_time=1 " in lines[0] and "mesh=coarse" in lines[0] and "forced N = 9 barring" in lines[0]
     assert "end_time=60.5" in lines[1] and "mesh=paper" in lines[1]
 
 
@@ -49,7 +50,7 @@ def test_info_under_mpirun_prints_once(run_cli):
 
 def test_missing_case_is_one_line_and_creates_nothing(run_cli, tmp_path):
     result = run_cli(["run", "--case", "nonexistent"])
-    assert_one_line_error(result, "case 'nonexistent' not found", "default, paper-fig3, paper-fig6")
+    assert_one_line_error(result, "case 'nonexistent' not found", "default, paper-fig3, paper-fig3-sectors, paper-fig6, paper-fig6-sectors")
     assert list(tmp_path.iterdir()) == []
 
 

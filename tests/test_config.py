@@ -21,11 +21,14 @@ def write_case(tmp_path, text, name="case.toml"):
 # --- shipped cases ---------------------------------------------------------------------------
 
 
-def test_shipped_cases_are_the_three_documented_ones():
-    assert list(shipped_cases()) == ["default", "paper-fig3", "paper-fig6"]
+PAPER_CASES = ["paper-fig3", "paper-fig3-sectors", "paper-fig6", "paper-fig6-sectors"]
 
 
-@pytest.mark.parametrize("name", ["default", "paper-fig3", "paper-fig6"])
+def test_shipped_cases_are_the_documented_ones():
+    assert list(shipped_cases()) == ["default", *PAPER_CASES]
+
+
+@pytest.mark.parametrize("name", ["default", *PAPER_CASES])
 def test_shipped_case_loads_and_round_trips(name):
     case = load_case(name)
     assert case.name == name
@@ -47,6 +50,8 @@ def test_default_case():
     omega = case.rotation.to_schedule()
     assert omega.omega(0.05) == omega.omega(case.end_time) == 146.1
     assert case.output.xdmf_interval > 0 and case.output.profile_interval > 0
+    # round by construction, forced by a stated imperfection (issue: round meshes)
+    assert case.mesh.sectors == 64 and case.imperfection.cover_harmonics == ((9, 1e-7, 0.0),)
 
 
 def test_paper_cases():
@@ -57,6 +62,12 @@ def test_paper_cases():
     assert fig6.contact.removal_time == 60.0 and fig6.end_time > 61.0
     assert fig3.rotation.to_schedule().omega(55.0) == pytest.approx(146.1)
     assert fig6.rotation.to_schedule().omega(62.0) == 0.0
+    for name in ("paper-fig3", "paper-fig6"):  # the sector variants differ only in the mesh
+        free, round_ = load_case(name).to_dict(), load_case(name + "-sectors").to_dict()
+        assert round_["mesh"].pop("sectors") == 64 and free["mesh"].pop("sectors", 0) == 0
+        for d in (free, round_):
+            d.pop("name"), d.pop("description")
+        assert free == round_
 
 
 def test_material_moduli():
@@ -81,7 +92,7 @@ def test_mesh_presets_match_the_mesh_module():
     mesh = pytest.importorskip("fenics_barring.mesh")
     assert tuple(mesh.PRESETS) == config.MESH_PRESETS
     params = load_case("default", ["mesh.size_outer=0.002", "geometry.thickness=0.006"]).mesh_params()
-    assert params == dataclasses.replace(mesh.PRESETS["coarse"], thickness=0.006, size_outer=0.002)
+    assert params == dataclasses.replace(mesh.PRESETS["coarse"], thickness=0.006, size_outer=0.002, sectors=64)
 
 
 # --- overrides ---------------------------------------------------------------------------------
@@ -199,7 +210,8 @@ def test_unknown_keys_in_a_file(tmp_path, text, message):
 def test_missing_case():
     with pytest.raises(CaseError) as err:
         load_case("foo")
-    assert str(err.value) == "case 'foo' not found: not a shipped case (default, paper-fig3, paper-fig6) nor a file"
+    assert str(err.value) == ("case 'foo' not found: not a shipped case (default, paper-fig3, paper-fig3-sectors, paper-fig6, "
+                              "paper-fig6-sectors) nor a file")
 
 
 @pytest.mark.parametrize("text, line", [
@@ -280,7 +292,7 @@ def test_load_ramp():
 
 
 def test_imperfection_defaults_to_a_perfect_roll():
-    case = load_case("default")
+    case = load_case("paper-fig6")
     assert case.imperfection == config.Imperfection() and case.imperfection.is_perfect
     assert "imperfection" not in case.to_dict()      # old case data (checkpoints) compare equal
 
