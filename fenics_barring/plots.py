@@ -160,12 +160,10 @@ def _minmax(t: np.ndarray, y: np.ndarray, bins: int = 2000):
     """Decimate for plotting: the min and the max of y in each of ``bins`` time bins, interleaved."""
     if t.size <= 4 * bins:
         return t, y
-    n = t.size // bins
-    m = n * bins
-    tb = t[:m].reshape(bins, n)
-    yb = y[:m].reshape(bins, n)
-    tt = np.repeat(tb.mean(axis=1), 2)
-    yy = np.column_stack([yb.min(axis=1), yb.max(axis=1)]).ravel()
+    n = -(-t.size // bins)  # samples per bin, rounded up: at most ``bins`` bins, the last one partial
+    starts = np.arange(0, t.size, n)
+    tt = np.repeat(np.add.reduceat(t, starts) / np.diff(np.append(starts, t.size)), 2)
+    yy = np.column_stack([np.minimum.reduceat(y, starts), np.maximum.reduceat(y, starts)]).ravel()
     return tt, yy
 
 

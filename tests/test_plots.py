@@ -285,3 +285,13 @@ def test_a_profile_just_before_contact_removal_counts_as_nipped():
     cols = {"t": np.array([0.0, 1e-4, 2e-4]), "n_contact": np.array([5.0, 5.0, 0.0])}
     prof = {"t": np.array([1e-4 + 1.666e-6, 2e-4 + 1.666e-6])}
     assert _nip_present(prof, 0, cols, None) and not _nip_present(prof, 1, cols, None)
+
+
+def test_plot_decimation_keeps_the_whole_record():
+    """The min/max decimation of a long series covers its whole time span (the last partial bin too)."""
+    from fenics_barring.plots import _minmax
+    t = np.linspace(0.0, 1.0, 9957)
+    y = np.sin(200 * t)
+    tt, yy = _minmax(t, y, bins=2000)
+    assert tt.size <= 2 * 2000 and tt[-1] > 0.999 and tt[0] < 1e-3
+    assert yy.max() == y.max() and yy.min() == y.min()
