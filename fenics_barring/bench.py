@@ -6,14 +6,17 @@ speed, kinematic contact under the full load, energy bookkeeping and the time-se
 records every ``output.interval`` — for N steps with the fast path, and for a few steps
 with the naive loop on the same mesh, in the same process:
 
-* **fast**: the compiled element kernel on the UFL strain operator, multi-rate Prony update,
-  time step a safety factor below 2/ω_max (power iteration);
+* **fast**: the compiled element kernel on the UFL strain operator (one compiled call per step and
+  rank for the cells: body-frame displacement, vectorised material update, forces), multi-rate
+  Prony update, time step a safety factor below 2/ω_max (power iteration);
 * **naive**: :class:`fenics_barring.solver.ReferenceForce` — dolfinx interpolation of the
   strain, the numpy Prony update of every term every step, ``assemble_vector`` of the
   internal force every step — with the paper's step L_min/c_d (Eq. 6). The rest of the
   step (nodes, contact, core, energy) is the shared code.
 
-Reported: elements, nodes, ranks, dt, ns per element per step (wall time × ranks /
+Both paths use the case's kinematics (``solver.kinematics``, default Green-Lagrange; the
+linear strain with ``--set solver.kinematics=linear``). Reported: the kinematics, elements,
+nodes, ranks, dt, ns per element per step (wall time × ranks /
 (steps × elements), i.e. core-nanoseconds), wall minutes per simulated second, the same
 for the naive loop, the speedup (ratio of minutes per simulated second; the per-step
 ratio is given too) and the bytes per element of the fast path's arrays. Timings are
@@ -106,7 +109,8 @@ def run_benchmark(preset: str = "paper", steps: int = 8192, baseline_steps: int 
     naive_minutes = naive_step_s / naive_cover.dt / 60.0
     elements = stats["elements"]
     result = {
-        "preset": preset, "elements": elements, "nodes": stats["nodes"], "ranks": ranks,
+        "preset": preset, "kinematics": fast_case.solver.kinematics,
+        "elements": elements, "nodes": stats["nodes"], "ranks": ranks,
         "dt": cover.dt, "dt_power": cover.dt_power, "dt_altitude": cover.dt_estimate,
         "safety_factor": fast_case.solver.safety_factor, "steps": steps,
         "step_us": 1e6 * step_s,
@@ -131,6 +135,7 @@ def run_benchmark(preset: str = "paper", steps: int = 8192, baseline_steps: int 
 def report(result: dict) -> None:
     """Log the benchmark's table (rank 0)."""
     r = result
+    log.info("kinematics: %s", r["kinematics"])
     log.info("elements: %d", r["elements"])
     log.info("nodes: %d", r["nodes"])
     log.info("ranks: %d", r["ranks"])

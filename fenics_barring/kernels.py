@@ -20,8 +20,28 @@ vectors to the lab; lab position x = R(θ)(X + u).
 
 from __future__ import annotations
 
+import llvmlite.binding
 import numba
 import numpy as np
+
+
+def _allow_runtime_alias_checks(n: int = 1024) -> None:
+    """Let LLVM's loop vectoriser guard a loop over many arrays (or rows of one) by runtime overlap checks.
+
+    numba does not tell LLVM that distinct arrays (or rows of one 2-D array) do not overlap, so a
+    loop over many state rows is vectorised only behind runtime checks that its accesses do not
+    overlap; LLVM gives up above 8 of them by default (128 at most), which leaves the loops of
+    :func:`cover_forces` and :func:`slow_update` scalar. The checks are run once per loop entry
+    (a block of cells) and fall back to the scalar loop if the rows do overlap, so raising the
+    limit changes speed, never results. Process-wide LLVM options, set once, before the first
+    compilation (compiled code in numba's cache keeps the vectorisation it was built with).
+    """
+    for option in (f"-runtime-memory-check-threshold={n}", f"-memory-check-merge-threshold={n}",
+                   f"-pragma-vectorize-memory-check-threshold={n}"):
+        llvmlite.binding.set_option("fenics_barring", option)
+
+
+_allow_runtime_alias_checks()
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
 
@@ -84,68 +104,22 @@ _jit_fma = numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", no
 _THIRD = 1.0 / 3.0
 
 
-@_jit_fma
-def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
-                 l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, f):
-    """Internal nodal forces f_a = A P ∇N_a (N/m, body frame) and the every-step Prony update, fused per cell.
+#: cells per block of :func:`cover_forces` (its scratch W, FORCE_ROWS × FORCE_BLOCK, stays in L1)
+FORCE_BLOCK = 256
+#: rows of the scratch of :func:`cover_forces`: H (4), E (3), the every-step sums (4), dissipation (1), P (4)
+FORCE_ROWS = 16
 
-    One pass over the cells: displacement gradient H from the packed strain operator
-    (:func:`pack_strain_operator`), strain E of the kinematics ``kin`` (0 linear ε = ½(H + Hᵀ),
-    1 Green-Lagrange E = ½(H + Hᵀ + HᵀH); :mod:`fenics_barring.kinematics`), exact exponential
-    update of the every-step Prony terms for strain linear over the step (SPEC §3), stress S
-    with the instantaneous moduli, P = S (linear) or (I + H) S, scatter into f. The multi-rate
-    terms enter through their held stress S: the *short-interval* ones (a few steps) are
-    advanced here in the calls ``due1``, by the same exact update over their interval, from
-    the strain E1 stored at their previous update; :func:`slow_update` advances the others.
 
-    Args:
-        nodes: (n_cells, 3) uint32; geo: (n_cells, 8) [b_a, d_a, 1/A, A] (:func:`pack_strain_operator`).
-        u: (2 n_local,) body-frame displacements (m).
-        Z: (n_rows, n_cells) the per-cell state, one row per quantity (one base pointer for the
-            compiler): rows 0-2 the strains (ε_xx, ε_yy, ε_xy) of the previous call (overwritten),
-            rows 3-5 the stress (xx, yy, xy) of the multi-rate terms, -2G0 Σ g_i h_i - K0 Σ k_i v_i I
-            (Pa), rows 6-8 the strain E1 at the short-interval terms' last update, rows
-            hrow + 3i + (0, 1, 2) the deviatoric internal variable h_i (xx, yy, xy) of shear term i,
-            row vrow + i the volumetric v_i of bulk term i.
-        G0, K0: instantaneous moduli (Pa). kin: the kinematics, 0 linear, 1 Green-Lagrange.
-        l0_g, w0_g, c0_g: tuples of the every-step shear terms: index, weight g_i and
-            (a, β-a, 1-β, G_i); l0_k, w0_k, c0_k the same for bulk (last entry ½K_i). A tuple
-            must not be empty: a term with weight 0 and coefficients (1, 0, 0, 0) is a no-op.
-            (G_i, ½K_i: the booked dissipation of :func:`fenics_barring.material.dissipation_increment`,
-            G_i (a^n + a^{n+1}):q with p:q = p_xx q_xx + p_yy q_yy + (p_xx+p_yy)(q_xx+q_yy) + 2 p_xy q_xy
-            for traceless tensors, a = e - h, q the increment of h.)
-        advance: advance the every-step terms (Δt > 0).
-        l1_g, w1_g, c1_g, l1_k, w1_k, c1_k: the short-interval terms, as l0_* with the coefficients
-            over their interval m Δt; ``due1``: advance them in this call (E1 → this call's strain).
-        accumulate, acc1: the trapezoidal sum Ei (3, n_cells) of the strain over the steps, for the
-            slow terms: ``accumulate`` adds this step's (e^{n-1} + e^n)/2; with a short-interval
-            group, acc1 = m/2 instead adds (E1 + e^n) m/2 in its calls (its interval as one
-            trapezoid: the slow intervals are multiples of it).
-        dS, cross: (3, n_cells) the change of the held stress S by the :func:`slow_update` of this
-            call (set there); ``cross``: there was one, so book its share -½ ΔS:(e^n - e^{n-1}) of
-            the dissipation (the update's h changed between the two ends of the step).
-        f: (2 n_local,) output, zeroed here.
-    Returns:
-        Energy dissipated by the terms advanced in this call per unit width (J/m), booked as the
-        discrete free-energy decrease of the update performed (see c0_g), summed over the cells.
-    """
-    f[:] = 0.0
-    G2 = 2.0 * G0
-    diss = 0.0
-    for c in range(nodes.shape[0]):
-        i0, i1, i2 = nodes[c, 0], nodes[c, 1], nodes[c, 2]
-        b0, b1, b2 = geo[c, 0], geo[c, 1], geo[c, 2]
-        d0, d1, d2 = geo[c, 3], geo[c, 4], geo[c, 5]
-        ux0, uy0 = u[2 * i0], u[2 * i0 + 1]
-        ux1, uy1 = u[2 * i1], u[2 * i1 + 1]
-        ux2, uy2 = u[2 * i2], u[2 * i2 + 1]
-        inv_a = geo[c, 6]
-        hxx = (b0 * ux0 + b1 * ux1 + b2 * ux2) * inv_a
-        hxy = (d0 * ux0 + d1 * ux1 + d2 * ux2) * inv_a
-        hyx = (b0 * uy0 + b1 * uy1 + b2 * uy2) * inv_a
-        hyy = (d0 * uy0 + d1 * uy1 + d2 * uy2) * inv_a
+@numba.njit(inline="always", fastmath={"contract"}, error_model="numpy")
+def _every_step_terms(c0, nb, W, Z, hrow, vrow, green, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k):
+    """Cells c0..c0+nb-1 (c0 unsigned): strain E from H (W rows 0-3) into W 4-6, the every-step terms (advanced if ``advance``),
+    their sums Σ g_i h_i, Σ k_i v_i into W 7-10, their dissipation into W 11. Branch-free per cell:
+    ``green`` and ``advance`` are constants where this is inlined, so the loop vectorises."""
+    for b in range(nb):
+        c = c0 + np.uint64(b)
+        hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
         exx, eyy, exy = hxx, hyy, 0.5 * (hxy + hyx)
-        if kin == 1:
+        if green:
             exx += 0.5 * (hxx * hxx + hyx * hyx)
             eyy += 0.5 * (hxy * hxy + hyy * hyy)
             exy += 0.5 * (hxx * hxy + hyx * hyy)
@@ -155,7 +129,6 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0
         ophi = oxx + oyy
         pxx, pyy = oxx - ophi * _THIRD, oyy - ophi * _THIRD
         dcell = 0.0
-        # every-step terms (tuples: unrolled at compile time)
         sxx, syy, sxy, sv = 0.0, 0.0, 0.0, 0.0
         for j in range(len(l0_g)):
             r = hrow + 3 * l0_g[j]
@@ -184,19 +157,88 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0
                 Z[r, c] = nv
                 vi = nv
             sv += w0_k[j] * vi
-        if accumulate:
-            Ei[0, c] += 0.5 * (oxx + exx)
-            Ei[1, c] += 0.5 * (oyy + eyy)
-            Ei[2, c] += 0.5 * (oxy + exy)
-        tx, ty, ts = Z[3, c], Z[4, c], Z[5, c]
-        if due1:  # short-interval terms, from E1 (their last update) to this call's strain
+        W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = exx, eyy, exy
+        W[7 * FORCE_BLOCK + b], W[8 * FORCE_BLOCK + b], W[9 * FORCE_BLOCK + b], W[10 * FORCE_BLOCK + b] = sxx, syy, sxy, sv
+        W[11 * FORCE_BLOCK + b] = dcell
+
+
+@numba.njit(inline="always", fastmath={"contract"}, error_model="numpy")
+def _stress(c0, nb, W, Z, G2, K0, green):
+    """Cells c0..c0+nb-1 (c0 unsigned): stress S with the instantaneous moduli and the held stress (Z rows 3-5), P = (I + H) S
+    (``green``) or S into W rows 12-15, and the new strain into Z rows 0-2."""
+    for b in range(nb):
+        c = c0 + np.uint64(b)
+        exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
+        phi = exx + eyy
+        dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
+        p = K0 * (phi - W[10 * FORCE_BLOCK + b])
+        s0 = G2 * (dxx - W[7 * FORCE_BLOCK + b]) + p + Z[3, c]
+        s1 = G2 * (dyy - W[8 * FORCE_BLOCK + b]) + p + Z[4, c]
+        s2 = G2 * (exy - W[9 * FORCE_BLOCK + b]) + Z[5, c]
+        Z[0, c], Z[1, c], Z[2, c] = exx, eyy, exy
+        if green:
+            hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
+            W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b] = (1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1
+            W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1
+        else:
+            W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = s0, s2, s2, s1
+
+
+@_jit_fma
+def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, G2, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
+                 l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f, diss):
+    """The cells c0..c0+nb-1 (c0 unsigned) of :func:`cover_forces`; returns ``diss`` plus their dissipation.
+
+    A function of its own, called per block: LLVM vectorises its loops over the block, which it does
+    not do for the same loops nested in the loop over the blocks."""
+    for b in range(nb):  # gather: H = ∂u/∂X = (1/A) Σ_a u_a ⊗ (b_a, d_a)
+        c = c0 + np.uint64(b)
+        i0, i1, i2 = nodes[c, 0], nodes[c, 1], nodes[c, 2]
+        ux0, uy0 = u[2 * i0], u[2 * i0 + 1]
+        ux1, uy1 = u[2 * i1], u[2 * i1 + 1]
+        ux2, uy2 = u[2 * i2], u[2 * i2 + 1]
+        inv_a = geo[c, 6]
+        W[0 * FORCE_BLOCK + b] = (geo[c, 0] * ux0 + geo[c, 1] * ux1 + geo[c, 2] * ux2) * inv_a
+        W[1 * FORCE_BLOCK + b] = (geo[c, 3] * ux0 + geo[c, 4] * ux1 + geo[c, 5] * ux2) * inv_a
+        W[2 * FORCE_BLOCK + b] = (geo[c, 0] * uy0 + geo[c, 1] * uy1 + geo[c, 2] * uy2) * inv_a
+        W[3 * FORCE_BLOCK + b] = (geo[c, 3] * uy0 + geo[c, 4] * uy1 + geo[c, 5] * uy2) * inv_a
+    # strain, every-step terms (tuples: unrolled at compile time); constant flags select the loop
+    if kin == 1:
+        if advance:
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, True, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+        else:
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, True, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+    else:
+        if advance:
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+        else:
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+    if accumulate:
+        for b in range(nb):
+            c = c0 + np.uint64(b)
+            Ei[0, c] += 0.5 * (Z[0, c] + W[4 * FORCE_BLOCK + b])
+            Ei[1, c] += 0.5 * (Z[1, c] + W[5 * FORCE_BLOCK + b])
+            Ei[2, c] += 0.5 * (Z[2, c] + W[6 * FORCE_BLOCK + b])
+    if due1:  # short-interval terms, from E1 (their last update) to this call's strain
+        if acc1 > 0.0:
+            for b in range(nb):
+                c = c0 + np.uint64(b)
+                Ei[0, c] += acc1 * (Z[6, c] + W[4 * FORCE_BLOCK + b])
+                Ei[1, c] += acc1 * (Z[7, c] + W[5 * FORCE_BLOCK + b])
+                Ei[2, c] += acc1 * (Z[8, c] + W[6 * FORCE_BLOCK + b])
+        for b in range(nb):
+            c = c0 + np.uint64(b)
+            exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
+            phi = exx + eyy
+            dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
+            oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
+            ophi = oxx + oyy
+            pxx, pyy = oxx - ophi * _THIRD, oyy - ophi * _THIRD
             lxx, lyy, lxy = Z[6, c], Z[7, c], Z[8, c]
-            if acc1 > 0.0:
-                Ei[0, c] += acc1 * (lxx + exx)
-                Ei[1, c] += acc1 * (lyy + eyy)
-                Ei[2, c] += acc1 * (lxy + exy)
             lphi = lxx + lyy
             lxx, lyy = lxx - lphi * _THIRD, lyy - lphi * _THIRD
+            tx, ty, ts = Z[3, c], Z[4, c], Z[5, c]
+            dcell = W[11 * FORCE_BLOCK + b]
             for j in range(len(l1_g)):
                 r = hrow + 3 * l1_g[j]
                 a, co, cn, dg = c1_g[j]
@@ -221,22 +263,25 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0
                 tv = K0 * w1_k[j] * q
                 tx -= tv
                 ty -= tv
+            W[11 * FORCE_BLOCK + b] = dcell
             Z[3, c], Z[4, c], Z[5, c] = tx, ty, ts
             Z[6, c], Z[7, c], Z[8, c] = exx, eyy, exy
-        if cross:  # the slow update's share: its h jumped between the two ends of the step
-            dcell -= 0.5 * (dS[0, c] * (exx - oxx) + dS[1, c] * (eyy - oyy) + 2.0 * dS[2, c] * (exy - oxy))
-        p = K0 * (phi - sv)
-        s0 = G2 * (dxx - sxx) + p + tx
-        s1 = G2 * (dyy - syy) + p + ty
-        s2 = G2 * (exy - sxy) + ts
-        diss += dcell * geo[c, 7]
-        Z[0, c], Z[1, c], Z[2, c] = exx, eyy, exy
-        # P = (I + H) S (Green-Lagrange) or S (linear); f_a = A P ∇N_a, A ∇N_a = (b_a, d_a)
-        if kin == 1:
-            pxx_, pxy_ = (1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1
-            pyx_, pyy_ = hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1
-        else:
-            pxx_, pxy_, pyx_, pyy_ = s0, s2, s2, s1
+    if cross:  # the slow update's share: its h jumped between the two ends of the step
+        for b in range(nb):
+            c = c0 + np.uint64(b)
+            W[11 * FORCE_BLOCK + b] -= 0.5 * (dS[0, c] * (W[4 * FORCE_BLOCK + b] - Z[0, c]) + dS[1, c] * (W[5 * FORCE_BLOCK + b] - Z[1, c])
+                               + 2.0 * dS[2, c] * (W[6 * FORCE_BLOCK + b] - Z[2, c]))
+    if kin == 1:
+        _stress(c0, nb, W, Z, G2, K0, True)
+    else:
+        _stress(c0, nb, W, Z, G2, K0, False)
+    for b in range(nb):  # scatter f_a = A P ∇N_a, A ∇N_a = (b_a, d_a); the dissipation in cell order
+        c = c0 + np.uint64(b)
+        diss += W[11 * FORCE_BLOCK + b] * geo[c, 7]
+        pxx_, pxy_, pyx_, pyy_ = W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b]
+        i0, i1, i2 = nodes[c, 0], nodes[c, 1], nodes[c, 2]
+        b0, b1, b2 = geo[c, 0], geo[c, 1], geo[c, 2]
+        d0, d1, d2 = geo[c, 3], geo[c, 4], geo[c, 5]
         f[2 * i0] += b0 * pxx_ + d0 * pxy_
         f[2 * i0 + 1] += b0 * pyx_ + d0 * pyy_
         f[2 * i1] += b1 * pxx_ + d1 * pxy_
@@ -246,8 +291,175 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0
     return diss
 
 
+@_jit_fma
+def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
+                 l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f):
+    """Internal nodal forces f_a = A P ∇N_a (N/m, body frame) and the every-step Prony update, fused per block of cells.
+
+    Per cell: displacement gradient H from the packed strain operator (:func:`pack_strain_operator`),
+    strain E of the kinematics ``kin`` (0 linear ε = ½(H + Hᵀ), 1 Green-Lagrange E = ½(H + Hᵀ + HᵀH);
+    :mod:`fenics_barring.kinematics`), exact exponential update of the every-step Prony terms for strain
+    linear over the step (SPEC §3), stress S with the instantaneous moduli, P = S (linear) or (I + H) S,
+    scatter into f. The multi-rate terms enter through their held stress S: the *short-interval* ones
+    (a few steps) are advanced here in the calls ``due1``, by the same exact update over their interval,
+    from the strain E1 stored at their previous update; :func:`slow_update` advances the others.
+
+    The cells are taken in blocks of FORCE_BLOCK, in passes over the block: gather of H (scalar),
+    the material update and the stress (branch-free loops over the state rows, which the compiler
+    vectorises: the loop-invariant choices — kinematics, advance, due1, cross — select whole loops),
+    the scatter of f and the sum of the dissipation in cell order (scalar). Every per-cell formula,
+    and the order of every sum, is that of the one-loop version: the results equal it to round-off.
+
+    Args:
+        nodes: (n_cells, 3) uint32; geo: (n_cells, 8) [b_a, d_a, 1/A, A] (:func:`pack_strain_operator`).
+        u: (2 n_local,) body-frame displacements (m).
+        Z: (n_rows, n_cells) the per-cell state, one row per quantity (one base pointer for the
+            compiler): rows 0-2 the strains (ε_xx, ε_yy, ε_xy) of the previous call (overwritten),
+            rows 3-5 the stress (xx, yy, xy) of the multi-rate terms, -2G0 Σ g_i h_i - K0 Σ k_i v_i I
+            (Pa), rows 6-8 the strain E1 at the short-interval terms' last update, rows
+            hrow + 3i + (0, 1, 2) the deviatoric internal variable h_i (xx, yy, xy) of shear term i,
+            row vrow + i the volumetric v_i of bulk term i.
+        G0, K0: instantaneous moduli (Pa). kin: the kinematics, 0 linear, 1 Green-Lagrange.
+        l0_g, w0_g, c0_g: tuples of the every-step shear terms: index, weight g_i and
+            (a, β-a, 1-β, G_i); l0_k, w0_k, c0_k the same for bulk (last entry ½K_i). A tuple
+            must not be empty: a term with weight 0 and coefficients (1, 0, 0, 0) is a no-op.
+            (G_i, ½K_i: the booked dissipation of :func:`fenics_barring.material.dissipation_increment`,
+            G_i (a^n + a^{n+1}):q with p:q = p_xx q_xx + p_yy q_yy + (p_xx+p_yy)(q_xx+q_yy) + 2 p_xy q_xy
+            for traceless tensors, a = e - h, q the increment of h.)
+        advance: advance the every-step terms (Δt > 0).
+        l1_g, w1_g, c1_g, l1_k, w1_k, c1_k: the short-interval terms, as l0_* with the coefficients
+            over their interval m Δt; ``due1``: advance them in this call (E1 → this call's strain).
+        accumulate, acc1: the trapezoidal sum Ei (3, n_cells) of the strain over the steps, for the
+            slow terms: ``accumulate`` adds this step's (e^{n-1} + e^n)/2; with a short-interval
+            group, acc1 = m/2 instead adds (E1 + e^n) m/2 in its calls (its interval as one
+            trapezoid: the slow intervals are multiples of it).
+        dS, cross: (3, n_cells) the change of the held stress S by the :func:`slow_update` of this
+            call (set there); ``cross``: there was one, so book its share -½ ΔS:(e^n - e^{n-1}) of
+            the dissipation (the update's h changed between the two ends of the step).
+        W: (FORCE_ROWS * FORCE_BLOCK,) scratch, row k of the block at k FORCE_BLOCK (constant offsets: the
+            compiler sees that the rows do not overlap).
+        f: (2 n_local,) output, zeroed here.
+    Returns:
+        Energy dissipated by the terms advanced in this call per unit width (J/m), booked as the
+        discrete free-energy decrease of the update performed (see c0_g), summed over the cells.
+    """
+    f[:] = 0.0
+    G2 = 2.0 * G0
+    diss = 0.0
+    n = nodes.shape[0]
+    for first in range(0, n, FORCE_BLOCK):
+        diss = _force_block(np.uint64(first), min(FORCE_BLOCK, n - first), nodes, geo, u, Z, hrow, vrow, G2, K0, kin,
+                            l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1,
+                            accumulate, acc1, Ei, dS, cross, W, f, diss)
+    return diss
+
+
+@_jit
+def cover_step(x, X, c, s, u, u_flat, tied, f_body, nodes, geo, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k,
+               w0_k, c0_k, advance, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f):
+    """The cell part of a step in one compiled call: u = R(θ)ᵀx - X (:func:`body_displacement`), the forces
+    and the Prony update (:func:`cover_forces`), and the tied nodes' vertical lab force of this rank's cells.
+
+    Args:
+        x, X, c, s, u: as in :func:`body_displacement` (u set here); u_flat: u as (2 n_local,), f_body: f as
+            (n_local, 2) (views); tied: every local tied node, owned or ghost.
+        the rest: as in :func:`cover_forces`.
+    Returns:
+        (dissipation (J/m), fy) with fy = Σ [R(θ) f]_y over ``tied`` (N/m) of the forces before any ghost
+        exchange, i.e. of this rank's cells only: summed over the ranks, the vertical force of the cover
+        on all tied nodes (:func:`tied_force_y` after the exchange, summed in another order).
+    """
+    body_displacement(x, X, c, s, u)
+    diss = cover_forces(nodes, geo, u_flat, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
+                        l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f)
+    return diss, tied_force_y(f_body, tied, c, s)
+
+
 #: cells per block of :func:`slow_update` (its scratch stays in L1)
 SLOW_BLOCK = 512
+
+
+@_jit_fma
+def _slow_block(c0, nb, Z, hrow, vrow, G2, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck,
+                El, Ei, IL, rebase, resum, slow_g, slow_k, W, dS, diss):
+    """The cells c0..c0+nb-1 (c0 unsigned) of :func:`slow_update`; returns ``diss`` plus their dissipation
+    (a function of its own so that LLVM vectorises its loops, as for :func:`cover_forces`)."""
+    for b in range(nb):
+        c = c0 + np.uint64(b)
+        W[6, b] = 0.0  # dissipation
+        phi = Z[0, c] + Z[1, c]
+        W[9, b], W[10, b], W[11, b], W[12, b] = Z[0, c] - phi * _THIRD, Z[1, c] - phi * _THIRD, Z[2, c], phi
+        dS[0, c], dS[1, c], dS[2, c] = 0.0, 0.0, 0.0
+    for jl in range(due.shape[0]):
+        lv, im = due[jl], inv_m[jl]
+        for b in range(nb):  # the interval's mean strain and change of strain (deviatoric, volumetric)
+            c = c0 + np.uint64(b)
+            mxx = (Ei[0, c] - IL[lv, 0, c]) * im
+            myy = (Ei[1, c] - IL[lv, 1, c]) * im
+            mxy = (Ei[2, c] - IL[lv, 2, c]) * im
+            rxx, ryy, rxy = Z[0, c] - El[lv, 0, c], Z[1, c] - El[lv, 1, c], Z[2, c] - El[lv, 2, c]
+            mphi, rphi = mxx + myy, rxx + ryy
+            W[0, b], W[1, b], W[2, b] = mxx - mphi * _THIRD, myy - mphi * _THIRD, mxy
+            W[3, b], W[4, b], W[5, b] = rxx - rphi * _THIRD, ryy - rphi * _THIRD, rxy
+            W[7, b], W[8, b] = mphi, rphi
+        for j in range(g_ptr[jl], g_ptr[jl + 1]):
+            r = hrow + 3 * sl_g[j]
+            a, cm, ck, dg = sl_cg[j, 0], sl_cg[j, 1], sl_cg[j, 2], sl_cg[j, 3]
+            gi = G2 * g[sl_g[j]]
+            for b in range(nb):
+                c = c0 + np.uint64(b)
+                hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
+                nx = a * hx + cm * W[0, b] + ck * W[3, b]
+                ny = a * hy + cm * W[1, b] + ck * W[4, b]
+                ns = a * hs + cm * W[2, b] + ck * W[5, b]
+                qx, qy, qs = nx - hx, ny - hy, ns - hs
+                ax, ay, az = 2.0 * W[9, b] - hx - nx, 2.0 * W[10, b] - hy - ny, 2.0 * W[11, b] - hs - ns
+                W[6, b] += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)  # G_i (a + a'):q
+                Z[r, c], Z[r + 1, c], Z[r + 2, c] = nx, ny, ns
+                Z[3, c] -= gi * qx
+                Z[4, c] -= gi * qy
+                Z[5, c] -= gi * qs
+                dS[0, c] -= gi * qx
+                dS[1, c] -= gi * qy
+                dS[2, c] -= gi * qs
+        for j in range(k_ptr[jl], k_ptr[jl + 1]):
+            r = vrow + sl_k[j]
+            a, cm, ck, dk = sl_ck[j, 0], sl_ck[j, 1], sl_ck[j, 2], sl_ck[j, 3]
+            ki = K0 * k[sl_k[j]]
+            for b in range(nb):
+                c = c0 + np.uint64(b)
+                vi = Z[r, c]
+                nv = a * vi + cm * W[7, b] + ck * W[8, b]
+                q = nv - vi
+                W[6, b] += dk * (2.0 * W[12, b] - vi - nv) * q  # ½K_i (b + b') q
+                Z[r, c] = nv
+                Z[3, c] -= ki * q
+                Z[4, c] -= ki * q
+                dS[0, c] -= ki * q
+                dS[1, c] -= ki * q
+        for b in range(nb):
+            c = c0 + np.uint64(b)
+            El[lv, 0, c], El[lv, 1, c], El[lv, 2, c] = Z[0, c], Z[1, c], Z[2, c]
+            if rebase:
+                IL[lv, 0, c], IL[lv, 1, c], IL[lv, 2, c] = 0.0, 0.0, 0.0
+            else:
+                IL[lv, 0, c], IL[lv, 1, c], IL[lv, 2, c] = Ei[0, c], Ei[1, c], Ei[2, c]
+    for b in range(nb):
+        c = c0 + np.uint64(b)
+        if rebase:
+            Ei[0, c], Ei[1, c], Ei[2, c] = 0.0, 0.0, 0.0
+        if resum:
+            hx, hy, hs, vv = 0.0, 0.0, 0.0, 0.0
+            for j in range(slow_g.shape[0]):
+                r = hrow + 3 * slow_g[j]
+                hx += g[slow_g[j]] * Z[r, c]
+                hy += g[slow_g[j]] * Z[r + 1, c]
+                hs += g[slow_g[j]] * Z[r + 2, c]
+            for j in range(slow_k.shape[0]):
+                vv += k[slow_k[j]] * Z[vrow + slow_k[j], c]
+            Z[3, c], Z[4, c], Z[5, c] = -G2 * hx - K0 * vv, -G2 * hy - K0 * vv, -G2 * hs
+        diss += W[6, b] * area[c]
+    return diss
 
 
 @_jit_fma
@@ -284,81 +496,9 @@ def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_c
     G2 = 2.0 * G0
     n = Z.shape[1]
     diss = 0.0
-    for c0 in range(0, n, SLOW_BLOCK):
-        c1 = min(c0 + SLOW_BLOCK, n)
-        for c in range(c0, c1):
-            b = c - c0
-            W[6, b] = 0.0  # dissipation
-            phi = Z[0, c] + Z[1, c]
-            W[9, b], W[10, b], W[11, b], W[12, b] = Z[0, c] - phi * _THIRD, Z[1, c] - phi * _THIRD, Z[2, c], phi
-            dS[0, c], dS[1, c], dS[2, c] = 0.0, 0.0, 0.0
-        for jl in range(due.shape[0]):
-            lv, im = due[jl], inv_m[jl]
-            for c in range(c0, c1):  # the interval's mean strain and change of strain (deviatoric, volumetric)
-                b = c - c0
-                mxx = (Ei[0, c] - IL[lv, 0, c]) * im
-                myy = (Ei[1, c] - IL[lv, 1, c]) * im
-                mxy = (Ei[2, c] - IL[lv, 2, c]) * im
-                rxx, ryy, rxy = Z[0, c] - El[lv, 0, c], Z[1, c] - El[lv, 1, c], Z[2, c] - El[lv, 2, c]
-                mphi, rphi = mxx + myy, rxx + ryy
-                W[0, b], W[1, b], W[2, b] = mxx - mphi * _THIRD, myy - mphi * _THIRD, mxy
-                W[3, b], W[4, b], W[5, b] = rxx - rphi * _THIRD, ryy - rphi * _THIRD, rxy
-                W[7, b], W[8, b] = mphi, rphi
-            for j in range(g_ptr[jl], g_ptr[jl + 1]):
-                r = hrow + 3 * sl_g[j]
-                a, cm, ck, dg = sl_cg[j, 0], sl_cg[j, 1], sl_cg[j, 2], sl_cg[j, 3]
-                gi = G2 * g[sl_g[j]]
-                for c in range(c0, c1):
-                    b = c - c0
-                    hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
-                    nx = a * hx + cm * W[0, b] + ck * W[3, b]
-                    ny = a * hy + cm * W[1, b] + ck * W[4, b]
-                    ns = a * hs + cm * W[2, b] + ck * W[5, b]
-                    qx, qy, qs = nx - hx, ny - hy, ns - hs
-                    ax, ay, az = 2.0 * W[9, b] - hx - nx, 2.0 * W[10, b] - hy - ny, 2.0 * W[11, b] - hs - ns
-                    W[6, b] += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)  # G_i (a + a'):q
-                    Z[r, c], Z[r + 1, c], Z[r + 2, c] = nx, ny, ns
-                    Z[3, c] -= gi * qx
-                    Z[4, c] -= gi * qy
-                    Z[5, c] -= gi * qs
-                    dS[0, c] -= gi * qx
-                    dS[1, c] -= gi * qy
-                    dS[2, c] -= gi * qs
-            for j in range(k_ptr[jl], k_ptr[jl + 1]):
-                r = vrow + sl_k[j]
-                a, cm, ck, dk = sl_ck[j, 0], sl_ck[j, 1], sl_ck[j, 2], sl_ck[j, 3]
-                ki = K0 * k[sl_k[j]]
-                for c in range(c0, c1):
-                    b = c - c0
-                    vi = Z[r, c]
-                    nv = a * vi + cm * W[7, b] + ck * W[8, b]
-                    q = nv - vi
-                    W[6, b] += dk * (2.0 * W[12, b] - vi - nv) * q  # ½K_i (b + b') q
-                    Z[r, c] = nv
-                    Z[3, c] -= ki * q
-                    Z[4, c] -= ki * q
-                    dS[0, c] -= ki * q
-                    dS[1, c] -= ki * q
-            for c in range(c0, c1):
-                El[lv, 0, c], El[lv, 1, c], El[lv, 2, c] = Z[0, c], Z[1, c], Z[2, c]
-                if rebase:
-                    IL[lv, 0, c], IL[lv, 1, c], IL[lv, 2, c] = 0.0, 0.0, 0.0
-                else:
-                    IL[lv, 0, c], IL[lv, 1, c], IL[lv, 2, c] = Ei[0, c], Ei[1, c], Ei[2, c]
-        for c in range(c0, c1):
-            if rebase:
-                Ei[0, c], Ei[1, c], Ei[2, c] = 0.0, 0.0, 0.0
-            if resum:
-                hx, hy, hs, vv = 0.0, 0.0, 0.0, 0.0
-                for j in range(slow_g.shape[0]):
-                    r = hrow + 3 * slow_g[j]
-                    hx += g[slow_g[j]] * Z[r, c]
-                    hy += g[slow_g[j]] * Z[r + 1, c]
-                    hs += g[slow_g[j]] * Z[r + 2, c]
-                for j in range(slow_k.shape[0]):
-                    vv += k[slow_k[j]] * Z[vrow + slow_k[j], c]
-                Z[3, c], Z[4, c], Z[5, c] = -G2 * hx - K0 * vv, -G2 * hy - K0 * vv, -G2 * hs
-            diss += W[6, c - c0] * area[c]
+    for first in range(0, n, SLOW_BLOCK):
+        diss = _slow_block(np.uint64(first), min(SLOW_BLOCK, n - first), Z, hrow, vrow, G2, K0, g, k, area, due, inv_m,
+                           g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck, El, Ei, IL, rebase, resum, slow_g, slow_k, W, dS, diss)
     return diss
 
 
@@ -403,6 +543,7 @@ def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_ou
     r2 = radius * radius
     inv_dt = 1.0 / dt
     dc1, ds1, dcm, dsm = c0 - c1, s0 - s1, c0 - cm, s0 - sm
+    w_tied, w_rot = 0.0, 0.0  # out[0], out[8], summed in registers (out may alias the arrays for the compiler)
     for j in range(free.shape[0]):
         i = free[j]
         fx = c0 * f_body[i, 0] - s0 * f_body[i, 1]
@@ -437,8 +578,8 @@ def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_ou
                     out[7] = max(out[7], radius - np.sqrt(d2))
         if i < n_owned:
             qx, qy = x[i, 0] - dt * vmx, x[i, 1] - dt * vmy  # x^{n-1}
-            out[8] += 0.5 * (f_body[i, 0] * (dc1 * px + ds1 * py - dcm * qx - dsm * qy)
-                             + f_body[i, 1] * (-ds1 * px + dc1 * py + dsm * qx - dcm * qy))
+            w_rot += 0.5 * (f_body[i, 0] * (dc1 * px + ds1 * py - dcm * qx - dsm * qy)
+                            + f_body[i, 1] * (-ds1 * px + dc1 * py + dsm * qx - dcm * qy))
         x[i, 0], x[i, 1] = px, py
         vel[i, 0], vel[i, 1] = vx, vy
     for j in range(tied.shape[0]):
@@ -451,13 +592,14 @@ def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_ou
         vx, vy = (xn - x[i, 0]) * inv_dt, (yn - x[i, 1]) * inv_dt
         if i < n_owned:
             vbx, vby = 0.5 * (vx + vel[i, 0]), 0.5 * (vy + vel[i, 1])
-            out[0] += (0.5 * mass[i] * (vx * vx + vy * vy - vel[i, 0] ** 2 - vel[i, 1] ** 2)
+            w_tied += (0.5 * mass[i] * (vx * vx + vy * vy - vel[i, 0] ** 2 - vel[i, 1] ** 2)
                        + dt * (fx * vbx + fy * vby))
             qx, qy = x[i, 0] - dt * vel[i, 0], x[i, 1] - dt * vel[i, 1]
-            out[8] += 0.5 * (f_body[i, 0] * (dc1 * xn + ds1 * yn - dcm * qx - dsm * qy)
-                             + f_body[i, 1] * (-ds1 * xn + dc1 * yn + dsm * qx - dcm * qy))
+            w_rot += 0.5 * (f_body[i, 0] * (dc1 * xn + ds1 * yn - dcm * qx - dsm * qy)
+                            + f_body[i, 1] * (-ds1 * xn + dc1 * yn + dsm * qx - dcm * qy))
         x[i, 0], x[i, 1] = xn, yn
         vel[i, 0], vel[i, 1] = vx, vy
+    out[0], out[8] = w_tied, w_rot
 
 
 @_jit

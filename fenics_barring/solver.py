@@ -241,7 +241,12 @@ class FastForce:
         self.dS = np.zeros((3, n))  # the held stress's change by this call's slow update
         self.vec = la.vector(cover.spaces.V.dofmap.index_map, 2)
         self.f = self.vec.array
-        self.exchange = cover.spaces.V.mesh.comm.size > 1
+        self._f2d = self.f.reshape(-1, 2)
+        self._X = cover.X
+        self._u = self._u_flat = None
+        self._W = np.zeros(kernels.FORCE_ROWS * kernels.FORCE_BLOCK)  # the force pass's scratch (a block of cells)
+        self._comm = cover.spaces.V.mesh.comm
+        self.exchange = self._comm.size > 1
         self._state = None
         self._hview = None
         self._dt = None
@@ -370,41 +375,84 @@ class FastForce:
         self._state, self._hview = state, state.h
         self._restart_intervals()
 
-    def __call__(self, u_flat: np.ndarray, state: MaterialState, dt: float) -> tuple[np.ndarray, float]:
+    def _begin(self, state: MaterialState, dt: float):
+        """Before the force pass of a call: adopt ``state``, count the call, run the slow update that is due.
+
+        Returns the :func:`kernels.cover_forces` flags and terms of this call, the slow update's
+        dissipation (J/m) and whether there was one (``cross``).
+        """
         if state is not self._state or state.h is not self._hview:
             self._adopt(state)
-        p, Z = self.prony, self.Z
-        if dt > 0.0:
-            if dt != self._dt:
-                if len(self.levels) and self._k > 0:
-                    raise ValueError("the multi-rate Prony update needs a constant time step")
-                self._configure(dt)
-            self._k += 1
-            diss = 0.0
-            j = self._k - 1  # the slow levels are advanced to t^{n-1}, before the step's force
-            cross = False
-            if j > 0 and self._slow:
-                args = self._slow[min((j & -j).bit_length() - 1, len(self._slow) - 1)]
-                if args is not None:
-                    diss += kernels.slow_update(Z, self.hrow, self.vrow, p.G0, p.K0, *args)
-                    cross = True
-            every = self._every_due1 if self.m1 and self._k % self.m1 == 0 else self._every
-            diss += kernels.cover_forces(self.nodes, self.geo, u_flat, Z, self.hrow, self.vrow, p.G0, p.K0, self.kin,
-                                         *every, self.dS, cross, self.f)
-        else:
-            diss = kernels.cover_forces(self.nodes, self.geo, u_flat, Z, self.hrow, self.vrow, p.G0, p.K0, self.kin,
-                                        *self._idle, self.dS, False, self.f)
-            if self._k == 0:
-                self.El[:] = self.E
-                self.E1[:] = self.E
+        if dt <= 0.0:
+            return self._idle, 0.0, False
+        if dt != self._dt:
+            if len(self.levels) and self._k > 0:
+                raise ValueError("the multi-rate Prony update needs a constant time step")
+            self._configure(dt)
+        self._k += 1
+        diss = 0.0
+        j = self._k - 1  # the slow levels are advanced to t^{n-1}, before the step's force
+        cross = False
+        if j > 0 and self._slow:
+            args = self._slow[min((j & -j).bit_length() - 1, len(self._slow) - 1)]
+            if args is not None:
+                p = self.prony
+                diss += kernels.slow_update(self.Z, self.hrow, self.vrow, p.G0, p.K0, *args)
+                cross = True
+        return (self._every_due1 if self.m1 and self._k % self.m1 == 0 else self._every), diss, cross
+
+    def _end(self, dt: float) -> None:
+        """After the force pass: a dt = 0 call before the first advancing one starts the intervals at E."""
+        if dt <= 0.0 and self._k == 0:
+            self.El[:] = self.E
+            self.E1[:] = self.E
+
+    def __call__(self, u_flat: np.ndarray, state: MaterialState, dt: float) -> tuple[np.ndarray, float]:
+        every, diss, cross = self._begin(state, dt)
+        p = self.prony
+        diss += kernels.cover_forces(self.nodes, self.geo, u_flat, self.Z, self.hrow, self.vrow, p.G0, p.K0, self.kin,
+                                     *every, self.dS, cross, self._W, self.f)
+        self._end(dt)
         if self.exchange:
             self.vec.scatter_reverse(la.ScatterMode.add)
             self.vec.scatter_forward()
         return self.f, diss
 
+    def step_forces(self, x: np.ndarray, c: float, s: float, u: np.ndarray, tied: np.ndarray, state: MaterialState,
+                    dt: float, reduce_buf: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
+        """The cell part of a solver step: u = R(θ)ᵀx - X into ``u``, then as ``self(u, state, dt)``.
+
+        One compiled call (:func:`kernels.cover_step`) does the body-frame displacement, the force
+        pass and the vertical lab force fy of this rank's cells on the local ``tied`` nodes (owned and
+        ghost, uint32), before the ghost exchange; with ``reduce_buf`` (float64[1], several ranks) fy is
+        summed over the ranks by an ``Iallreduce`` that runs during the exchange.
+
+        Returns:
+            (f, diss, fy): forces (n_local, 2) N/m in the body frame (this object's buffer), dissipation
+            (J/m, this rank's cells), fy (N/m; the sum over the ranks with ``reduce_buf``).
+        """
+        every, diss, cross = self._begin(state, dt)
+        if u is not self._u:
+            self._u, self._u_flat = u, u.reshape(-1)
+        p = self.prony
+        d, fy = kernels.cover_step(x, self._X, c, s, u, self._u_flat, tied, self._f2d, self.nodes, self.geo, self.Z,
+                                   self.hrow, self.vrow, p.G0, p.K0, self.kin, *every, self.dS, cross, self._W, self.f)
+        self._end(dt)
+        if self.exchange:
+            req = None
+            if reduce_buf is not None:
+                reduce_buf[0] = fy
+                req = self._comm.Iallreduce(MPI.IN_PLACE, reduce_buf, op=MPI.SUM)
+            self.vec.scatter_reverse(la.ScatterMode.add)
+            self.vec.scatter_forward()
+            if req is not None:
+                req.Wait()
+                fy = float(reduce_buf[0])
+        return self._f2d, diss + d, fy
+
     def nbytes(self) -> int:
         """Bytes of the per-cell and per-node arrays this path keeps (kernel data, Prony state, forces)."""
-        return sum(a.nbytes for a in (self.nodes, self.geo, self.Z, self.El, self.Ei, self.IL, self.dS, self.f))
+        return sum(a.nbytes for a in (self.nodes, self.geo, self.Z, self.El, self.Ei, self.IL, self.dS, self.f, self._W))
 
 
 @dataclass
@@ -542,22 +590,29 @@ class Solver:
     def step(self, record: bool = False) -> None:
         """Advance one central-difference step Δt (paper Eqs. 3-5); ``record`` samples t^n first.
 
-        Per step: internal force (one compiled pass over the cells, the force's ghost
-        exchange), one MPI reduction (the cover's vertical force on the tied nodes), the core's
-        scalar update, one compiled pass over the nodes (rotation to the lab, central
-        difference, kinematic contact; ``f_lab`` holds the lab force). No numpy array is
-        allocated unless ``record``.
+        Per step on the fast path: one compiled call for the cells (body-frame displacement, the
+        slow Prony terms when due in a call of their own, the force pass, the cover's vertical
+        force on this rank's tied nodes; :meth:`FastForce.step_forces`), the force's ghost exchange
+        with the reduction of that vertical force running during it, the core's scalar update, one
+        compiled pass over the nodes (rotation to the lab, central difference, kinematic contact;
+        ``f_lab`` holds the lab force). The reference path computes the same through
+        :meth:`internal_force` and a blocking reduction. No numpy array is allocated unless ``record``.
         """
         cv, dt, comm = self.cover, self.dt, self.comm
         th0, th1, F, cx, cy = self._schedule_at(self.n)
         c0, s0, c1, s1 = math.cos(th0), math.sin(th0), math.cos(th1), math.sin(th1)
-        f_body, diss = self.internal_force()
-        fy_tied = kernels.tied_force_y(f_body, self._tied_owned, c0, s0)
-        if comm.size > 1:
-            buf = self._reduce_buf
-            buf[0] = fy_tied
-            comm.Allreduce(MPI.IN_PLACE, buf, op=MPI.SUM)
-            fy_tied = float(buf[0])
+        if self.path == "fast":  # one compiled call for the cells; the reduction during the ghost exchange
+            f_body, diss, fy_tied = self.force.step_forces(self.x, c0, s0, self.u, self._tied, self.material,
+                                                           dt if self.n > 0 else 0.0,
+                                                           self._reduce_buf if comm.size > 1 else None)
+        else:
+            f_body, diss = self.internal_force()
+            fy_tied = kernels.tied_force_y(f_body, self._tied_owned, c0, s0)
+            if comm.size > 1:
+                buf = self._reduce_buf
+                buf[0] = fy_tied
+                comm.Allreduce(MPI.IN_PLACE, buf, op=MPI.SUM)
+                fy_tied = float(buf[0])
         # rigid core + tied nodes, vertical: m_rigid ÿ + [Σ m_t R̈ X_t]_y = -F - k y - c ẏ - Σ f_t,y
         Sx, Sy = cv.tied_moment
         cm, sm = math.cos(self.theta_prev), math.sin(self.theta_prev)

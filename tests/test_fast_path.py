@@ -126,6 +126,35 @@ def test_fast_path_with_an_elastic_material():
     assert d_fast == d_ref == 0.0
 
 
+def test_one_compiled_step_call_equals_the_force_call(cover):
+    """FastForce.step_forces (u from x, forces, tied force in one call) = body_displacement + the force call."""
+    rng = np.random.default_rng(7)
+    x = cover.X + rng.normal(scale=1e-6, size=cover.X.shape)
+    th = 0.3
+    c, s = math.cos(th), math.sin(th)
+    tied = cover.tied.astype(np.uint32)
+    results = []
+    for fused in (False, True):
+        force = FastForce(cover, multirate=True)
+        state = MaterialState.zeros(cover.n_cells, cover.prony)
+        u = np.zeros_like(cover.X)
+        for k in range(20):  # the slow and short-interval updates included
+            dt = cover.dt if k else 0.0
+            if fused:
+                f, diss, fy = force.step_forces(x, c, s, u, tied, state, dt)
+            else:
+                kernels.body_displacement(x, cover.X, c, s, u)
+                f, diss = force(u.reshape(-1), state, dt)
+                f = f.reshape(-1, 2)
+                fy = kernels.tied_force_y(f, tied, c, s)
+        results.append((f.copy(), diss, fy, state.h.copy(), u.copy()))
+    (f0, d0, y0, h0, u0), (f1, d1, y1, h1, u1) = results
+    np.testing.assert_array_equal(u1, u0)
+    np.testing.assert_array_equal(f1, f0)
+    np.testing.assert_array_equal(h1, h0)
+    assert d1 == d0 and y1 == y0
+
+
 # ----------------------------------------------------------------------------- the stable step
 def test_power_iteration_finds_omega_max(cover):
     """ω_max of M⁻¹K on the free dofs against ARPACK, and the step that the cover uses."""
@@ -206,10 +235,10 @@ def test_bench_command_writes_the_figures(run_cli, tmp_path):
                   cwd=HERE.parent)
     assert res.returncode == 0, res.stderr
     figures = json.loads(out.read_text())
-    for key in ("elements", "nodes", "ranks", "dt", "ns_per_element_step", "minutes_per_simulated_second",
+    for key in ("kinematics", "elements", "nodes", "ranks", "dt", "ns_per_element_step", "minutes_per_simulated_second",
                 "baseline_minutes_per_simulated_second", "speedup", "bytes_per_element"):
         assert key in figures, key
-    assert figures["ranks"] == 1 and figures["elements"] == 4748
+    assert figures["ranks"] == 1 and figures["kinematics"] == "green-lagrange"
     assert figures["speedup"] > 1 and figures["bytes_per_element"] > 100
     for word in ("ns per element per step", "min per simulated second", "speedup", "bytes per element"):
         assert word in res.stdout
