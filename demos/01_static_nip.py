@@ -57,16 +57,22 @@ print("outputs in", OUT)
 
 # ## The explicit run: load ramp, kick, free response
 #
-# The overrides turn the shipped `default` case (coarse mesh, 146.1 rad/s) into the
-# nip experiment: no rotation, a 5 ms load ramp, the kick and an elastic cover
-# (`material.g = k = tau = []`). The time series is sampled every 20 µs.
+# The overrides turn the shipped `default` case (round coarse mesh, 146.1 rad/s) into the
+# nip experiment: no rotation, a 5 ms load ramp, the kick, an elastic cover
+# (`material.g = k = tau = []`), a perfect roll (no out-of-roundness: the static
+# solve below knows none) and the small-strain kinematics of the static solve
+# (`solver.kinematics = "linear"`; with the default Green-Lagrange strain the nipped
+# frequency comes out 1.5 % lower, 199.4 Hz against 202.4 Hz on this mesh: the
+# St Venant-Kirchhoff law softens in the nip's compression). The time series is sampled
+# every 20 µs.
 
 # +
 overrides = [
     "rotation.schedule=constant", "rotation.omega=0.0",
     "load.ramp_time=0.005", "load.kick_impulse=1.5", "load.kick_time=0.015",
     "end_time=0.1", "output.interval=2e-5", "output.xdmf_interval=0", "output.profile_interval=0",
-    "material.g=[]", "material.k=[]", "material.tau=[]",
+    "material.g=[]", "material.k=[]", "material.tau=[]", "imperfection.cover_harmonics=[]",
+    "solver.kinematics=linear",
 ]
 case = config.load_case("default", overrides=overrides)
 run_dir = OUT / "run"

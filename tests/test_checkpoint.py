@@ -167,8 +167,9 @@ def test_kill9_then_restart_has_no_gap_or_duplicate(reference, tmp_path):
     np.testing.assert_allclose(dt, dt[0], rtol=1e-9)          # no gap, no duplicate
     _assert_same(_state(out), _state(reference(1)))
     # the XDMF index covers the whole run, each output time once
-    steps = re.findall(r'Attribute Name="velocity"', (out / "cover.xdmf").read_text())
-    assert len(steps) == 11                                     # t = 0, 0.005, ..., 0.05
+    times = re.findall(r'Time Value="([^"]+)"', (out / "cover.xdmf").read_text())
+    expected = re.findall(r'Time Value="([^"]+)"', (reference(1) / "cover.xdmf").read_text())
+    assert len(expected) >= 10 and times == expected            # every 0.005 s, as the uninterrupted run
 
 
 def test_bad_checkpoints_and_mismatches_are_one_line_errors(reference, tmp_path):
