@@ -126,7 +126,7 @@ def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     # interrupt once the time loop has written its first profile (t > 0)
     _wait_for(lambda: (out / "profiles.h5").exists(), proc)
-    time.sleep(1.0)
+    time.sleep(0.1)  # the fast step runs the 0.05 s case in about a second on an idle machine
     os.killpg(proc.pid, signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode != 0, "the run finished before the signal"
