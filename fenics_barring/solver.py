@@ -4,7 +4,11 @@ Formulation
 -----------
 The cover's strain is measured in the frame rotating with the core (SPEC §2): with the
 prescribed θ(t), node i has lab position x_i = R(θ)(X_i + u_i), and its body-frame
-displacement u_i = R(θ)ᵀ x_i - X_i enters the small-strain viscoelastic law exactly.
+displacement u_i = R(θ)ᵀ x_i - X_i gives the strain of ``solver.kinematics``
+(:mod:`fenics_barring.kinematics`: Green-Lagrange, objective, or linear) that drives the
+viscoelastic law. The reference geometry X is the stated imperfect one
+(:mod:`fenics_barring.imperfections`), and the energies of a record are those the scheme
+conserves, at the step's midpoint (docs/formulation.md).
 The state advanced by the central-difference scheme is the lab position x and the lab
 half-step velocity v of every node; the internal force R(θ) f_int(u) is the only force on
 a free node besides contact. Centrifugal, Coriolis and Euler effects are therefore those
