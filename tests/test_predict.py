@@ -37,9 +37,14 @@ def nip_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("nip-cache")
 
 
+#: the free coarse mesh and a perfect roll, where these figures were measured (the shipped default is round
+#: and states an imperfection)
+FREE_COARSE = ["mesh.preset=coarse", "mesh.sectors=0", "imperfection.cover_harmonics=[]"]
+
+
 def coarse_nip(overrides, cache):
     from fenics_barring.nip import nip_result
-    case = config.load_case("default", ["mesh.preset=coarse", *overrides])
+    case = config.load_case("default", [*FREE_COARSE, *overrides])
     return case, nip_result(case, directory=cache)
 
 
@@ -207,7 +212,8 @@ def test_nip_frequency_matches_the_explicit_fft(tmp_path, nip_cache):
     (measured: 200.66 vs 200.66 Hz at rest, 213.00 vs 213.02 Hz rolling)."""
     from fenics_barring.runner import run_case
     case0, nip = coarse_nip(ELASTIC, nip_cache)
-    common = [*ELASTIC, "mesh.preset=coarse", "rotation.schedule=constant", "load.ramp_time=0.005",
+    # the static solve is small-strain: compare with the explicit model's linear kinematics
+    common = [*ELASTIC, *FREE_COARSE, "solver.kinematics=linear", "rotation.schedule=constant", "load.ramp_time=0.005",
               "load.kick_impulse=1.5", "load.kick_time=0.015", "end_time=0.1", "output.interval=2e-5",
               "output.xdmf_interval=0", "output.progress=false"]
     for omega, f_pred in ((0.0, nip.frequency_placement0), (146.1, nip.frequency)):
