@@ -7,8 +7,8 @@ import pytest
 from dolfinx import mesh
 from mpi4py import MPI
 
-from fenics_barring import material
-from fenics_barring.forms import Spaces, lumped_mass
+from fenics_barring import kernels, material
+from fenics_barring.forms import Spaces, StrainOperator, lumped_mass
 from fenics_barring.solver import FastForce, MaterialState
 
 E0, NU, RHO = 3.5166e9, 0.35, 9000.0
@@ -24,7 +24,12 @@ def test_pulse_travels_at_dilatational_speed():
     empty = np.array([])
     prony = material.Prony(G0=E0 / (2 * (1 + NU)), K0=E0 / (3 * (1 - 2 * NU)), g=empty, tau_g=empty, k=empty,
                            tau_k=empty)
-    force = FastForce(SimpleNamespace(spaces=sp, prony=prony, area=sp.cell_areas()))
+    area = sp.cell_areas()
+    B = StrainOperator(sp)
+    nodes, geo = kernels.pack_strain_operator(B.indptr, B.indices, B.data, area)
+    force = FastForce(SimpleNamespace(spaces=sp, prony=prony, area=area, kinematics="linear", cell_nodes=nodes,
+                                      X=sp.node_coordinates(),
+                                      cell_geo=geo))
     state = MaterialState.zeros(sp.n_cells, prony)
     m = lumped_mass(sp, RHO)
     X = sp.node_coordinates()
