@@ -57,7 +57,9 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
     assert table["omega"] == [140.0, 145.0, 150.0] and table["failed"] == []
     for i, omega in enumerate(table["omega"]):
         cols = read_time_series(out / f"omega-{omega:.2f}" / "timeseries.h5")
-        np.testing.assert_allclose(np.diff(cols["t"]), 1e-4, rtol=1e-3)        # resumed without a gap
+        dt = np.diff(cols["t"])                                               # resumed without a gap:
+        np.testing.assert_allclose(dt, dt[0], rtol=1e-9)                     # uniform records, about
+        assert dt[0] == pytest.approx(1e-4, rel=0.01)                         # output.interval apart
         assert cols["omega"][-1] == pytest.approx(omega)
         expected = analysis.amplitude_at(cols["t"], cols["y"], [0.15, 0.225])
         np.testing.assert_allclose([table["amplitude"][k][i] for k in ("0.15", "0.225")], expected)
