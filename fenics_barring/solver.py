@@ -570,7 +570,7 @@ class Solver:
             g = self.case.geometry
             cx, cy = imperfections.lower_centre(theta, self.case.imperfection, g.outer_radius, g.lower_radius,
                                                 self.drop)
-            blk = self._sched = (n, theta.tolist(), load.tolist(), (cx * np.ones_like(t)).tolist(), cy.tolist())
+            blk = self._sched = (n, theta.tolist(), load.tolist(), cx.tolist(), cy.tolist())
         i = n - blk[0]
         return blk[1][i], blk[1][i + 1], blk[2][i], blk[3][i + 1], blk[4][i + 1]
 
