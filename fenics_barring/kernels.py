@@ -11,8 +11,11 @@
   with kinematic contact (SPEC §4); :mod:`fenics_barring.contact` holds the formulas.
 * :func:`free_energy` is :func:`fenics_barring.material.free_energy_density` summed over the cells.
 
-Floating point: ``cover_forces`` and ``slow_update`` allow FMA contraction only (no
-reassociation), which keeps them within round-off of the plain products; the rest is strict.
+Floating point: strict everywhere (no fast-math licence, not even FMA contraction). numba
+0.56 contracts differently in the code it compiles in-process and in the code it loads from
+its cache, so with contraction a run that compiled the kernels and its restart (which loads
+them) differ at round-off, and the restart is no longer bit for bit; contraction bought no
+measurable speed (paper mesh, 2 ranks, same-run bench).
 
 Rotation convention: R(θ) = [[c, -s], [s, c]] with c = cos θ, s = sin θ maps body-frame
 vectors to the lab; lab position x = R(θ)(X + u).
@@ -98,8 +101,8 @@ def pack_strain_operator(indptr, indices, data, area):
     return node[:, 0].astype(np.uint32), geo
 
 
-#: FMA contraction only (no reassociation): results stay within round-off of the plain products.
-_jit_fma = numba.njit(cache=True, fastmath={"contract"}, error_model="numpy", nogil=True)
+#: the cell kernels: strict floating point, numpy's error model (a zero division gives inf, unchecked)
+_jit_cells = numba.njit(cache=True, fastmath=False, error_model="numpy", nogil=True)
 
 _THIRD = 1.0 / 3.0
 
@@ -110,7 +113,7 @@ FORCE_BLOCK = 256
 FORCE_ROWS = 16
 
 
-@numba.njit(inline="always", fastmath={"contract"}, error_model="numpy")
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
 def _every_step_terms(c0, nb, W, Z, hrow, vrow, green, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k):
     """Cells c0..c0+nb-1 (c0 unsigned): strain E from H (W rows 0-3) into W 4-6, the every-step terms (advanced if ``advance``),
     their sums Σ g_i h_i, Σ k_i v_i into W 7-10, their dissipation into W 11. Branch-free per cell:
@@ -162,7 +165,7 @@ def _every_step_terms(c0, nb, W, Z, hrow, vrow, green, advance, l0_g, w0_g, c0_g
         W[11 * FORCE_BLOCK + b] = dcell
 
 
-@numba.njit(inline="always", fastmath={"contract"}, error_model="numpy")
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
 def _stress(c0, nb, W, Z, G2, K0, green):
     """Cells c0..c0+nb-1 (c0 unsigned): stress S with the instantaneous moduli and the held stress (Z rows 3-5), P = (I + H) S
     (``green``) or S into W rows 12-15, and the new strain into Z rows 0-2."""
@@ -184,7 +187,7 @@ def _stress(c0, nb, W, Z, G2, K0, green):
             W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = s0, s2, s2, s1
 
 
-@_jit_fma
+@_jit_cells
 def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, G2, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
                  l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f, diss):
     """The cells c0..c0+nb-1 (c0 unsigned) of :func:`cover_forces`; returns ``diss`` plus their dissipation.
@@ -291,7 +294,7 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, G2, K0, kin, l0_g, w0_g, 
     return diss
 
 
-@_jit_fma
+@_jit_cells
 def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
                  l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f):
     """Internal nodal forces f_a = A P ∇N_a (N/m, body frame) and the every-step Prony update, fused per block of cells.
@@ -379,7 +382,7 @@ def cover_step(x, X, c, s, u, u_flat, tied, f_body, nodes, geo, Z, hrow, vrow, G
 SLOW_BLOCK = 512
 
 
-@_jit_fma
+@_jit_cells
 def _slow_block(c0, nb, Z, hrow, vrow, G2, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck,
                 El, Ei, IL, rebase, resum, slow_g, slow_k, W, dS, diss):
     """The cells c0..c0+nb-1 (c0 unsigned) of :func:`slow_update`; returns ``diss`` plus their dissipation
@@ -462,7 +465,7 @@ def _slow_block(c0, nb, Z, hrow, vrow, G2, K0, g, k, area, due, inv_m, g_ptr, sl
     return diss
 
 
-@_jit_fma
+@_jit_cells
 def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck,
                 El, Ei, IL, rebase, resum, slow_g, slow_k, W, dS):
     """Multi-rate update of the slow Prony terms of the levels due, and their held stress S (SPEC §3).

@@ -34,12 +34,13 @@ def _command(args, nranks=None):
     return cmd
 
 
-def _env():
-    return {**os.environ, **MPI_ENV}
+def _env(**extra):
+    return {**os.environ, **MPI_ENV, **extra}
 
 
-def _run(args, nranks=None, cwd=None):
-    return subprocess.run(_command(args, nranks), env=_env(), capture_output=True, text=True, timeout=900, cwd=cwd)
+def _run(args, nranks=None, cwd=None, env=None):
+    return subprocess.run(_command(args, nranks), env=env or _env(), capture_output=True, text=True, timeout=900,
+                          cwd=cwd)
 
 
 def _state(run_dir):
@@ -121,8 +122,12 @@ def reference(tmp_path_factory):
 
 
 def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
+    """Also across numba's compile paths: the interrupted run compiles the kernels into an empty
+    cache, its restart loads them from there, the reference uses the package's cache (on a clean
+    checkout FMA contraction once made these differ at round-off)."""
     out = tmp_path / "run"
-    proc = subprocess.Popen(_command(["run", *CASE, "--out", out], nranks=2), env=_env(), stdout=subprocess.PIPE,
+    fresh = _env(NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    proc = subprocess.Popen(_command(["run", *CASE, "--out", out], nranks=2), env=fresh, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     # interrupt once the time loop has written its first profile (t > 0)
     _wait_for(lambda: (out / "profiles.h5").exists(), proc)
@@ -135,9 +140,9 @@ def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
     t_stop = float(re.search(r"at t = ([0-9.e-]+) s", stderr).group(1))
     assert 0 < t_stop < 0.05
     # a plain run into the interrupted directory is refused; --restart continues it
-    res = _run(["run", *CASE, "--out", out], nranks=2)
+    res = _run(["run", *CASE, "--out", out], nranks=2, env=fresh)
     assert res.returncode == 2 and "holds an interrupted run" in res.stderr
-    res = _run(["run", "--restart", out, "--no-plots"], nranks=2)
+    res = _run(["run", "--restart", out, "--no-plots"], nranks=2, env=fresh)
     assert res.returncode == 0, res.stderr
     assert "restarted from" in res.stdout
     _assert_same(_state(out), _state(reference(2)))
