@@ -10,6 +10,7 @@ places, both pure numpy functions of this module:
   the mesh geometry through it *before* it builds the operators and the lumped masses, so the
   imperfect cover is stress-free by construction and everything downstream (tied nodes
   x = R(θ) X' + (0, y_c), the tied moment Σ m X', the rotation's initial velocity) uses X'.
+  :func:`nominal_geometry` is its inverse (the drawings magnify the imperfection with the motion).
 * :func:`lower_centre`: the lab centre of the lower cylinder at the roll angle θ, its
   eccentricity turning with it at ω R_u / R_l; :func:`touching_drop` lowers it so that the
   imperfect rolls just touch at t = 0 (no initial penetration).
@@ -36,7 +37,7 @@ import numpy as np
 from fenics_barring.config import IMPERFECTION_TAPERS, Imperfection
 
 __all__ = ["Imperfection", "IMPERFECTION_TAPERS", "harmonic_sum", "outer_radius_profile", "taper_weight",
-           "runout_offset", "reference_geometry", "lower_angle", "lower_centre", "touching_drop",
+           "runout_offset", "reference_geometry", "nominal_geometry", "lower_angle", "lower_centre", "touching_drop",
            "nip_interference", "interference_harmonics", "nip_transfer", "runout_response", "forced_response"]
 
 
@@ -135,6 +136,45 @@ def reference_geometry(X, imperfection: Imperfection, inner_radius: float, outer
             phi, imperfection.cover_harmonics)
         xy *= ((r + dr) / r)[:, None]
     xy += runout_offset(imperfection)
+    return out
+
+
+def nominal_geometry(X_ref, imperfection: Imperfection, inner_radius: float, outer_radius: float) -> np.ndarray:
+    """The nominal (round) positions X of the imperfect reference positions X' (m): the inverse
+    of :func:`reference_geometry`, for drawings that magnify the imperfection with the motion.
+
+    Undoes the run-out shift, then the radial map at unchanged φ: r' = r + w(r) A(φ) with
+    A = Σ a_n cos(nφ + φ_n) gives r = r' - A for ``taper = "none"`` and, for ``"linear"``
+    (w = (r - r_i)/(R - r_i) inside the cover), r = (r' + r_i A/(R - r_i)) / (1 + A/(R - r_i)),
+    which keeps the bonded edge (r' = r_i) fixed. Nodes of the linear taper outside [r_i, R]
+    (round-off beyond the edges) are inverted with w clipped to 0 or 1, as they were mapped.
+    Exact up to round-off (a few ulp of R).
+
+    Args:
+        X_ref: (n, 2) or (n, 3) imperfect body-frame positions (m); a third column is copied.
+        imperfection, inner_radius, outer_radius: as for :func:`reference_geometry`.
+
+    Returns:
+        A new array like ``X_ref`` with the nominal positions; ``X_ref`` is not modified.
+    """
+    X_ref = np.asarray(X_ref, dtype=float)
+    if X_ref.ndim != 2 or X_ref.shape[1] not in (2, 3):
+        raise ValueError(f"X_ref must have shape (n, 2) or (n, 3), got {X_ref.shape}")
+    out = X_ref.copy()
+    if imperfection.is_perfect:
+        return out
+    xy = out[:, :2]
+    xy -= runout_offset(imperfection)
+    if any(a != 0.0 for _, a, _ in imperfection.cover_harmonics):
+        r1 = np.hypot(xy[:, 0], xy[:, 1])
+        A = harmonic_sum(np.arctan2(xy[:, 1], xy[:, 0]), imperfection.cover_harmonics)
+        if imperfection.taper == "linear":
+            h = outer_radius - inner_radius
+            r = (r1 + inner_radius * A / h) / (1.0 + A / h)
+            r = np.where(r < inner_radius, r1, np.where(r > outer_radius, r1 - A, r))  # w clipped to 0 / 1
+        else:
+            r = r1 - A
+        xy *= (r / r1)[:, None]
     return out
 
 

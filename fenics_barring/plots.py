@@ -861,27 +861,38 @@ def _nice(x: float) -> float:
 def cover_frame(snapshot: dict, case) -> dict:
     """The :func:`render_cover` arguments of one XDMF snapshot (:func:`fenics_barring.io.read_snapshot`), lab frame.
 
-    θ is the rotation carrying ``X + displacement_body`` onto ``X + displacement_lab``
-    (exact: the two differ by R(θ) only), the core centre o the mean lab offset of the
-    inner-edge nodes, which move with the core. Returns ``mesh_points`` o + R(θ)X (m),
-    ``triangles``, ``displacement`` x - o - R(θ)X (m, relative to the core's rigid motion),
-    ``cell_values`` the von Mises stress (Pa), ``centre`` o, ``lower`` (c_x, c_y, R_l) of
-    the lower cylinder (m), ``t`` (s) and ``theta`` (rad).
+    θ is the rotation carrying ``X' + displacement_body`` onto ``X' + displacement_lab``
+    (exact: the two differ by R(θ) only; X' the snapshot's reference positions, imperfect if
+    the case states imperfections), the core centre o the mean lab offset of the inner-edge
+    nodes, which move with the core. The drawing's reference is the *nominal* ring X
+    (:func:`fenics_barring.imperfections.nominal_geometry`), so the stated out-of-roundness
+    and run-out are magnified with the motion and the nip dent of an imperfect roll touches the
+    drawn lower cylinder instead of crossing it by (M - 1) times the imperfection.
+
+    Returns ``mesh_points`` o + R(θ)X (m), ``triangles``, ``displacement`` x - o - R(θ)X (m,
+    relative to the core's rigid motion, the imperfection included), ``cell_values`` the von
+    Mises stress (Pa), ``centre`` o, ``lower`` (c_x, c_y, R_l) of the lower cylinder at the
+    snapshot's time (m: its drop and eccentricity, as the solver moves it), ``t`` (s) and
+    ``theta`` (rad, in (-π, π]).
     """
-    from fenics_barring.contact import lower_centre
-    X = snapshot["points"][:, :2]
-    p, q = X + snapshot["displacement_body"], X + snapshot["displacement_lab"]
+    from fenics_barring import imperfections
+    g, imp = case.geometry, case.imperfection
+    Xp = snapshot["points"][:, :2]
+    X = imperfections.nominal_geometry(Xp, imp, g.inner_radius, g.outer_radius)
+    p, q = Xp + snapshot["displacement_body"], Xp + snapshot["displacement_lab"]
     th = math.atan2(float(np.sum(p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0])), float(np.sum(p * q)))
     rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
-    ref = X @ rot.T
     r = np.linalg.norm(X, axis=1)
-    inner = r < r.min() + 1e-9 * r.max()
-    o = (q - ref)[inner].mean(axis=0)
-    g = case.geometry
-    return {"mesh_points": ref + o, "triangles": snapshot["triangles"], "displacement": q - ref - o,
-            "cell_values": snapshot["von_mises"], "centre": tuple(o),
-            "lower": (*lower_centre(g.outer_radius, g.lower_radius), g.lower_radius), "t": snapshot["t"],
-            "theta": th}
+    inner = r < g.inner_radius * (1.0 + 1e-9)
+    o = (q - Xp @ rot.T)[inner].mean(axis=0)
+    ref = X @ rot.T + o
+    c0 = imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius)
+    drop = imperfections.touching_drop(Xp[r > g.outer_radius * (1.0 - 1e-9)], c0, g.lower_radius)
+    theta_t = float(case.rotation.to_schedule().theta(snapshot["t"]))
+    lower = imperfections.lower_centre(theta_t, imp, g.outer_radius, g.lower_radius, drop)
+    return {"mesh_points": ref, "triangles": snapshot["triangles"], "displacement": q - ref,
+            "cell_values": snapshot["von_mises"], "centre": tuple(o), "lower": (*lower, g.lower_radius),
+            "t": snapshot["t"], "theta": th}
 
 
 def render_run(run_dir: Path, out_dir: Path, t: float | None = None, magnify: float | None = None) -> list[Path]:

@@ -109,6 +109,21 @@ def test_reference_geometry_is_pointwise_and_leaves_its_input_alone():
         imp.reference_geometry(X[:, 0], full, RI, R)
 
 
+@pytest.mark.parametrize("taper", ["linear", "none"])
+def test_nominal_geometry_inverts_the_reference_geometry(taper):
+    X = annulus_points()
+    X3 = np.column_stack([X, np.full(len(X), 0.25)])
+    full = Imperfection(runout=4e-6, runout_phase=-1.0, cover_harmonics=HARMONICS, taper=taper)
+    Xp = imp.reference_geometry(X3, full, RI, R)
+    keep = Xp.copy()
+    back = imp.nominal_geometry(Xp, full, RI, R)
+    assert np.array_equal(Xp, keep) and np.all(back[:, 2] == 0.25)
+    # the harmonics move nodes by up to 9 µm; the round trip returns them to a few ulp of R
+    np.testing.assert_allclose(back[:, :2], X, rtol=0, atol=2e-16 * R * 8)
+    assert np.abs(Xp[:, :2] - X).max() > 5e-6
+    assert np.array_equal(imp.nominal_geometry(X, Imperfection(), RI, R), X)
+
+
 # --- the lower cylinder -------------------------------------------------------------------------
 
 

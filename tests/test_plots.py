@@ -259,6 +259,38 @@ def test_render_draws_the_lower_cylinder_as_magnified_as_the_dent():
     assert far["lower"][:, 1].max() == pytest.approx(-0.21 - 1e-3, abs=1e-8)
 
 
+
+def test_render_of_an_imperfect_roll_magnifies_the_imperfection_with_the_dent():
+    """A 5 µm 9-hump cover with a hump in the nip, nipped: the frame built from its snapshot
+    draws the dent touching, not crossing, the drawn cylinder; drawn about the imperfect
+    reference (the imperfection not magnified) it would cross it by about (M - 1) a."""
+    from fenics_barring import imperfections
+    a, M, delta = 5e-6, 100.0, 40e-6
+    case = config.load_case("default", [f"imperfection.cover_harmonics=[[9, {a}, {np.pi / 2}]]"])
+    g = case.geometry
+    pts, tris = annulus(r_in=g.inner_radius, r_out=g.outer_radius, n_theta=2000)
+    Xp = imperfections.reference_geometry(pts, case.imperfection, g.inner_radius, g.outer_radius)
+    c0 = imperfections.lower_centre(0.0, case.imperfection, g.outer_radius, g.lower_radius)
+    drop = imperfections.touching_drop(Xp[np.hypot(*pts.T) > g.outer_radius - 1e-9], c0, g.lower_radius)
+    assert drop == pytest.approx(a, rel=1e-3)            # the hump points down: the cylinder is lowered by a
+    o, c = np.array([0.0, -delta]), np.array([0.0, -(g.outer_radius + g.lower_radius) - drop])
+    x = Xp + o
+    e = (x - o) / np.linalg.norm(x - o, axis=1)[:, None]
+    b = e @ (o - c)
+    inside = np.linalg.norm(x - c, axis=1) < g.lower_radius
+    assert inside.sum() >= 5
+    x[inside] = o + (-b[inside] - np.sqrt(b[inside] ** 2 - (o - c) @ (o - c) + g.lower_radius**2))[:, None] * e[inside]
+    snapshot = {"points": Xp, "triangles": tris, "displacement_body": x - Xp, "displacement_lab": x - Xp,
+                "von_mises": np.zeros(len(tris)), "t": 0.0}
+    frame = plots.cover_frame(snapshot, case)
+    np.testing.assert_allclose(frame["centre"], o, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(frame["lower"], (*c, g.lower_radius), rtol=0, atol=1e-12)
+    scene = plots.render_scene(frame["mesh_points"], tris, frame["displacement"], M, frame["centre"], frame["lower"])
+    assert_dent_clear(scene, frame["centre"], frame["lower"])
+    old = plots.render_scene(Xp + o, tris, x - Xp - o, M, o, frame["lower"])
+    with pytest.raises(AssertionError, match="crosses the drawn cylinder by"):
+        assert_dent_clear(old, o, frame["lower"])
+
 def test_displacement_plot_zooms_on_the_nipped_phase(tmp_path, monkeypatch):
     """After the contact removal the core drops about 1 mm: the nipped µm vibration gets its own panel."""
     case = write_run(tmp_path / "run", profiles=False)
