@@ -6,7 +6,9 @@
 * vibration amplitude: :func:`amplitude_envelope`, :func:`amplitude_at` (Fig. 9) and the
   growth fit :func:`fit_growth` (exponential rate 1/s and linear rate m/s, Figs. 3, 6);
   :func:`fit_free_and_forced` separates a damped (or growing) free vibration from a steady
-  forced harmonic (a forced resonance from a self-excited root, SPEC §6 V10);
+  forced harmonic (a forced resonance from a self-excited root, SPEC §6 V10), and
+  :func:`free_vibration_fit` applies it to a run's core displacement after the kick (the
+  explicit stability map's dots);
 * cover surface profiles u_r(s) in the body frame: :func:`harmonic_content` (Fig. 8),
   :func:`nip_position`, :func:`nip_body_coordinate`, :func:`front_speed` of the nip waves
   (Fig. 7), :func:`profile_shift`, :func:`core_translation_radial` (the core's rigid
@@ -290,6 +292,35 @@ def fit_free_and_forced(t: np.ndarray, y: np.ndarray, forced_frequency: float, t
     return FreeForcedFit(sigma=float(best.x[0]), f=float(best.x[1]), free_amplitude=float(np.hypot(coef[2], coef[3])),
                          forced_frequency=float(forced_frequency), forced_amplitude=float(np.hypot(coef[4], coef[5])),
                          r2=_r2(yy, model), t0=float(t0), t1=float(t1))
+
+
+def free_vibration_fit(cols: dict, case, t0: float | None = None) -> FreeForcedFit:
+    """The growth rate σ (1/s) and frequency f (Hz) of a run's free vertical vibration.
+
+    :func:`fit_free_and_forced` on the core displacement y over [t0, end] (default t0: the
+    start of :func:`settled_window` — the kick, or a quarter into the settled load — plus
+    5 ms), with the steady harmonic at N f_r, N = the integer nearest f / f_r for the
+    dominant frequency f of the window and f_r = ω/2π the rotation frequency at the end (a
+    round roll without imperfections has none; an imperfect one is forced at N f_r).
+
+    Raises:
+        ValueError: the run has no settled window, fewer than 0.02 s in [t0, end], or does
+            not turn at its end.
+    """
+    if t0 is None:
+        win = settled_window(case)
+        if win is None:
+            raise ValueError("the case has no settled loaded phase to fit")
+        t0 = win[0] + 0.005
+    t, y = np.asarray(cols["t"], float), np.asarray(cols["y"], float)
+    sel = t >= t0
+    if sel.sum() < 8 or t[sel][-1] - t[sel][0] < 0.02:
+        raise ValueError(f"fewer than 0.02 s of record after t0 = {t0:g} s")
+    f_guess = dominant_frequency(t[sel], y[sel], fmin=20.0)
+    f_r = float(rotation_frequency(cols["omega"][-1]))
+    if f_r <= 0:
+        raise ValueError("the roll does not turn at the end of the run: no rotation harmonic to fit")
+    return fit_free_and_forced(t, y, max(round(f_guess / f_r), 1) * f_r, t0=t0, f_guess=f_guess)
 
 
 @dataclass(frozen=True)

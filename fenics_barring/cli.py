@@ -331,6 +331,9 @@ def _add_predict_parser(sub, verbose):
     predict.add_argument("--modes", type=int, default=0, metavar="NEV",
                          help="also compute NEV eigenmodes of the cover on its rigid core (SLEPc) and their "
                               "critical speeds (default: none)")
+    predict.add_argument("--sweep", type=Path, action="append", default=[], metavar="DIR",
+                         help="a finished sweep directory whose runs' fitted growth rates and frequencies are "
+                              "drawn on the map and compared with the core root (repeatable)")
     predict.add_argument("--format", default="png,pdf", metavar="LIST", help="plot formats (default: %(default)s)")
     predict.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/predict-<case>)")
 
@@ -355,9 +358,11 @@ def cmd_predict(args, comm):
         return 0
     out_dir = args.out if args.out is not None else Path("results") / f"predict-{case.name}"
     formats = [f.strip().lower() for f in args.format.split(",") if f.strip()]
+    from fenics_barring import sweep
+    explicit = [sweep.read_fit(d) for d in args.sweep]
     predict.run_predict(case, omegas, out_dir, kind=args.kernel, placements=args.placements, n_max=args.nmax,
                         use_cache=not args.no_cache, formats=formats, cache_dir=args.cache_dir,
-                        refine=not args.no_refine, modes=args.modes)
+                        refine=not args.no_refine, modes=args.modes, explicit=explicit)
     return 0
 
 

@@ -650,13 +650,16 @@ def table_lines(m: StabilityMap, model: DelayModel) -> list[str]:
 
 
 def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png", "pdf"),
-             title: str = "", peaks=()) -> list[Path]:
+             title: str = "", peaks=(), explicit=()) -> list[Path]:
     """σ_N(ω) and the regeneration r_N(ω) per polygon number, with ω_N = 2π f_n/N marked (matplotlib Agg).
 
     Panels: growth rate σ_N = max Re s of band N (left axis) with the core root's (dashed, right
     axis); the regeneration ratio r_N (the memory roots' 1 + τ Re s; instability at 1) with the
     resonance peaks ``peaks`` (:class:`ResonancePeak`) marked; the most unstable and the most
     regenerative N. Solid red lines: ω_N of the elastic f_n; dotted: of the core root's frequency.
+    ``explicit``: explicit runs' free vibrations (:func:`fenics_barring.sweep.read_fit` dicts), drawn
+    as dots on the core root's axis (their σ is the core's vertical vibration's) and, in the N panel,
+    at N = 2π f/ω.
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -679,6 +682,13 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
         axr.plot(m.omega, m.regeneration[:, N - 1], "-", color=color, lw=1.2, label=f"N = {N}")
     axc = ax.twinx()
     axc.plot(m.omega, m.core_sigma, "k--", lw=1.0, label="core root (right axis)")
+    markers = "os^Dv"
+    for j, ex in enumerate(explicit):
+        mk = markers[j % len(markers)]
+        axc.plot(ex["omega"], ex["sigma"], mk, color="k", mfc="none" if j else "k", ms=5,
+                 label=f"explicit σ, {ex['label']} (right axis)")
+        ax2.plot(ex["omega"], 2 * math.pi * np.asarray(ex["freq_hz"]) / np.asarray(ex["omega"]), mk, color="k",
+                 mfc="none", ms=4, label=f"explicit 2πf/ω, {ex['label']}")
     axc.set_ylabel("core root Re s (1/s)")
     for p in peaks:
         axr.plot([p.omega], [p.regeneration], "rv", ms=6)
@@ -721,9 +731,24 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
     return paths
 
 
+def explicit_comparison(m: StabilityMap, explicit) -> list[dict]:
+    """Each explicit point (:func:`fenics_barring.sweep.read_fit` dicts) beside the predicted core
+    root at its speed (linear interpolation of the map): label, ω (rad/s), explicit σ (1/s) and
+    f (Hz), predicted core σ and f, and whether the two σ agree in sign."""
+    rows = []
+    for ex in explicit:
+        for w, sg, f, r2 in zip(ex["omega"], ex["sigma"], ex["freq_hz"], ex["r2"]):
+            ps = float(np.interp(w, m.omega, m.core_sigma))
+            pf = float(np.interp(w, m.omega, m.core_freq))
+            rows.append({"label": ex["label"], "omega": float(w), "sigma": float(sg), "freq_hz": float(f),
+                         "fit_r2": float(r2), "predicted_core_sigma": ps, "predicted_core_freq_hz": pf,
+                         "same_sign": bool(np.sign(sg) == np.sign(ps))})
+    return rows
+
+
 def run_predict(case, omegas, out_dir: Path, kind: str = "fe", placements: int = 16, n_max: int | None = None,
                 use_cache: bool = True, formats=("png", "pdf"), sigma_min: float = -200.0,
-                cache_dir: Path | None = None, refine: bool = True, modes: int = 0) -> dict:
+                cache_dir: Path | None = None, refine: bool = True, modes: int = 0, explicit=()) -> dict:
     """The whole predictor: nip (cached), delay model, stability map; writes prediction.json and the plots.
 
     Returns the content of prediction.json: the nip result, f_n, the map, the most unstable
@@ -731,6 +756,9 @@ def run_predict(case, omegas, out_dir: Path, kind: str = "fe", placements: int =
     range (``refine``: located by :func:`resonance_peaks` and added to the map's speeds) and
     the wall times (s). ``modes`` > 0 also computes that many eigenmodes of the cover on its
     rigid core (:func:`fenics_barring.nip.cover_modes`) and writes cover_modes.json.
+    ``explicit``: explicit sweeps' free-vibration fits (:func:`fenics_barring.sweep.read_fit`),
+    drawn on the map and compared with the core root (:func:`explicit_comparison`, in the JSON
+    as "explicit" and logged).
     """
     from fenics_barring import nip as nipmod
     t0 = time.perf_counter()
@@ -756,8 +784,14 @@ def run_predict(case, omegas, out_dir: Path, kind: str = "fe", placements: int =
         log.info("%s", line)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = plot_map(m, model, out_dir / "stability_map", formats, peaks=peaks,
+    paths = plot_map(m, model, out_dir / "stability_map", formats, peaks=peaks, explicit=explicit,
                      title=f"{case.name}: delay model ({kind} kernel), {nip.mesh['elements']} elements")
+    comparison = explicit_comparison(m, explicit)
+    for row in comparison:
+        log.info("explicit %s at omega = %.2f rad/s: sigma = %+.3f 1/s, f = %.2f Hz (R2 %.3f); predicted core root "
+                 "sigma = %+.3f 1/s, f = %.2f Hz%s", row["label"], row["omega"], row["sigma"], row["freq_hz"],
+                 row["fit_r2"], row["predicted_core_sigma"], row["predicted_core_freq_hz"],
+                 "" if row["same_sign"] else "  (opposite sign)")
     for p in peaks:
         log.info("resonance N = %d: omega* = %.3f rad/s (2 pi f_core/N = %.3f, 2 pi f_n/N = %.3f), r = %.4f "
                  "(tau = %g s), sigma = %.4g 1/s", p.N, p.omega, p.omega_core, p.omega_elastic, p.regeneration,
@@ -767,7 +801,7 @@ def run_predict(case, omegas, out_dir: Path, kind: str = "fe", placements: int =
     Nr, r = m.most_regenerative()
     result = {"case": case.name, "kind": kind, "nip": nip.to_dict(), "natural_frequency_hz": model.natural_frequency,
               "map": m.to_dict(), "most_unstable": {"omega": float(m.omega[i]), "N": int(N[i]), "sigma": float(s[i])},
-              "resonance_peaks": [p.to_dict() for p in peaks],
+              "resonance_peaks": [p.to_dict() for p in peaks], "explicit": comparison,
               "timing_s": {"nip": t_nip, "nip_cached": cached, "nip_first_computation": nip.wall_s, "map": t_map,
                            "total": time.perf_counter() - t0}}
     if np.isfinite(r).any():

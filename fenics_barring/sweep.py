@@ -11,8 +11,10 @@ by MPI, or under ``mpirun -n K python -m mpi4py.futures -m fenics_barring sweep 
 
 The sweep is resumable: a run with a ``summary.json`` is skipped, one with a checkpoint
 continues with ``--restart``, others start afresh. At the end ``sweep.json`` (amplitudes in
-m at the chosen times, :func:`fenics_barring.analysis.amplitude_at`) and ``sweep.csv`` hold
-the table and ``plots/sweep_amplitude.png|pdf`` the figure.
+m at the chosen times, :func:`fenics_barring.analysis.amplitude_at`; the growth rate σ 1/s,
+frequency Hz and R² of each run's free vertical vibration, :func:`fenics_barring.analysis.free_vibration_fit`,
+the explicit stability map that ``predict --sweep`` draws on the predictor's roots) and
+``sweep.csv`` hold the table and ``plots/sweep_amplitude.png|pdf`` the figure.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fenics_barring import config, plots
+from fenics_barring import analysis, config, plots
 from fenics_barring.errors import InputError
 from fenics_barring.io import write_json
 
@@ -94,20 +96,57 @@ def make_executor(kind: str, workers: int) -> Executor:
     return ProcessPoolExecutor(max_workers=workers)
 
 
+def run_fit(run: Path) -> dict:
+    """σ (1/s), f (Hz), R² of the free vertical vibration of a finished run (NaN if it has none to fit)."""
+    cols = plots._read(plots.read_time_series, run / "timeseries.h5")
+    try:
+        fit = analysis.free_vibration_fit(cols, plots.read_case(run / "timeseries.h5"))
+    except ValueError as err:
+        log.warning("%s: no free-vibration fit (%s)", run, err)
+        return {"sigma": float("nan"), "freq_hz": float("nan"), "r2": float("nan")}
+    return {"sigma": fit.sigma, "freq_hz": fit.f, "r2": fit.r2}
+
+
 def collect(out_dir: Path, omegas, times) -> dict:
-    """Amplitudes (m) at ``times`` (s) of the finished runs of the sweep (:func:`plots.run_amplitudes`;
-    ω from the sweep's grid): the sweep.json content."""
-    table = {"omega": [], "amplitude": {f"{float(t):g}": [] for t in times}, "runs": []}
+    """The sweep.json content of the finished runs (ω from the sweep's grid): amplitudes (m) at
+    ``times`` (s) (:func:`plots.run_amplitudes`) and the free-vibration fit (:func:`run_fit`)."""
+    table = {"omega": [], "amplitude": {f"{float(t):g}": [] for t in times}, "sigma": [], "freq_hz": [],
+             "fit_r2": [], "runs": []}
     for omega in omegas:
         run = out_dir / run_name(omega)
         if not (run / "summary.json").exists():
             continue
         amps = plots.run_amplitudes(run, times)[1]
+        fit = run_fit(run)
         table["omega"].append(float(omega))
         table["runs"].append(run.name)
         for t, a in zip(times, amps):
             table["amplitude"][f"{float(t):g}"].append(float(a))
+        table["sigma"].append(fit["sigma"])
+        table["freq_hz"].append(fit["freq_hz"])
+        table["fit_r2"].append(fit["r2"])
     return table
+
+
+def read_fit(sweep_dir: Path) -> dict:
+    """The explicit stability map of a finished sweep: {"label", "omega" (rad/s), "sigma" (1/s),
+    "freq_hz", "r2"} arrays sorted by ω, from its sweep.json (:func:`collect`).
+
+    Raises:
+        InputError: no sweep.json, or one without the free-vibration fit (written before it existed).
+    """
+    import json
+    path = Path(sweep_dir) / "sweep.json"
+    try:
+        data = json.loads(path.read_text())
+        cols = {k: np.asarray(data[k], float) for k in ("omega", "sigma", "freq_hz", "fit_r2")}
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file (a sweep directory holds one when it has finished)") from None
+    except (ValueError, KeyError, TypeError) as err:
+        raise InputError(f"{path}: no free-vibration fit in the table ({err}); rerun the sweep to collect it") from None
+    order = np.argsort(cols["omega"])
+    return {"label": data.get("case", Path(sweep_dir).name), "omega": cols["omega"][order],
+            "sigma": cols["sigma"][order], "freq_hz": cols["freq_hz"][order], "r2": cols["fit_r2"][order]}
 
 
 def write_table(out_dir: Path, table: dict) -> None:
@@ -116,9 +155,10 @@ def write_table(out_dir: Path, table: dict) -> None:
     tmp = out_dir / ".sweep.csv.tmp"
     with open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["omega", *[f"amp_{k}s" for k in keys], "run"])
+        w.writerow(["omega", *[f"amp_{k}s" for k in keys], "sigma", "freq_hz", "fit_r2", "run"])
         for i, omega in enumerate(table["omega"]):
-            w.writerow([f"{omega:.6g}", *[f"{table['amplitude'][k][i]:.6e}" for k in keys], table["runs"][i]])
+            w.writerow([f"{omega:.6g}", *[f"{table['amplitude'][k][i]:.6e}" for k in keys],
+                        *[f"{table[k][i]:.6g}" for k in ("sigma", "freq_hz", "fit_r2")], table["runs"][i]])
     tmp.replace(out_dir / "sweep.csv")
 
 

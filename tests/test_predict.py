@@ -190,12 +190,28 @@ def test_viscoelastic_cover_on_the_coarse_mesh(nip_cache):
 
 
 def test_cli_predict(run_cli, tmp_path, nip_cache):
+    # an explicit sweep's table (sweep.collect's fields): drawn on the map, set beside the core root
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    (sweep / "sweep.json").write_text(json.dumps({"case": "fake", "omega": [146.0, 144.0], "sigma": [0.4, -1.5],
+                                                  "freq_hz": [209.0, 208.0], "fit_r2": [0.99, 0.98]}))
     res = run_cli(["predict", "--case", "default", "--omega", "144:146:1", "--cache-dir", nip_cache,
-                   "--out", tmp_path / "p"])
+                   "--out", tmp_path / "p", "--sweep", sweep])
     assert res.returncode == 0, res.stderr
     assert "most unstable over the range" in res.stdout and "resonance N = 9" in res.stdout
     out = json.loads((tmp_path / "p" / "prediction.json").read_text())
     assert out["most_unstable"]["N"] in (8, 9) and out["resonance_peaks"][0]["N"] == 9
+    rows, m = out["explicit"], out["map"]
+    assert [r["omega"] for r in rows] == [144.0, 146.0] and [r["sigma"] for r in rows] == [-1.5, 0.4]
+    for r in rows:   # the core root at the explicit speed, and the sign test against it
+        k = m["omega"].index(r["omega"])
+        assert r["predicted_core_sigma"] == pytest.approx(m["core_sigma"][k], rel=1e-12)
+        assert r["same_sign"] == (r["sigma"] * m["core_sigma"][k] > 0)
+    assert "explicit fake at omega = 146.00 rad/s: sigma = +0.400 1/s" in res.stdout
+    missing = run_cli(["predict", "--omega", "144:146:1", "--cache-dir", nip_cache, "--out", tmp_path / "r",
+                       "--sweep", tmp_path / "nowhere"])
+    assert missing.returncode == 2 and missing.stderr.count("\n") == 1 and "sweep.json" in missing.stderr
+    assert not (tmp_path / "r").exists()
     assert (tmp_path / "p" / "stability_map.png").stat().st_size > 0
     assert (tmp_path / "p" / "stability_map.pdf").stat().st_size > 0
     bad = run_cli(["predict", "--omega", "150:140:1", "--cache-dir", nip_cache, "--out", tmp_path / "q"])

@@ -64,6 +64,10 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
         expected = analysis.amplitude_at(cols["t"], cols["y"], [0.15, 0.225])
         np.testing.assert_allclose([table["amplitude"][k][i] for k in ("0.15", "0.225")], expected)
         assert np.all((expected > 1e-8) & (expected < 1e-4))                    # µm-size vibration
+    # the free vibration after the ramps: decaying (the predictor finds every root of the paper's
+    # cover decaying), near the nipped spring-mass frequency (predicted core root ≈ 208 Hz)
+    assert np.all(np.array(table["sigma"]) < 0) and np.all(np.array(table["fit_r2"]) > 0.9)
+    np.testing.assert_allclose(table["freq_hz"], 208.0, rtol=0.05)
     assert (out / "plots" / "sweep_amplitude.png").stat().st_size > 1000
 
 
