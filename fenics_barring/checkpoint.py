@@ -6,7 +6,8 @@ as if it had never stopped:
 * per rank (group ``rank<r>``): lab positions ``x`` and half-step velocities ``v`` of the
   local nodes (m, m/s), the Prony state: for the fast path its structure-of-arrays store
   ``Z`` (strains, held stress, internal variables) with the multi-rate interval sums ``El``,
-  ``Ei``, ``IL`` and the step counter ``k``; for the reference path ``eps``, ``h``, ``v_bulk``;
+  ``Ei``, ``IL`` and the step counter ``k``; for the reference path ``eps``, ``h``, ``v_bulk``
+  and, with a rate kinematics, ``Hp`` and ``frame`` (the fast path keeps those in ``Z``);
 * per rank also the energy accumulators ``work`` (J/m, owned contributions) and the 8 step
   outputs ``out``; globally the core (``y`` m, ``ydot`` m/s), θ of the previous step (rad),
   the step counter and the reference energy E0 (J);
@@ -36,7 +37,7 @@ lumped mass, the reductions of the tied-node force and the energies) follows the
 just as an uninterrupted run on that rank count differs from one on the original count.
 
 Which array is which (:func:`_layout`): ``x``, ``v`` are per node (n_local, 2); the
-reference path's ``eps``, ``h``, ``v_bulk`` per cell along their first axis; ``work`` is
+reference path's ``eps``, ``h``, ``v_bulk``, ``Hp``, ``frame`` per cell along their first axis; ``work`` is
 summed, ``out`` (rewritten by every step) zeroed; any other array whose last axis has the
 length n_cells on every written rank is per cell along that axis (the fast path's state,
 :data:`FORCE_STATE` or the force's ``checkpoint_arrays``), and the rest (``k``) are global
@@ -54,7 +55,7 @@ import h5py
 import numpy as np
 from mpi4py import MPI
 
-from fenics_barring import __version__, energy
+from fenics_barring import __version__, energy, kinematics
 from fenics_barring.errors import InputError, on_root
 
 log = logging.getLogger("fenics_barring")
@@ -71,8 +72,8 @@ WORK = ("ECD", "EV", "EW_load", "EW_drive", "EPW")
 FORCE_STATE = ("Z", "El", "Ei", "IL")
 #: per-node arrays (n_local, ...): the owners' rows are kept, ghosts get them on restart
 NODE_ARRAYS = ("x", "v")
-#: per-cell arrays with the cells on the first axis (the reference path's MaterialState)
-CELL_FIRST = ("eps", "h", "v_bulk")
+#: per-cell arrays with the cells on the first axis (the reference path's MaterialState; Hp, frame: rate forms only)
+CELL_FIRST = ("eps", "h", "v_bulk", "Hp", "frame")
 #: per-rank arrays summed over the ranks (their totals go to rank 0 on another rank count)
 SUMMED = ("work",)
 #: per-rank arrays that the next step rewrites before reading them (zeroed on another rank count)
@@ -99,6 +100,8 @@ def _rank_arrays(solver) -> dict[str, np.ndarray]:
         arrays.update({name: getattr(force, name) for name in force_state_names(force)}, k=np.array(force._k))
     else:
         arrays.update(eps=solver.material.eps, h=solver.material.h, v_bulk=solver.material.v)
+        if kinematics.is_rate(solver.cover.kinematics):
+            arrays.update(Hp=solver.material.Hp, frame=solver.material.frame)
     return {key: np.ascontiguousarray(value) for key, value in arrays.items()}
 
 
@@ -289,6 +292,9 @@ def _restore(solver, arrays: dict, meta: dict) -> None:
         solver.material.eps[:] = arrays["eps"]
         solver.material.h[:] = arrays["h"]
         solver.material.v[:] = arrays["v_bulk"]
+        if kinematics.is_rate(solver.cover.kinematics):
+            solver.material.Hp[:] = arrays["Hp"]
+            solver.material.frame[:] = arrays["frame"]
     solver.n = int(meta["n"])
     solver.theta_prev = float(meta["theta_prev"])
     solver.y, solver.ydot = float(meta["y"]), float(meta["ydot"])

@@ -451,7 +451,9 @@ class Solver(_Section):
             exceeds this, m (> 0; default 10 mm, beyond the cover's thickness: after contact
             removal the core hangs on its spring, 0.97 mm below under the paper's load).
         kinematics: strain measure of the body-frame displacement (:mod:`fenics_barring.kinematics`):
-            ``"green-lagrange"`` (objective, finite rotations, SPEC §2.1) or ``"linear"`` (small strain).
+            ``"green-lagrange"`` (objective, finite rotations, SPEC §2.1), ``"linear"`` (small strain), or
+            a rate form, ``"jaumann"`` or ``"green-naghdi"`` (the corotated strain accumulated step by step,
+            as ABAQUS/Explicit's hypoelastic update: not closed over a deformation cycle, issue #15).
     """
 
     SECTION: ClassVar[str] = "solver"

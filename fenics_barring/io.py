@@ -178,11 +178,15 @@ def cell_stress(solver) -> np.ndarray:
     """(n_cells, 4) Cauchy stress (σ_xx, σ_yy, σ_zz, σ_xy) in the body frame (Pa) of the current state.
 
     The material's stress is the one paired with the solver's strain (second Piola-Kirchhoff for
-    Green-Lagrange); :func:`fenics_barring.kinematics.cauchy` turns it into σ = F S Fᵀ / J.
+    Green-Lagrange, the corotated Kirchhoff stress for a rate form); :func:`fenics_barring.kinematics.cauchy`
+    turns it into σ. A total form's σ takes H of the current displacement; a rate form's is a
+    state of the last force call, so it takes that call's H and frame (``state.Hp``, ``state.frame``).
     """
     st, cv = solver.material, solver.cover
     dev, phi = material.split(st.eps)
     S = material.stress(dev, phi, st.h, st.v, cv.prony)
+    if kinematics.is_rate(cv.kinematics):
+        return kinematics.cauchy(st.Hp, S, cv.kinematics, st.frame)
     return kinematics.cauchy(cv.cell_gradients(solver.body_displacement()), S, cv.kinematics)
 
 

@@ -1,8 +1,8 @@
 """Compiled (numba) kernels of the explicit step. Each has a readable twin elsewhere:
 
-* :func:`cover_forces` fuses displacement gradient → strain (linear or Green-Lagrange) →
-  Prony update → stress → nodal force in one pass over the cells, on the coefficients of
-  the UFL strain operator B packed per cell by
+* :func:`cover_forces` fuses displacement gradient → strain (linear, Green-Lagrange, or the
+  corotated strain increment of a rate form) → Prony update → stress → nodal force in one pass
+  over the cells, on the coefficients of the UFL strain operator B packed per cell by
   :func:`pack_strain_operator` (:class:`fenics_barring.forms.StrainOperator`). Its oracle
   is :class:`fenics_barring.forms.InternalForceForm` + :mod:`fenics_barring.kinematics` +
   :mod:`fenics_barring.material`;
@@ -114,18 +114,68 @@ FORCE_ROWS = 16
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
-def _every_step_terms(c0, nb, W, Z, hrow, vrow, green, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k):
-    """Cells c0..c0+nb-1 (c0 unsigned): strain E from H (W rows 0-3) into W 4-6, the every-step terms (advanced if ``advance``),
-    their sums Σ g_i h_i, Σ k_i v_i into W 7-10, their dissipation into W 11. Branch-free per cell:
-    ``green`` and ``advance`` are constants where this is inlined, so the loop vectorises."""
+def _rate_strain(c0, nb, W, Z, prow, jaumann):
+    """Cells c0..c0+nb-1 (c0 unsigned), a rate form (:func:`fenics_barring.kinematics.rate_increment`): the
+    corotated strain ê^{n+1} = ê^n (Z rows 0-2) + Q_mᵀ ΔD Q_m from Hⁿ (Z rows prow..prow+3) to H^{n+1}
+    (W rows 0-3) into W 4-6; H^{n+1} and the frame at n+1 (cos, sin) into Z rows prow..prow+5. Hughes-Winget midpoint
+    ΔL = ΔF F_m⁻¹; the frame is the polar rotation of F (Green-Naghdi) or, with ``jaumann``, the stored frame
+    turned by twice the half-angle rotation (1, t)/√(1 + t²), t = ¼(ΔL_yx - ΔL_xy), and renormalised.
+    Branch-free per cell: ``jaumann`` is a constant where this is inlined."""
     for b in range(nb):
         c = c0 + np.uint64(b)
         hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
-        exx, eyy, exy = hxx, hyy, 0.5 * (hxy + hyx)
-        if green:
-            exx += 0.5 * (hxx * hxx + hyx * hyx)
-            eyy += 0.5 * (hxy * hxy + hyy * hyy)
-            exy += 0.5 * (hxx * hxy + hyx * hyy)
+        pxx, pxy, pyx, pyy = Z[prow, c], Z[prow + 1, c], Z[prow + 2, c], Z[prow + 3, c]
+        dxx, dxy, dyx, dyy = hxx - pxx, hxy - pxy, hyx - pyx, hyy - pyy
+        mxx, mxy = 1.0 + 0.5 * (pxx + hxx), 0.5 * (pxy + hxy)
+        myx, myy = 0.5 * (pyx + hyx), 1.0 + 0.5 * (pyy + hyy)
+        ij = 1.0 / (mxx * myy - mxy * myx)
+        lxx = (dxx * myy - dxy * myx) * ij  # ΔL = ΔF F_m⁻¹
+        lxy = (dxy * mxx - dxx * mxy) * ij
+        lyx = (dyx * myy - dyy * myx) * ij
+        lyy = (dyy * mxx - dyx * mxy) * ij
+        lsym = 0.5 * (lxy + lyx)
+        if jaumann:
+            t = 0.25 * (lyx - lxy)
+            r = 1.0 / np.sqrt(1.0 + t * t)
+            qc, qs = r, t * r
+            fc, fs = Z[prow + 4, c], Z[prow + 5, c]
+            cm, sm = fc * qc - fs * qs, fs * qc + fc * qs
+            c1, s1 = cm * qc - sm * qs, sm * qc + cm * qs
+            r = 1.0 / np.sqrt(c1 * c1 + s1 * s1)
+            c1, s1 = c1 * r, s1 * r
+        else:
+            cm, sm = mxx + myy, myx - mxy
+            r = 1.0 / np.sqrt(cm * cm + sm * sm)
+            cm, sm = cm * r, sm * r
+            c1, s1 = 2.0 + hxx + hyy, hyx - hxy
+            r = 1.0 / np.sqrt(c1 * c1 + s1 * s1)
+            c1, s1 = c1 * r, s1 * r
+        cc, ss, cs = cm * cm, sm * sm, cm * sm
+        W[4 * FORCE_BLOCK + b] = Z[0, c] + (cc * lxx + 2.0 * cs * lsym + ss * lyy)
+        W[5 * FORCE_BLOCK + b] = Z[1, c] + (ss * lxx - 2.0 * cs * lsym + cc * lyy)
+        W[6 * FORCE_BLOCK + b] = Z[2, c] + ((cc - ss) * lsym - cs * (lxx - lyy))
+        Z[prow, c], Z[prow + 1, c], Z[prow + 2, c], Z[prow + 3, c] = hxx, hxy, hyx, hyy
+        Z[prow + 4, c], Z[prow + 5, c] = c1, s1
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _every_step_terms(c0, nb, W, Z, hrow, vrow, green, given, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k):
+    """Cells c0..c0+nb-1 (c0 unsigned): strain E from H (W rows 0-3) into W 4-6 (or, ``given``, read there: a rate
+    form's, :func:`_rate_strain`), the every-step terms (advanced if ``advance``), their sums Σ g_i h_i,
+    Σ k_i v_i into W 7-10, their dissipation into W 11. Branch-free per cell: ``green``, ``given`` and
+    ``advance`` are constants where this is inlined, so the loop vectorises."""
+    for b in range(nb):
+        c = c0 + np.uint64(b)
+        if given:
+            exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
+        else:
+            hxx, hxy, hyx, hyy = (W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b],
+                                  W[3 * FORCE_BLOCK + b])
+            exx, eyy, exy = hxx, hyy, 0.5 * (hxy + hyx)
+            if green:
+                exx += 0.5 * (hxx * hxx + hyx * hyx)
+                eyy += 0.5 * (hxy * hxy + hyy * hyy)
+                exy += 0.5 * (hxx * hxy + hyx * hyy)
         phi = exx + eyy
         dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
         oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
@@ -160,15 +210,17 @@ def _every_step_terms(c0, nb, W, Z, hrow, vrow, green, advance, l0_g, w0_g, c0_g
                 Z[r, c] = nv
                 vi = nv
             sv += w0_k[j] * vi
-        W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = exx, eyy, exy
+        if not given:
+            W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = exx, eyy, exy
         W[7 * FORCE_BLOCK + b], W[8 * FORCE_BLOCK + b], W[9 * FORCE_BLOCK + b], W[10 * FORCE_BLOCK + b] = sxx, syy, sxy, sv
         W[11 * FORCE_BLOCK + b] = dcell
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
-def _stress(c0, nb, W, Z, G2, K0, green):
+def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
     """Cells c0..c0+nb-1 (c0 unsigned): stress S with the instantaneous moduli and the held stress (Z rows 3-5), P = (I + H) S
-    (``green``) or S into W rows 12-15, and the new strain into Z rows 0-2."""
+    (``green``), P = τ F⁻ᵀ with τ = Q S Qᵀ, Q the frame in Z rows prow + (4, 5) (``rate``: S is the corotated
+    Kirchhoff stress τ̂) or P = S into W rows 12-15, and the new strain into Z rows 0-2."""
     for b in range(nb):
         c = c0 + np.uint64(b)
         exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
@@ -183,12 +235,25 @@ def _stress(c0, nb, W, Z, G2, K0, green):
             hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
             W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b] = (1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1
             W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1
+        elif rate:
+            fc, fs = Z[prow + 4, c], Z[prow + 5, c]
+            cc, ss, cs = fc * fc, fs * fs, fc * fs
+            txx = cc * s0 - 2.0 * cs * s2 + ss * s1  # τ = Q τ̂ Qᵀ
+            tyy = ss * s0 + 2.0 * cs * s2 + cc * s1
+            txy = (cc - ss) * s2 + cs * (s0 - s1)
+            fxx, fxy = 1.0 + W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b]
+            fyx, fyy = W[2 * FORCE_BLOCK + b], 1.0 + W[3 * FORCE_BLOCK + b]
+            ij = 1.0 / (fxx * fyy - fxy * fyx)
+            W[12 * FORCE_BLOCK + b] = (txx * fyy - txy * fxy) * ij
+            W[13 * FORCE_BLOCK + b] = (txy * fxx - txx * fyx) * ij
+            W[14 * FORCE_BLOCK + b] = (txy * fyy - tyy * fxy) * ij
+            W[15 * FORCE_BLOCK + b] = (tyy * fxx - txy * fyx) * ij
         else:
             W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = s0, s2, s2, s1
 
 
 @_jit_cells
-def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, G2, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
+def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
                  l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f, diss):
     """The cells c0..c0+nb-1 (c0 unsigned) of :func:`cover_forces`; returns ``diss`` plus their dissipation.
 
@@ -206,16 +271,25 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, G2, K0, kin, l0_g, w0_g, 
         W[2 * FORCE_BLOCK + b] = (geo[c, 0] * uy0 + geo[c, 1] * uy1 + geo[c, 2] * uy2) * inv_a
         W[3 * FORCE_BLOCK + b] = (geo[c, 3] * uy0 + geo[c, 4] * uy1 + geo[c, 5] * uy2) * inv_a
     # strain, every-step terms (tuples: unrolled at compile time); constant flags select the loop
-    if kin == 1:
-        if advance:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, True, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+    if kin >= 2:  # a rate form: its strain increment first, then the terms on the given strain
+        if kin == 2:
+            _rate_strain(c0, nb, W, Z, prow, True)
         else:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, True, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+            _rate_strain(c0, nb, W, Z, prow, False)
+        if advance:
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, True, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+        else:
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, True, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+    elif kin == 1:
+        if advance:
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, True, False, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+        else:
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, True, False, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
     else:
         if advance:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, False, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
         else:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, False, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
     if accumulate:
         for b in range(nb):
             c = c0 + np.uint64(b)
@@ -275,9 +349,11 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, G2, K0, kin, l0_g, w0_g, 
             W[11 * FORCE_BLOCK + b] -= 0.5 * (dS[0, c] * (W[4 * FORCE_BLOCK + b] - Z[0, c]) + dS[1, c] * (W[5 * FORCE_BLOCK + b] - Z[1, c])
                                + 2.0 * dS[2, c] * (W[6 * FORCE_BLOCK + b] - Z[2, c]))
     if kin == 1:
-        _stress(c0, nb, W, Z, G2, K0, True)
+        _stress(c0, nb, W, Z, G2, K0, True, False, prow)
+    elif kin >= 2:
+        _stress(c0, nb, W, Z, G2, K0, False, True, prow)
     else:
-        _stress(c0, nb, W, Z, G2, K0, False)
+        _stress(c0, nb, W, Z, G2, K0, False, False, prow)
     for b in range(nb):  # scatter f_a = A P ∇N_a, A ∇N_a = (b_a, d_a); the dissipation in cell order
         c = c0 + np.uint64(b)
         diss += W[11 * FORCE_BLOCK + b] * geo[c, 7]
@@ -295,15 +371,18 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, G2, K0, kin, l0_g, w0_g, 
 
 
 @_jit_cells
-def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
+def cover_forces(nodes, geo, u, Z, hrow, vrow, prow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
                  l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f):
     """Internal nodal forces f_a = A P ∇N_a (N/m, body frame) and the every-step Prony update, fused per block of cells.
 
     Per cell: displacement gradient H from the packed strain operator (:func:`pack_strain_operator`),
-    strain E of the kinematics ``kin`` (0 linear ε = ½(H + Hᵀ), 1 Green-Lagrange E = ½(H + Hᵀ + HᵀH);
-    :mod:`fenics_barring.kinematics`), exact exponential update of the every-step Prony terms for strain
-    linear over the step (SPEC §3), stress S with the instantaneous moduli, P = S (linear) or (I + H) S,
-    scatter into f. The multi-rate terms enter through their held stress S: the *short-interval* ones
+    strain E of the kinematics ``kin`` (0 linear ε = ½(H + Hᵀ), 1 Green-Lagrange E = ½(H + Hᵀ + HᵀH),
+    2 Jaumann and 3 Green-Naghdi: the corotated strain ê advanced by the increment from the previous
+    call's H, :func:`_rate_strain`; :mod:`fenics_barring.kinematics`), exact exponential update of the
+    every-step Prony terms for strain linear over the step (SPEC §3), stress S with the instantaneous
+    moduli, P = S (linear), (I + H) S (Green-Lagrange) or τ F⁻ᵀ (rate forms, τ = Q S Qᵀ), scatter into f.
+    A rate form's call is a step of its strain path whatever ``advance``: ê, Hⁿ and the frame move on.
+    The multi-rate terms enter through their held stress S: the *short-interval* ones
     (a few steps) are advanced here in the calls ``due1``, by the same exact update over their interval,
     from the strain E1 stored at their previous update; :func:`slow_update` advances the others.
 
@@ -321,8 +400,10 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0
             rows 3-5 the stress (xx, yy, xy) of the multi-rate terms, -2G0 Σ g_i h_i - K0 Σ k_i v_i I
             (Pa), rows 6-8 the strain E1 at the short-interval terms' last update, rows
             hrow + 3i + (0, 1, 2) the deviatoric internal variable h_i (xx, yy, xy) of shear term i,
-            row vrow + i the volumetric v_i of bulk term i.
-        G0, K0: instantaneous moduli (Pa). kin: the kinematics, 0 linear, 1 Green-Lagrange.
+            row vrow + i the volumetric v_i of bulk term i; rate forms only: rows prow + (0, 1, 2, 3) the
+            previous call's H (xx, xy, yx, yy), rows prow + (4, 5) the frame (cos α, sin α) (both set here).
+        G0, K0: instantaneous moduli (Pa). kin: the kinematics, 0 linear, 1 Green-Lagrange, 2 Jaumann,
+            3 Green-Naghdi (:data:`fenics_barring.kinematics.KERNEL_CODE`).
         l0_g, w0_g, c0_g: tuples of the every-step shear terms: index, weight g_i and
             (a, β-a, 1-β, G_i); l0_k, w0_k, c0_k the same for bulk (last entry ½K_i). A tuple
             must not be empty: a term with weight 0 and coefficients (1, 0, 0, 0) is a no-op.
@@ -351,15 +432,16 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0
     diss = 0.0
     n = nodes.shape[0]
     for first in range(0, n, FORCE_BLOCK):
-        diss = _force_block(np.uint64(first), min(FORCE_BLOCK, n - first), nodes, geo, u, Z, hrow, vrow, G2, K0, kin,
-                            l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1,
+        diss = _force_block(np.uint64(first), min(FORCE_BLOCK, n - first), nodes, geo, u, Z, hrow, vrow, prow, G2, K0,
+                            kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1,
                             accumulate, acc1, Ei, dS, cross, W, f, diss)
     return diss
 
 
 @_jit
-def cover_step(x, X, c, s, u, u_flat, tied, f_body, nodes, geo, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k,
-               w0_k, c0_k, advance, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f):
+def cover_step(x, X, c, s, u, u_flat, tied, f_body, nodes, geo, Z, hrow, vrow, prow, G0, K0, kin, l0_g, w0_g, c0_g,
+               l0_k, w0_k, c0_k, advance, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W,
+               f):
     """The cell part of a step in one compiled call: u = R(θ)ᵀx - X (:func:`body_displacement`), the forces
     and the Prony update (:func:`cover_forces`), and the tied nodes' vertical lab force of this rank's cells.
 
@@ -373,8 +455,8 @@ def cover_step(x, X, c, s, u, u_flat, tied, f_body, nodes, geo, Z, hrow, vrow, G
         on all tied nodes (:func:`tied_force_y` after the exchange, summed in another order).
     """
     body_displacement(x, X, c, s, u)
-    diss = cover_forces(nodes, geo, u_flat, Z, hrow, vrow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
-                        l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f)
+    diss = cover_forces(nodes, geo, u_flat, Z, hrow, vrow, prow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k,
+                        advance, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f)
     return diss, tied_force_y(f_body, tied, c, s)
 
 

@@ -53,11 +53,27 @@ log = logging.getLogger("fenics_barring")
 
 @dataclass
 class MaterialState:
-    """Per owned cell: strain (ε_xx, ε_yy, ε_xy) of the last evaluation, h (n, m_g, 3), v (n, m_k)."""
+    """Per owned cell: strain (ε_xx, ε_yy, ε_xy) of the last evaluation, h (n, m_g, 3), v (n, m_k);
+    for the rate kinematics also the gradient Hp (n, 2, 2) and the frame (n, 2) (cos α, sin α) of
+    the last evaluation (:func:`fenics_barring.kinematics.rate_increment`; the total forms leave them).
+
+    ``eps`` holds the strain the Prony law acts on: E, ε, or a rate form's corotated strain ê.
+    Hp and frame default to the undeformed start: Hp = 0, frame (1, 0) (α = 0).
+    """
 
     eps: np.ndarray
     h: np.ndarray
     v: np.ndarray
+    Hp: np.ndarray | None = None
+    frame: np.ndarray | None = None
+
+    def __post_init__(self):
+        n = self.eps.shape[0]
+        if self.Hp is None:
+            self.Hp = np.zeros((n, 2, 2))
+        if self.frame is None:
+            self.frame = np.zeros((n, 2))
+            self.frame[:, 0] = 1.0
 
     @classmethod
     def zeros(cls, n_cells: int, prony: material.Prony) -> "MaterialState":
@@ -161,12 +177,19 @@ class ReferenceForce:
     def __call__(self, u_flat: np.ndarray, state: MaterialState, dt: float) -> tuple[np.ndarray, float]:
         """Forces (2 n_local,) N/m in the body frame and dissipation (J/m, owned cells) over dt.
 
-        The strain E of the cover's kinematics (:mod:`fenics_barring.kinematics`) drives the Prony
-        law; its stress S gives the nodal forces through P. dt = 0 evaluates the stress without
-        advancing the internal variables. ``state.eps`` holds E.
+        The strain of the cover's kinematics (:mod:`fenics_barring.kinematics`) drives the Prony
+        law; its stress gives the nodal forces through P. dt = 0 evaluates the stress without
+        advancing the internal variables. ``state.eps`` holds the strain. A rate form's call is a
+        step of its strain path from ``state.Hp`` to this call's H, whatever dt (also dt = 0): it
+        advances ``state.eps`` by the corotated increment and sets ``state.Hp`` and ``state.frame``.
         """
         H = self.form.gradients(u_flat)
-        E = kinematics.strain(H, self.kind)
+        frame = None
+        if kinematics.is_rate(self.kind):
+            de, frame = kinematics.rate_increment(state.Hp, H, state.frame, self.kind)
+            E = state.eps + de
+        else:
+            E = kinematics.strain(H, self.kind)
         dev, phi = material.split(E)
         diss = 0.0
         if dt > 0.0:
@@ -176,8 +199,10 @@ class ReferenceForce:
                                                         self.prony) @ self.area)
             state.h, state.v = h, v
         state.eps = E
+        if frame is not None:
+            state.Hp, state.frame = H, frame
         S = material.stress(dev, phi, state.h, state.v, self.prony)
-        return self.form.forces(kinematics.first_piola(H, S[:, [0, 1, 3]], self.kind)), diss
+        return self.form.forces(kinematics.first_piola(H, S[:, [0, 1, 3]], self.kind, frame)), diss
 
 
 class FastForce:
@@ -192,10 +217,12 @@ class FastForce:
     Storage: the per-cell state lives here in structure-of-arrays form, one row per quantity
     of one array Z (n_rows, n_cells) — strains E (3 rows), the held stress S of the multi-rate
     terms (3), the short group's strain E1 (3), the shear internal variables H (m_g, 3, ·), the
-    bulk ones V (m_k, ·), all views of Z — and the :class:`MaterialState` passed in is
-    *adopted* on first use: its arrays are copied in and replaced by views of these (state.h
-    is H.transpose(2, 0, 1), shape (n_cells, m_g, 3)), so the solver's free energy and the
-    tests read the live state. A new state object (e.g. after ``Solver.reset``) is adopted
+    bulk ones V (m_k, ·) and, for a rate kinematics only, its previous gradient Hp (4: xx, xy,
+    yx, yy) and frame (2: cos α, sin α), all views of Z (a total form's Z, and so its checkpoint,
+    has no rate rows) — and the :class:`MaterialState` passed in is *adopted* on first use: its
+    arrays are copied in and replaced by views of these (state.h is H.transpose(2, 0, 1), shape
+    (n_cells, m_g, 3); a rate form's state.Hp and state.frame too), so the solver's free energy
+    and the tests read the live state. A new state object (e.g. after ``Solver.reset``) is adopted
     afresh. The returned force array is this object's buffer: it is overwritten by the next call.
 
     Multi-rate Prony update (SPEC §3, ``multirate=True``; the rule is :meth:`intervals`): the
@@ -235,13 +262,18 @@ class FastForce:
         self.g, self.k = np.ascontiguousarray(p.g, dtype=float), np.ascontiguousarray(p.k, dtype=float)
         mg, mk = len(p.g), len(p.k)
         # rows: E (3), S (3), E1 (3), H (3 per shear term), V (1 per bulk term), each with a spare
-        # term: the no-op term that stands in for an empty group of terms in the kernel
+        # term: the no-op term that stands in for an empty group of terms in the kernel; a rate
+        # form's Hp (4) and frame (2) from prow
+        self.rate = kinematics.is_rate(cover.kinematics)
         self.hrow, self.vrow = 9, 9 + 3 * (mg + 1)
-        self.Z = np.zeros((self.vrow + mk + 1, n))
+        self.prow = self.vrow + mk + 1
+        self.Z = np.zeros((self.prow + (6 if self.rate else 0), n))
         self.E, self.S, self.E1 = self.Z[0:3], self.Z[3:6], self.Z[6:9]
         self._H = self.Z[self.hrow:self.vrow].reshape(mg + 1, 3, n)
-        self._V = self.Z[self.vrow:]
+        self._V = self.Z[self.vrow:self.prow]
         self.H, self.V = self._H[:mg], self._V[:mk]
+        self.Hp = self.Z[self.prow:self.prow + 4].reshape(2, 2, n) if self.rate else None
+        self.frame = self.Z[self.prow + 4:self.prow + 6] if self.rate else None
         self.dS = np.zeros((3, n))  # the held stress's change by this call's slow update
         self.vec = la.vector(cover.spaces.V.dofmap.index_map, 2)
         self.f = self.vec.array
@@ -376,6 +408,10 @@ class FastForce:
         self.H[:] = np.transpose(state.h, (1, 2, 0))
         self.V[:] = state.v.T
         state.eps, state.h, state.v = self.E.T, self.H.transpose(2, 0, 1), self.V.T
+        if self.rate:
+            self.Hp[:] = np.transpose(state.Hp, (1, 2, 0))
+            self.frame[:] = state.frame.T
+            state.Hp, state.frame = self.Hp.transpose(2, 0, 1), self.frame.T
         self._state, self._hview = state, state.h
         self._restart_intervals()
 
@@ -414,8 +450,8 @@ class FastForce:
     def __call__(self, u_flat: np.ndarray, state: MaterialState, dt: float) -> tuple[np.ndarray, float]:
         every, diss, cross = self._begin(state, dt)
         p = self.prony
-        diss += kernels.cover_forces(self.nodes, self.geo, u_flat, self.Z, self.hrow, self.vrow, p.G0, p.K0, self.kin,
-                                     *every, self.dS, cross, self._W, self.f)
+        diss += kernels.cover_forces(self.nodes, self.geo, u_flat, self.Z, self.hrow, self.vrow, self.prow, p.G0, p.K0,
+                                     self.kin, *every, self.dS, cross, self._W, self.f)
         self._end(dt)
         if self.exchange:
             self.vec.scatter_reverse(la.ScatterMode.add)
@@ -440,7 +476,8 @@ class FastForce:
             self._u, self._u_flat = u, u.reshape(-1)
         p = self.prony
         d, fy = kernels.cover_step(x, self._X, c, s, u, self._u_flat, tied, self._f2d, self.nodes, self.geo, self.Z,
-                                   self.hrow, self.vrow, p.G0, p.K0, self.kin, *every, self.dS, cross, self._W, self.f)
+                                   self.hrow, self.vrow, self.prow, p.G0, p.K0, self.kin, *every, self.dS, cross,
+                                   self._W, self.f)
         self._end(dt)
         if self.exchange:
             req = None

@@ -1,4 +1,5 @@
-"""Objectivity of the Green-Lagrange kinematics (SPEC §2.1) and its small-strain limit.
+"""Objectivity of the Green-Lagrange kinematics (SPEC §2.1) and its small-strain limit (the rate
+forms: test_rate_kinematics.py).
 
 * a deformed state turned rigidly by θ = 10⁴ rad has the same E, S and free energy to 1e-12;
 * the internal forces of an arbitrary deformed state carry no net torque Σ (X + u) × f about
@@ -98,15 +99,24 @@ def test_both_kinematics_agree_for_small_gradients(covers):
 
 @pytest.mark.parametrize("kind", kinematics.KINDS)
 def test_readable_formulas_match_the_kernel(covers, kind):
-    """kinematics.strain / first_piola / cell_gradients against the compiled kernel's E and forces."""
+    """kinematics.strain (a rate form: rate_increment from H = 0) / first_piola / cell_gradients against the
+    compiled kernel's strain, frame and forces."""
     cover = covers[kind]
     u = deformed(cover.X, amplitude=5e-5)
     f, state, _ = evaluate(cover, u)
     H = kinematics.cell_gradients(cover.cell_nodes, cover.cell_geo, u)
-    E = kinematics.strain(H, kind)
+    frame = None
+    if kinematics.is_rate(kind):
+        start = np.zeros_like(state.frame)
+        start[:, 0] = 1.0
+        E, frame = kinematics.rate_increment(np.zeros_like(H), H, start, kind)
+        np.testing.assert_allclose(state.frame, frame, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(state.Hp, H, rtol=0, atol=1e-15)
+    else:
+        E = kinematics.strain(H, kind)
     np.testing.assert_allclose(state.eps, E, rtol=0, atol=1e-14 * np.abs(E).max())
     S = material.stress(*material.split(E), state.h, state.v, cover.prony)[:, [0, 1, 3]]
-    P = kinematics.first_piola(H, S, kind)
+    P = kinematics.first_piola(H, S, kind, frame)
     grad = np.stack([cover.cell_geo[:, 0:3], cover.cell_geo[:, 3:6]], axis=2)  # A ∇N_a
     f_ref = np.zeros_like(f)
     np.add.at(f_ref, cover.cell_nodes.astype(np.int64), np.einsum("cij,caj->cai", P, grad))
@@ -126,3 +136,21 @@ def test_cauchy_stress_of_a_rotated_stretch():
                                rtol=1e-14, atol=1e-8)
     assert sig[2] == pytest.approx(5e5 / np.linalg.det(U), rel=1e-14)
     np.testing.assert_array_equal(kinematics.cauchy(H, S4, "linear"), S4)
+    # a rate form: S4 is the corotated Kirchhoff stress, σ = Q_b τ̂ Q_bᵀ / J with Q_b the frame's rotation
+    b = 0.7
+    Qb = np.array([[np.cos(b), -np.sin(b)], [np.sin(b), np.cos(b)]])
+    expected = Qb @ np.array([[3e6, 0.0], [0.0, -1e6]]) @ Qb.T / np.linalg.det(U)
+    for kind in kinematics.RATE_KINDS:
+        sig = kinematics.cauchy(H, S4, kind, np.array([[np.cos(b), np.sin(b)]]))[0]
+        np.testing.assert_allclose([sig[0], sig[1], sig[3]], [expected[0, 0], expected[1, 1], expected[0, 1]],
+                                   rtol=1e-14, atol=1e-8)
+        assert sig[2] == pytest.approx(5e5 / np.linalg.det(U), rel=1e-14)
+
+
+def test_the_polar_frame_is_the_rotation_of_the_polar_decomposition():
+    """F = Q U (U symmetric positive definite): the polar frame is Q's (cos a, sin a), whatever U."""
+    a = 0.4
+    U = np.array([[1.03, 0.02], [0.02, 0.97]])
+    F = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) @ U
+    np.testing.assert_allclose(kinematics.polar_frame((F - np.eye(2))[None])[0], [np.cos(a), np.sin(a)],
+                               rtol=0, atol=1e-15)

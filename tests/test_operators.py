@@ -1,5 +1,5 @@
 """V1 patch test, V3 lumped mass and rigid motion, and the fast path against the dolfinx oracle,
-with both kinematics (linear and Green-Lagrange)."""
+with every kinematics (linear, Green-Lagrange and the rate forms Jaumann and Green-Naghdi)."""
 
 from types import SimpleNamespace
 
@@ -52,7 +52,11 @@ def test_patch_linear_field_gives_exact_strain_and_zero_interior_force(block, ki
     strain = Bu.reshape(-1, 3) / block.cover.area[:, None]
     exact = np.array([A[0, 0], A[1, 1], A[0, 1] + A[1, 0]])
     np.testing.assert_allclose(strain, np.broadcast_to(exact, strain.shape), rtol=0, atol=1e-15)
-    E = 0.5 * (A + A.T) + (0.5 * A.T @ A if kind == "green-lagrange" else 0.0)
+    if kinematics.is_rate(kind):  # one step of the path from H = 0 (its formula: test_rate_kinematics.py)
+        de = kinematics.rate_increment(np.zeros((1, 2, 2)), A[None], np.array([[1.0, 0.0]]), kind)[0][0]
+        E = np.array([[de[0], de[2]], [de[2], de[1]]])
+    else:
+        E = 0.5 * (A + A.T) + (0.5 * A.T @ A if kind == "green-lagrange" else 0.0)
     for Force in (FastForce, ReferenceForce):
         state = MaterialState.zeros(block.sp.n_cells, block.prony)
         f, _ = Force(block.covers[kind])(u.ravel(), state, 0.0)
