@@ -159,23 +159,28 @@ def _rate_strain(c0, nb, W, Z, prow, jaumann):
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
-def _every_step_terms(c0, nb, W, Z, hrow, vrow, green, given, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k):
-    """Cells c0..c0+nb-1 (c0 unsigned): strain E from H (W rows 0-3) into W 4-6 (or, ``given``, read there: a rate
-    form's, :func:`_rate_strain`), the every-step terms (advanced if ``advance``), their sums Σ g_i h_i,
-    Σ k_i v_i into W 7-10, their dissipation into W 11. Branch-free per cell: ``green``, ``given`` and
-    ``advance`` are constants where this is inlined, so the loop vectorises."""
+def _strain(nb, W, green):
+    """A total form's strain of the block's H (W rows 0-3) into W rows 4-6: linear ε = ½(H + Hᵀ) or, with ``green``
+    (a constant where this is inlined), Green-Lagrange E = ½(H + Hᵀ + HᵀH)."""
+    for b in range(nb):
+        hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
+        exx, eyy, exy = hxx, hyy, 0.5 * (hxy + hyx)
+        if green:
+            exx += 0.5 * (hxx * hxx + hyx * hyx)
+            eyy += 0.5 * (hxy * hxy + hyy * hyy)
+            exy += 0.5 * (hxx * hxy + hyx * hyy)
+        W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = exx, eyy, exy
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _every_step_terms(c0, nb, W, Z, hrow, vrow, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k):
+    """Cells c0..c0+nb-1 (c0 unsigned): from the new strain (W rows 4-6, :func:`_strain` or :func:`_rate_strain`)
+    and the previous one (Z rows 0-2), the every-step terms (advanced if ``advance``), their sums Σ g_i h_i,
+    Σ k_i v_i into W 7-10, their dissipation into W 11. Branch-free per cell: ``advance`` is a constant where
+    this is inlined, so the loop vectorises."""
     for b in range(nb):
         c = c0 + np.uint64(b)
-        if given:
-            exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
-        else:
-            hxx, hxy, hyx, hyy = (W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b],
-                                  W[3 * FORCE_BLOCK + b])
-            exx, eyy, exy = hxx, hyy, 0.5 * (hxy + hyx)
-            if green:
-                exx += 0.5 * (hxx * hxx + hyx * hyx)
-                eyy += 0.5 * (hxy * hxy + hyy * hyy)
-                exy += 0.5 * (hxx * hxy + hyx * hyy)
+        exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
         phi = exx + eyy
         dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
         oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
@@ -210,8 +215,6 @@ def _every_step_terms(c0, nb, W, Z, hrow, vrow, green, given, advance, l0_g, w0_
                 Z[r, c] = nv
                 vi = nv
             sv += w0_k[j] * vi
-        if not given:
-            W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = exx, eyy, exy
         W[7 * FORCE_BLOCK + b], W[8 * FORCE_BLOCK + b], W[9 * FORCE_BLOCK + b], W[10 * FORCE_BLOCK + b] = sxx, syy, sxy, sv
         W[11 * FORCE_BLOCK + b] = dcell
 
@@ -270,26 +273,20 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, 
         W[1 * FORCE_BLOCK + b] = (geo[c, 3] * ux0 + geo[c, 4] * ux1 + geo[c, 5] * ux2) * inv_a
         W[2 * FORCE_BLOCK + b] = (geo[c, 0] * uy0 + geo[c, 1] * uy1 + geo[c, 2] * uy2) * inv_a
         W[3 * FORCE_BLOCK + b] = (geo[c, 3] * uy0 + geo[c, 4] * uy1 + geo[c, 5] * uy2) * inv_a
-    # strain, every-step terms (tuples: unrolled at compile time); constant flags select the loop
-    if kin >= 2:  # a rate form: its strain increment first, then the terms on the given strain
-        if kin == 2:
-            _rate_strain(c0, nb, W, Z, prow, True)
-        else:
-            _rate_strain(c0, nb, W, Z, prow, False)
-        if advance:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, True, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
-        else:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, True, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+    # strain of the kinematics, then the every-step terms (tuples: unrolled at compile time); constant flags
+    # select the loop (one inlined copy of the terms per value of ``advance``, whatever the kinematics)
+    if kin == 0:
+        _strain(nb, W, False)
     elif kin == 1:
-        if advance:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, True, False, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
-        else:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, True, False, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+        _strain(nb, W, True)
+    elif kin == 2:
+        _rate_strain(c0, nb, W, Z, prow, True)
     else:
-        if advance:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, False, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
-        else:
-            _every_step_terms(c0, nb, W, Z, hrow, vrow, False, False, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+        _rate_strain(c0, nb, W, Z, prow, False)
+    if advance:
+        _every_step_terms(c0, nb, W, Z, hrow, vrow, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
+    else:
+        _every_step_terms(c0, nb, W, Z, hrow, vrow, False, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k)
     if accumulate:
         for b in range(nb):
             c = c0 + np.uint64(b)

@@ -224,6 +224,8 @@ class FastForce:
     (n_cells, m_g, 3); a rate form's state.Hp and state.frame too), so the solver's free energy
     and the tests read the live state. A new state object (e.g. after ``Solver.reset``) is adopted
     afresh. The returned force array is this object's buffer: it is overwritten by the next call.
+    With a rate kinematics every call, dt = 0 included, is a step of the strain path from the
+    previous call's H (:class:`ReferenceForce`).
 
     Multi-rate Prony update (SPEC §3, ``multirate=True``; the rule is :meth:`intervals`): the
     *every-step* terms are advanced in every call; the *short-interval* group (a few steps)

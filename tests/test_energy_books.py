@@ -12,7 +12,9 @@ discrete scheme satisfies, so ETOT does not drift in a rolling run.
   the trapezoidal work of a nonlinear energy, ≈ -0.05 W here because nothing damps the
   high-frequency vibration the contact impacts feed (measured: the trapezoid minus ΔΨ is
   +0.045 W, spread over all steps); its bound is 0.1 W. (At the default safety factor 0.9 that
-  undamped cover goes unstable after 0.11 s; docs/validation.md.)
+  undamped cover goes unstable after 0.11 s; docs/validation.md.) The rate form (Jaumann, the
+  corotated Kirchhoff stress paired with ψ(ê)) has the same O(Δ³) per step and the same bound:
+  measured -0.046 W on that elastic run (Green-Naghdi differs only in the frame's formula).
 """
 
 import numpy as np
@@ -61,6 +63,7 @@ def drift(cols):
 @pytest.mark.parametrize("name, sets, bound", [
     ("elastic-linear", [*ELASTIC, "solver.kinematics=linear"], 0.05),
     ("elastic-gl", [*ELASTIC, "solver.safety_factor=0.5"], 0.1),
+    ("elastic-jaumann", [*ELASTIC, "solver.kinematics=jaumann", "solver.safety_factor=0.5"], 0.1),
     ("paper-multirate", [], 0.1),
     ("paper-every-step", ["solver.prony_multirate=false"], 0.1),
     ("paper-linear", ["solver.kinematics=linear"], 0.1),

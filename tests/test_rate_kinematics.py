@@ -11,7 +11,8 @@
   the step count grows, to the continuous law's (ODE) nonzero value;
 * for gradients of 1e-8 a step from zero gives the linear kinematics' forces to 1e-7;
 * the fast kernel equals the reference path with the multi-rate update too (test_operators.py:
-  without it), and a dt = 0 call is a step of the strain path.
+  without it), and a dt = 0 call is a step of the strain path;
+* a checkpoint restart (same rank count) repeats the run bit for bit on both paths.
 """
 
 import numpy as np
@@ -20,8 +21,8 @@ from dolfinx import mesh
 from mpi4py import MPI
 from scipy.integrate import solve_ivp
 
-from fenics_barring import kinematics, material
-from fenics_barring.solver import FastForce, MaterialState, ReferenceForce
+from fenics_barring import checkpoint, config, kinematics, material
+from fenics_barring.solver import FastForce, MaterialState, ReferenceForce, Solver
 from tests.blocks import E0, NU, cover_of
 from tests.test_kinematics import deformed, torque
 
@@ -265,3 +266,27 @@ def test_the_first_call_starts_from_the_undeformed_state(block, kind):
     f2 = force(u, state, 0.0)[0]
     np.testing.assert_allclose(state.eps, e1, rtol=0, atol=1e-16)
     np.testing.assert_allclose(f2, f1, rtol=0, atol=1e-13 * np.abs(f1).max())
+
+
+# ---------------------------------------------------------------------------------------- checkpoint
+@pytest.mark.skipif(MPI.COMM_WORLD.size > 1, reason="serial")
+@pytest.mark.parametrize("path", ["reference", "fast"])
+def test_a_checkpoint_restart_of_a_rate_form_is_bit_for_bit(tmp_path, path):
+    """Jaumann, coarse mesh: 30 steps, checkpoint at 20; a solver restored from it repeats steps 21-30 bit for bit
+    (the reference path's checkpoint carries Hp and frame, the fast path's Z its rate rows)."""
+    case = config.load_case("default", ["mesh.preset=coarse", "solver.kinematics=jaumann", f"solver.path={path}",
+                                        "load.ramp_time=0.0"])
+    solver = Solver(case, MPI.COMM_SELF)
+    for _ in range(20):
+        solver.step()
+    checkpoint.save(tmp_path / checkpoint.NAME, solver, {}, {})
+    for _ in range(10):
+        solver.step()
+    again = Solver(case, MPI.COMM_SELF, cover=solver.cover)
+    checkpoint.load(tmp_path / checkpoint.NAME, again, checkpoint.read_meta(tmp_path / checkpoint.NAME))
+    for _ in range(10):
+        again.step()
+    assert np.abs(solver.material.frame[:, 1]).max() > 0  # the frame has turned
+    for name in ("eps", "Hp", "frame", "h"):
+        np.testing.assert_array_equal(getattr(again.material, name), getattr(solver.material, name))
+    np.testing.assert_array_equal(again.x, solver.x)
