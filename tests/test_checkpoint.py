@@ -86,6 +86,15 @@ def _global_state(run_dir):
     return state
 
 
+def _profile_times(run_dir):
+    """The times (s) of the profiles written so far (the file is replaced atomically), or none."""
+    try:
+        with h5py.File(run_dir / "profiles.h5", "r") as h5:
+            return h5["t"][()]
+    except (OSError, KeyError):
+        return np.zeros(0)
+
+
 def _time_series(run_dir):
     with h5py.File(run_dir / "timeseries.h5") as h5:
         return {key: h5[key][()] for key in h5}
@@ -129,8 +138,10 @@ def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
     fresh = _env(NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
     proc = subprocess.Popen(_command(["run", *CASE, "--out", out], nranks=2), env=fresh, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    # interrupt once the time loop has written its first profile (t > 0)
-    _wait_for(lambda: (out / "profiles.h5").exists(), proc)
+    # interrupt once the time loop has written its profile at t = 0.01 s: by then every kernel is
+    # compiled (the slow Prony pass first runs at step 17), so the ranks reach their next record,
+    # and checkpoint, well within the second after which mpirun kills ranks that ignore a SIGTERM
+    _wait_for(lambda: _profile_times(out).max(initial=0.0) >= 0.01 - 1e-9, proc)
     time.sleep(0.1)  # the fast step runs the 0.05 s case in about a second on an idle machine
     os.killpg(proc.pid, signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=300)
