@@ -25,8 +25,7 @@ def short_run(tmp_path_factory):
     res = subprocess.run([sys.executable, "-m", "fenics_barring", "run", "--case", "default", "--set", "end_time=0.006",
                           "--set", "output.xdmf_interval=0.002", "--set", "output.profile_interval=0.003",
                           "--set", "output.profile_times=[0.0045]",
-                          # a perfect roll: the render measures radial change from the nominal circle, so a
-                          # stated out-of-roundness shows magnified too (known, docs/validation.md)
+                          # a perfect roll (the imperfect roll's render: tests/test_plots.py)
                           "--set", "imperfection.cover_harmonics=[]", "--out", str(out)],
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
@@ -94,7 +93,7 @@ def test_xdmf_is_one_dataset_per_output_time(short_run):
 
 def test_snapshot_reader_and_the_render_of_the_run(short_run):
     """io.read_snapshot reads what VTK reads; the run's render draws the nip dent clear of the lower cylinder."""
-    from fenics_barring import config, plots
+    from fenics_barring import plots
     from fenics_barring.io import read_snapshot
     steps = _read_xdmf(short_run / "cover.xdmf")
     snap = read_snapshot(short_run / "cover.xdmf")
@@ -103,7 +102,7 @@ def test_snapshot_reader_and_the_render_of_the_run(short_run):
         vtk_values = steps[snap["t"]][name]
         np.testing.assert_array_equal(snap[name], vtk_values[:, :2] if vtk_values.ndim == 2 else vtk_values)
     assert (short_run / "plots" / "cover_nip.png").stat().st_size > 10000
-    frame = plots.cover_frame(snap, config.load_case("default"))
+    frame = plots.cover_frame(snap, plots.read_case(short_run / "timeseries.h5"))   # the run's own case
     ts = read_time_series(short_run / "timeseries.h5")
     np.testing.assert_allclose(frame["centre"][1], np.interp(snap["t"], ts["t"], ts["y"]), rtol=2e-2)
     scene = plots.render_scene(frame["mesh_points"], frame["triangles"], frame["displacement"], 100.0,
