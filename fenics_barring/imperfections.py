@@ -83,6 +83,14 @@ def runout_offset(imperfection: Imperfection) -> np.ndarray:
     return np.array([e * math.cos(phase), e * math.sin(phase)])
 
 
+def _positions_copy(X, name: str) -> np.ndarray:
+    """A float copy of the (n, 2) or (n, 3) positions ``X`` (m); ValueError naming ``name`` for another shape."""
+    X = np.asarray(X, dtype=float)
+    if X.ndim != 2 or X.shape[1] not in (2, 3):
+        raise ValueError(f"{name} must have shape (n, 2) or (n, 3), got {X.shape}")
+    return X.copy()
+
+
 def reference_geometry(X, imperfection: Imperfection, inner_radius: float, outer_radius: float) -> np.ndarray:
     """Stress-free body-frame reference positions X' of the imperfect cover (SPEC §2.2).
 
@@ -122,10 +130,7 @@ def reference_geometry(X, imperfection: Imperfection, inner_radius: float, outer
         every node), so ghost nodes map bitwise like their owners on every rank and any node
         order gives the same positions. A perfect roll returns an exact copy of ``X``.
     """
-    X = np.asarray(X, dtype=float)
-    if X.ndim != 2 or X.shape[1] not in (2, 3):
-        raise ValueError(f"X must have shape (n, 2) or (n, 3), got {X.shape}")
-    out = X.copy()
+    out = _positions_copy(X, "X")
     if imperfection.is_perfect:
         return out
     xy = out[:, :2]
@@ -157,10 +162,7 @@ def nominal_geometry(X_ref, imperfection: Imperfection, inner_radius: float, out
     Returns:
         A new array like ``X_ref`` with the nominal positions; ``X_ref`` is not modified.
     """
-    X_ref = np.asarray(X_ref, dtype=float)
-    if X_ref.ndim != 2 or X_ref.shape[1] not in (2, 3):
-        raise ValueError(f"X_ref must have shape (n, 2) or (n, 3), got {X_ref.shape}")
-    out = X_ref.copy()
+    out = _positions_copy(X_ref, "X_ref")
     if imperfection.is_perfect:
         return out
     xy = out[:, :2]
