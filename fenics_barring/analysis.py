@@ -506,6 +506,18 @@ def harmonic_content(s: np.ndarray, ur: np.ndarray, nmax: int = 30, circumferenc
     Note: while the roll is nipped the nip indentation (tens of µm, narrow) spreads over all
     orders; use profiles after contact removal (Fig. 8) for the pattern's order.
     """
+    u, c = _uniform_spectrum(s, ur, nmax, circumference)
+    mean = float(c[0].real)
+    n = np.arange(1, nmax + 1)
+    amps = 2.0 * np.abs(c[1:nmax + 1])
+    phases = -np.angle(c[1:nmax + 1])
+    return Harmonics(orders=n, amplitudes=amps, phases=phases, mean=mean, dominant=int(n[np.argmax(amps)]),
+                     rms=float(np.sqrt(np.mean((u - mean) ** 2))))
+
+
+def _uniform_spectrum(s, ur, nmax: int, circumference: float | None):
+    """(u, c): u(s) interpolated periodically onto a uniform grid (≥ 8 nmax points, ≥ 2 × the
+    node count) and its complex Fourier coefficients c_0…c_nmax, u ≈ c_0 + Σ 2 Re(c_n e^{i n 2π s/L})."""
     s = np.asarray(s, float)
     ur = np.asarray(ur, float)
     order = np.argsort(s)
@@ -514,13 +526,16 @@ def harmonic_content(s: np.ndarray, ur: np.ndarray, nmax: int = 30, circumferenc
         circumference = _circumference(s)
     m = int(2 ** np.ceil(np.log2(max(8 * nmax, 2 * s.size))))
     u = _periodic_uniform(s, ur, circumference, m)
-    mean = float(u.mean())
-    c = np.fft.rfft(u - mean) / m
-    n = np.arange(1, nmax + 1)
-    amps = 2.0 * np.abs(c[1:nmax + 1])
-    phases = -np.angle(c[1:nmax + 1])
-    return Harmonics(orders=n, amplitudes=amps, phases=phases, mean=mean, dominant=int(n[np.argmax(amps)]),
-                     rms=float(np.sqrt(np.mean((u - mean) ** 2))))
+    return u, np.fft.rfft(u)[:nmax + 1] / m
+
+
+def fourier_coefficient(s: np.ndarray, ur: np.ndarray, order: int, circumference: float | None = None) -> complex:
+    """Complex Fourier coefficient c_n (m) of the surface profile u_r(s) for n = ``order``.
+
+    Convention: u_r ≈ mean + Σ_n 2 Re(c_n e^{i n φ}), φ = 2π s / circumference, so a profile
+    A cos(n φ + φ_0) has c_n = (A/2) e^{i φ_0}; same grid as :func:`harmonic_content`.
+    """
+    return complex(_uniform_spectrum(s, ur, int(order), circumference)[1][int(order)])
 
 
 def nip_body_coordinate(theta, outer_radius: float, circumference: float | None = None):

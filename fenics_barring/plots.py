@@ -19,6 +19,9 @@
     the cover's deformation relative to the core;
   - ``pattern`` (needs profiles after contact removal): the polygonal pattern as a line,
     a polar plot and its harmonic content (Fig. 8);
+  - ``pattern_history`` (needs a stated cover harmonic of order n and nipped profiles with θ):
+    the body-frame n-hump pattern vs time, separated from the travelling nip
+    (:func:`plot_pattern_history`);
   - ``cover_nip.png`` (needs ``cover.xdmf`` and pyvista): the last snapshot of the cover at
     the nip, magnified, with the lower cylinder drawn alike (:func:`render_run`);
   - ``analysis.json``: the numbers behind the figures.
@@ -620,6 +623,78 @@ def plot_pattern(prof, cols, case, out_dir, formats=FORMATS, nmax=30, info=None)
     return _save(fig, out_dir, "pattern", formats)
 
 
+def _pattern_order(case) -> int | None:
+    """The order n of the body-frame pattern to follow: the case's first stated cover harmonic."""
+    if case is None or not case.imperfection.cover_harmonics:
+        return None
+    return int(case.imperfection.cover_harmonics[0][0])
+
+
+def plot_pattern_history(prof, cols, case, out_dir, formats=FORMATS, window=None, info=None) -> list[Path]:
+    """The body-frame n-hump pattern vs time, separated from the travelling nip (:mod:`fenics_barring.pattern`).
+
+    Needs θ in ``profiles.h5``, a stated cover harmonic of order n (the pattern followed) and at
+    least 8 nipped profiles. ``window`` (s): the separation window, default 10 profile
+    intervals. Draws the pattern amplitude 2|P| and its signed component along the stated
+    harmonic's phase (positive: the deformation adds to the out-of-roundness), the windows'
+    misfit, and the profiles after contact removal; fits linear and exponential growth to
+    the nipped amplitude (``info["pattern_history"]``).
+    """
+    from fenics_barring import pattern
+
+    order = _pattern_order(case)
+    if order is None or prof.get("theta") is None:
+        log.info("skipping the pattern history: no stated cover harmonic or no θ in profiles.h5")
+        return []
+    nipped = np.array([_nip_present(prof, k, cols, case) for k in range(prof["t"].size)])
+    if nipped.sum() < 8:
+        log.info("skipping the pattern history: fewer than 8 nipped profiles")
+        return []
+    tn = prof["t"][nipped]
+    if window is None:
+        window = 10.0 * float(np.median(np.diff(tn)))
+    after_ramp = prof["t"] >= case.load.ramp_time
+    h = pattern.pattern_history(prof["t"][after_ramp], prof["theta"][after_ramp], prof["s"], prof["ur"][after_ramp],
+                                order, nipped[after_ramp], window, prof["circumference"])
+    if h.nipped.sum() < 3:
+        log.info("skipping the pattern history: fewer than 3 separable windows")
+        return []
+    seed_a, seed_phase = float(case.imperfection.cover_harmonics[0][1]), float(case.imperfection.cover_harmonics[0][2])
+    on = h.nipped
+    fit = analysis.fit_growth(h.t[on], h.amplitude[on])
+    plt = _mpl()
+    fig, (ax, axr) = plt.subplots(2, 1, figsize=(10, 7), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    ax.plot(h.t[on], 1e6 * h.amplitude[on], "o-", ms=3, label=f"amplitude 2|P|, nipped ({window:.3g} s windows)")
+    ax.plot(h.t[on], 1e6 * h.along(seed_phase)[on], "s-", ms=3,
+            label=f"component along the stated harmonic (a = {1e6 * seed_a:.3g} µm)")
+    x = h.t[on] - fit.t0
+    ax.plot(h.t[on], 1e6 * (fit.a0_linear + fit.rate_linear * x), "k--", lw=0.8,
+            label=f"linear fit {1e6 * fit.rate_linear:+.3g} µm/s (R² {fit.r2_linear:.3f}); "
+                  f"σ = {fit.sigma:+.3g} 1/s (R² {fit.r2_exp:.3f})")
+    if (~on).any():
+        ax.plot(h.t[~on], 1e6 * h.amplitude[~on], "v", color="C3", label="amplitude after contact removal")
+        ax.plot(h.t[~on], 1e6 * h.along(seed_phase)[~on], "^", color="C3", mfc="none",
+                label="along the stated harmonic, after removal")
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_ylabel(f"n = {order} pattern (µm)")
+    ax.set_title(f"Body-frame {order}-hump pattern of the cover surface")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    axr.plot(h.t[on], 1e6 * h.residual[on], ".-", color="0.4", label="window misfit (rms of c_k)")
+    axr.plot(h.t[on], 1e6 * 2 * np.abs(h.nip[on]), ".-", color="C2", label="travelling nip field 2|Q|")
+    axr.set_xlabel("time (s)")
+    axr.set_ylabel("µm")
+    axr.grid(alpha=0.3)
+    axr.legend(fontsize=8)
+    if info is not None:
+        info["pattern_history"] = {
+            "order": order, "window_s": window, "t_s": h.t.tolist(), "nipped": h.nipped.tolist(),
+            "amplitude_um": (1e6 * h.amplitude).tolist(), "along_stated_um": (1e6 * h.along(seed_phase)).tolist(),
+            "nip_field_um": (2e6 * np.abs(h.nip)).tolist(), "misfit_um": (1e6 * h.residual).tolist(),
+            "growth_fit": fit.to_dict()}
+    return _save(fig, out_dir, "pattern_history", formats)
+
+
 def _summary_text(cols, case, summary, info):
     """Numbers of the run for analysis.json: dominant frequency and polygon number over the nipped phase."""
     t_a, t_b = _contact_window(case, cols)
@@ -661,6 +736,7 @@ def plot_run(run_dir: Path, out_dir: Path, formats=FORMATS, profile_time=None, w
         _remove_core_translation(prof, cols)
         paths += plot_profiles(prof, cols, case, out_dir, formats, profile_time=profile_time, info=info)
         paths += plot_pattern(prof, cols, case, out_dir, formats, info=info)
+        paths += plot_pattern_history(prof, cols, case, out_dir, formats, info=info)
     else:
         log.info("no profiles.h5 in %s: skipping the surface-profile plots (Figs. 7, 8)", run_dir)
     if "png" in formats:

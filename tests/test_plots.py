@@ -327,3 +327,34 @@ def test_plot_decimation_keeps_the_whole_record():
     tt, yy = _minmax(t, y, bins=2000)
     assert tt.size <= 2 * 2000 and tt[-1] > 0.999 and tt[0] < 1e-3
     assert yy.max() == y.max() and yy.min() == y.min()
+
+
+def test_pattern_history_separates_a_growing_pattern_from_the_nip(tmp_path):
+    """Nipped profiles every 10 ms: a 9-hump pattern growing at 0.5 µm/s against the stated
+    harmonic's phase, under a travelling 60 µm nip dent whose own 9th harmonic is larger."""
+    run = tmp_path / "run"
+    write_run(run, profiles=False, end=0.5)
+    case = make_case()
+    times = np.arange(0.06, REMOVAL, 0.01)
+    n = 3000
+    s = np.arange(n) * L / n
+    per = lambda x: (x + 0.5 * L) % L - 0.5 * L  # noqa: E731
+    theta = OMEGA * times
+    s_nip = analysis.nip_body_coordinate(theta, R, L)
+    rows = [-0.5e-6 * tk * np.cos(9 * s / R) - 60e-6 * np.exp(-(per(s - sn) / 3e-3) ** 2)
+            for tk, sn in zip(times, s_nip)]
+    with h5py.File(run / "profiles.h5", "w") as h5:
+        h5["t"], h5["s"], h5["ur"], h5["theta"] = times, s, np.array(rows), theta
+        h5["omega"] = np.full(times.size, OMEGA)
+        h5.attrs["outer_radius"] = R
+        h5.attrs["core_translation_removed"] = True
+    out = tmp_path / "figs"
+    paths = plots.plot_dir(run, out, formats=["png"])
+    assert out / "pattern_history.png" in paths
+    info = json.loads((out / "analysis.json").read_text())["pattern_history"]
+    assert info["order"] == 9 and case.imperfection.cover_harmonics[0][0] == 9
+    fit = info["growth_fit"]
+    assert fit["rate_linear"] == pytest.approx(0.5e-6, rel=0.02) and fit["r2_linear"] > 0.999
+    along = np.array(info["along_stated_um"])
+    t = np.array(info["t_s"])
+    np.testing.assert_allclose(along, -0.5 * t, atol=0.005)   # against the stated harmonic: negative
