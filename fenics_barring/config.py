@@ -44,6 +44,7 @@ SOLVER_PATHS = ("fast", "reference")
 STABLE_STEPS = ("power", "altitude")
 KINEMATICS = kinematics.KINDS
 IMPERFECTION_TAPERS = ("linear", "none")
+CONTACT_NORMALS = ("start", "predicted")
 #: largest order n of a cover out-of-roundness harmonic
 MAX_HARMONIC_ORDER = 1000
 #: imperfection amplitudes (run-out, each harmonic, their sum, lower eccentricity) must be below this x thickness
@@ -422,15 +423,21 @@ class Contact(_Section):
     Attributes:
         enabled: whether the lower cylinder is there at all.
         removal_time: time at which the lower cylinder is withdrawn, s (default: never).
+        normal: direction of the kinematic correction (:mod:`fenics_barring.contact`):
+            ``"start"``, the normal at the node's position at the start of the step
+            (frictionless to second order), or ``"predicted"``, the normal at the predicted
+            position (the closest point on the circle).
     """
 
     SECTION: ClassVar[str] = "contact"
     enabled: bool = True
     removal_time: float | None = None
+    normal: str = "start"
 
     def _validate(self):
         if self.removal_time is not None:
             _non_negative("contact.removal_time", self.removal_time)
+        _one_of("contact.normal", self.normal, CONTACT_NORMALS)
 
 
 @dataclass(frozen=True)

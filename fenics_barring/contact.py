@@ -10,7 +10,11 @@ y = 0. Each step (predictor/corrector, as ABAQUS/Explicit's kinematic contact):
    position at the start of the step: x^{n+1} = x* + s n with s ≥ 0 the root of
    |x* - c + s n| = R_l (s = -g to first order). That is the displacement the force
    f_c = m s n / Δt² would have caused had it been applied at step n; the normal at x^n
-   keeps f_c orthogonal to the sliding velocity at time n (frictionless to second order);
+   keeps f_c orthogonal to the sliding velocity at time n (frictionless to second order).
+   With ``contact.normal = "predicted"`` the normal is taken at x* instead,
+   n = (x* - c)/|x* - c| and s = -g exactly (the closest point of the circle: SPEC §4's gap
+   and normal, the master-surface normal of a node-to-surface method), a variation of the
+   study (docs/validation.md);
 4. the velocity is made consistent with the corrected position: v⁺ += s n / Δt;
 5. the rigid master needs no correction; f_c's reaction goes to the lab support. The
    contact work is f_c·(v⁻ + v⁺)Δt/2, the work that the central-difference identity
@@ -30,19 +34,20 @@ def lower_centre(outer_radius: float, lower_radius: float) -> np.ndarray:
     return np.array([0.0, -(outer_radius + lower_radius)])
 
 
-def correct(x_now: np.ndarray, x_pred: np.ndarray, centre: np.ndarray, radius: float):
+def correct(x_now: np.ndarray, x_pred: np.ndarray, centre: np.ndarray, radius: float, normal: str = "start"):
     """Kinematic correction of predicted positions that penetrate the circle.
 
     Args:
-        x_now: (n, 2) positions at the start of the step (define the normals).
+        x_now: (n, 2) positions at the start of the step (define the normals for ``"start"``).
         x_pred: (n, 2) predicted positions.
+        normal: ``"start"`` (the normal at x_now) or ``"predicted"`` (at x_pred: radial projection).
     Returns:
         (x_corr, shift, active): corrected positions, the correction vectors s n (n, 2) (m),
         and the boolean mask of penetrating nodes.
     """
     d = x_pred - centre
     active = np.einsum("ij,ij->i", d, d) < radius**2
-    n = x_now - centre
+    n = (x_pred if normal == "predicted" else x_now) - centre
     n /= np.linalg.norm(n, axis=1)[:, None]
     pn = np.einsum("ij,ij->i", d, n)
     s = -pn + np.sqrt(np.maximum(pn**2 + radius**2 - np.einsum("ij,ij->i", d, d), 0.0))

@@ -596,13 +596,14 @@ def tied_force_y(f_body, tied_owned, c, s):
 
 @_jit
 def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_outer, tied, X, n_owned, dt,
-                  c1, s1, y1, contact_on, cx, cy, radius, cm, sm, out):
+                  c1, s1, y1, contact_on, cx, cy, radius, normal_predicted, cm, sm, out):
     """Advance all local nodes one central-difference step; contact on the outer free nodes.
 
     The body-frame internal force is turned to the lab, f = R(θ^n) f_body (stored in f_lab).
     Free nodes: v⁺ = v⁻ - f Δt/m (``dt_over_mass`` = Δt/m), x* = x + Δt v⁺ (f is the internal
     force; the contact force is the only external one). Outer nodes with x* inside the lower
-    circle (centre (cx, cy), radius) are moved back onto it along the normal at x^n, with the
+    circle (centre (cx, cy), radius) are moved back onto it along the normal at x^n (or, with
+    ``normal_predicted``, radially from x*: the closest point, SPEC §4's gap and normal), with the
     velocity that goes with the corrected position (SPEC §4, formulas in contact.py). Tied
     nodes: x = R(θ^{n+1}) X + (0, y^{n+1}), v⁺ = Δx/Δt.
 
@@ -639,11 +640,16 @@ def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, free, is_ou
             dx, dy = px - cx, py - cy
             d2 = dx * dx + dy * dy
             if d2 < r2:
-                nx, ny = x[i, 0] - cx, x[i, 1] - cy
-                nn = np.sqrt(nx * nx + ny * ny)
-                nx, ny = nx / nn, ny / nn
-                pn = dx * nx + dy * ny
-                sc = -pn + np.sqrt(pn * pn + r2 - d2)
+                if normal_predicted:
+                    nn = np.sqrt(d2)
+                    nx, ny = dx / nn, dy / nn
+                    sc = radius - nn
+                else:
+                    nx, ny = x[i, 0] - cx, x[i, 1] - cy
+                    nn = np.sqrt(nx * nx + ny * ny)
+                    nx, ny = nx / nn, ny / nn
+                    pn = dx * nx + dy * ny
+                    sc = -pn + np.sqrt(pn * pn + r2 - d2)
                 px += sc * nx
                 py += sc * ny
                 vx += sc * nx * inv_dt

@@ -667,7 +667,8 @@ class Solver:
         kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, self._free,
                               cv.is_outer, self._tied, cv.X, cv.spaces.n_owned, dt, c1, s1, y_new,
                               self.contact_active((self.n + 1) * dt), cx, cy,
-                              self.case.geometry.lower_radius, cm, sm, self.out)
+                              self.case.geometry.lower_radius, self.case.contact.normal == "predicted", cm, sm,
+                              self.out)
         w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
         root = comm.rank == 0
         # drive work: the core-to-cover forces' share, less the rotation's share of the internal-force work

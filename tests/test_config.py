@@ -154,6 +154,7 @@ def test_bad_override_keys(override, message):
     (["solver.max_energy_error=0"], "solver.max_energy_error = 0.0 is outside the allowed range (0, 1]"),
     (["output.checkpoint_interval=-1"], "output.checkpoint_interval = -1.0 must be >= 0"),
     (["solver.path=slow"], 'solver.path = "slow" must be one of "fast", "reference"'),
+    (["contact.normal=closest"], 'contact.normal = "closest" must be one of "start", "predicted"'),
     (["solver.prony_multirate=1"], "solver.prony_multirate = 1 must be true or false"),
     (["output.interval=0"], "output.interval = 0.0 must be > 0"),
     (["load.force=-1"], "load.force = -1.0 must be >= 0"),

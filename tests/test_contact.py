@@ -8,10 +8,12 @@ from fenics_barring import contact, kernels
 R_UPPER, R_LOWER, DT = 0.21, 0.4, 1.5e-6
 
 
-def test_compiled_contact_equals_the_readable_correction():
+@pytest.mark.parametrize("normal", ["start", "predicted"])
+def test_compiled_contact_equals_the_readable_correction(normal):
     """Surface nodes sliding at 30 m/s over the nip, some pushed into the lower cylinder: the
     compiled step lands them where contact.correct puts them, with v⁺ += s n/Δt, the force
-    m s n/Δt², its work f·v̄Δt and no node left inside the circle."""
+    m s n/Δt², its work f·v̄Δt and no node left inside the circle; the force is along the
+    normal the option names (at x^n, or at x*: there s = -g, the gap)."""
     rng = np.random.default_rng(3)
     centre = contact.lower_centre(R_UPPER, R_LOWER)
     phi = -np.pi / 2 + np.linspace(-0.03, 0.03, 25)
@@ -24,11 +26,11 @@ def test_compiled_contact_equals_the_readable_correction():
     x0, v0 = x.copy(), v.copy()
     out = np.zeros(9)
     kernels.advance_nodes(x, v, f_body, 1.0, 0.0, np.zeros_like(x), DT / mass, mass, np.arange(n), np.ones(n, bool),
-                          np.arange(0), x0.copy(), n, DT, 1.0, 0.0, 0.0, True, centre[0], centre[1], R_LOWER, 1.0, 0.0,
-                          out)
+                          np.arange(0), x0.copy(), n, DT, 1.0, 0.0, 0.0, True, centre[0], centre[1], R_LOWER,
+                          normal == "predicted", 1.0, 0.0, out)
     v_pred = v0 - DT * f_body / mass[:, None]
     x_pred = x0 + DT * v_pred
-    x_ref, shift, active = contact.correct(x0, x_pred, centre, R_LOWER)
+    x_ref, shift, active = contact.correct(x0, x_pred, centre, R_LOWER, normal)
     assert 3 <= active.sum() < n                            # some nodes penetrate, some do not
     np.testing.assert_allclose(x, x_ref, rtol=0, atol=1e-15)
     np.testing.assert_allclose(v, v_pred + shift / DT, rtol=0, atol=1e-9)
@@ -37,7 +39,14 @@ def test_compiled_contact_equals_the_readable_correction():
     assert out[3] == active.sum()
     assert out[2] == pytest.approx(f_c[:, 1].sum(), rel=1e-12)
     assert out[1] == pytest.approx(0.5 * DT * np.sum(f_c * (v + v0)), rel=1e-9, abs=1e-12)
-    # the force is along the normal at the start of the step: no tangential (frictional) part
-    normal = (x0 - centre) / np.linalg.norm(x0 - centre, axis=1)[:, None]
-    tangential = f_c - np.sum(f_c * normal, axis=1)[:, None] * normal
+    # the force is along the chosen normal: no tangential (frictional) part
+    base = x0 if normal == "start" else x_pred
+    nrm = (base - centre) / np.linalg.norm(base - centre, axis=1)[:, None]
+    tangential = f_c - np.sum(f_c * nrm, axis=1)[:, None] * nrm
     assert np.abs(tangential).max() < 1e-9 * np.abs(f_c).max()
+    gap = np.linalg.norm(x_pred - centre, axis=1) - R_LOWER
+    s_len = np.linalg.norm(shift, axis=1)[active]
+    if normal == "predicted":
+        np.testing.assert_allclose(s_len, -gap[active], rtol=0, atol=1e-15)   # SPEC §4: s = -g
+    else:
+        assert np.abs(s_len + gap[active]).max() > 1e-14                      # s = -g only to first order
