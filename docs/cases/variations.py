@@ -6,7 +6,10 @@ one change. From the core displacement y(t) over [0.15, 0.6] s a damped free vib
 steady 9 f_r harmonic is fitted (fenics_barring.analysis.fit_free_and_forced): σ (1/s) and f
 (Hz) of the free vibration left by the ramp, and the steady 9 f_r amplitude per µm of the
 imperfection. On the free mesh the mesh forces 9 f_r itself, so the same run without the
-imperfection is subtracted first.
+imperfection is subtracted first. Beside it, the amplification of a nipped spring-mass with
+the run's own f and σ, k_n / (M |ω_n² − ω_F² + 2 i |σ| ω_F|) (k_n the static nip stiffness of
+fenics_barring.nip for the default case, M the roll's mass, ω_F = 2π · 9 f_r, ω_n² = ω_f² + σ²
+with ω_f = 2π f): how much of a variation's change is only the resonance moving.
 
     python docs/cases/variations.py run [--ranks N] [--out DIR] [NAME ...]   # runs missing ones
     python docs/cases/variations.py table [--out DIR]                       # markdown + variations.json
@@ -31,12 +34,14 @@ BASE = ["end_time=0.6", "output.xdmf_interval=0", "output.profile_interval=0", "
         "output.progress=false"]
 PERFECT = ["imperfection.cover_harmonics=[]"]
 
-#: name: (description, overrides, the run subtracted before the fit or None)
+#: name: (description, overrides, the run subtracted before the fit or None[, the stated amplitude (m)])
 VARIATIONS = {
     "base": ("Green–Lagrange, round coarse, Δt = 0.9 × 2/ω_max, 9000 kg/m³ (the default)", [], None),
     "linear": ("linear strain", ["solver.kinematics=linear"], None),
     "jaumann": ("Jaumann rate form", ["solver.kinematics=jaumann"], None),
     "green-naghdi": ("Green–Naghdi rate form", ["solver.kinematics=green-naghdi"], None),
+    "jaumann-20nm": ("Jaumann rate form, 20 nm imperfection (closer to linear)",
+                     ["solver.kinematics=jaumann", "imperfection.cover_harmonics=[[9, 0.02e-6, 0.0]]"], None, 0.02e-6),
     "free-mesh-perfect": ("free coarse mesh, no stated imperfection", ["mesh.sectors=0", *PERFECT], None),
     "free-mesh": ("free coarse mesh (its own forcing subtracted)", ["mesh.sectors=0"], "free-mesh-perfect"),
     "medium": ("medium mesh, 64 sectors", ["mesh.preset=medium"], None),
@@ -64,6 +69,12 @@ def run(names, out: Path, ranks: int) -> None:
         print(f"{name}: exit {proc.returncode}, {time.time() - start:.0f} s wall on {ranks} rank(s)", flush=True)
 
 
+def amplitude(name: str) -> float:
+    """The stated 9-lobe amplitude (m) of a variation."""
+    spec = VARIATIONS[name]
+    return spec[3] if len(spec) > 3 else A9
+
+
 def fit(out: Path, name: str) -> dict:
     from fenics_barring import analysis, io
 
@@ -76,16 +87,31 @@ def fit(out: Path, name: str) -> dict:
     f = analysis.fit_free_and_forced(t, y, 9 * OMEGA / (2 * np.pi), t0=T0, t1=END)
     summary = json.loads((out / name / "summary.json").read_text())
     return {"name": name, "description": VARIATIONS[name][0], "sigma": f.sigma, "freq_hz": f.f, "r2": f.r2,
-            "forced_um_per_um": None if name == "free-mesh-perfect" else f.forced_amplitude / A9,
+            "forced_um_per_um": None if name == "free-mesh-perfect" else f.forced_amplitude / amplitude(name),
+            "detuning_hz": 9 * OMEGA / (2 * np.pi) - f.f,
             "forced_um": 1e6 * f.forced_amplitude, "max_rel_energy_error": float(np.max(cols["rel_error"])),
             "dt": summary.get("dt"), "steps": summary.get("steps"), "wall_s": summary.get("wall_s"), "elements": summary.get("elements")}
 
 
+def spring_mass_amplification(rows) -> None:
+    """Adds "sdof_um_per_um" to each row (see the module docstring)."""
+    from fenics_barring import config, nip
+
+    case = config.load_case("default")
+    k_n, M = nip.nip_result(case).stiffness, case.core.total_mass
+    wF = 2 * np.pi * 9 * OMEGA / (2 * np.pi)
+    for r in rows:
+        wn2 = (2 * np.pi * r["freq_hz"]) ** 2 + r["sigma"] ** 2
+        r["sdof_um_per_um"] = float(k_n / (M * abs(wn2 - wF**2 + 2j * abs(r["sigma"]) * wF)))
+
+
 def table(out: Path) -> None:
     rows = [fit(out, n) for n in VARIATIONS if (out / n / "summary.json").exists()]
+    spring_mass_amplification(rows)
     base = next((r for r in rows if r["name"] == "base"), None)
-    print("| variation | σ (1/s) | f (Hz) | 9 f_r line per µm of imperfection | fit R² | moves > 10 % |")
-    print("|---|---|---|---|---|---|")
+    print("| variation | σ (1/s) | f (Hz) | 9 f_r − f (Hz) | 9 f_r line per µm of imperfection | spring-mass estimate "
+          "| fit R² | moves > 10 % |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         if r["name"] == "free-mesh-perfect":
             line = f"{r['forced_um']:.3g} µm (the mesh's own forcing)"
@@ -97,7 +123,8 @@ def table(out: Path) -> None:
                 ds = abs(r["sigma"] - base["sigma"]) / abs(base["sigma"])
                 da = abs(r["forced_um_per_um"] - base["forced_um_per_um"]) / base["forced_um_per_um"]
                 moved = ", ".join(k for k, v in (("σ", ds), ("line", da)) if v > 0.1) or "no"
-        print(f"| {r['description']} | {r['sigma']:+.3f} | {r['freq_hz']:.2f} | {line} | {r['r2']:.4f} | {moved} |")
+        print(f"| {r['description']} | {r['sigma']:+.3f} | {r['freq_hz']:.2f} | {r['detuning_hz']:+.2f} | {line} "
+              f"| {r['sdof_um_per_um']:.3g} | {r['r2']:.4f} | {moved} |")
     (out / "variations.json").write_text(json.dumps(rows, indent=1))
 
 
