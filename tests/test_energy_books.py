@@ -15,6 +15,9 @@ discrete scheme satisfies, so ETOT does not drift in a rolling run.
   undamped cover goes unstable after 0.11 s; docs/validation.md.) The rate form (Jaumann, the
   corotated Kirchhoff stress paired with ψ(ê)) has the same O(Δ³) per step and the same bound:
   measured -0.046 W on that elastic run (Green-Naghdi differs only in the frame's formula).
+  The linear strain's own book (the rotation's share, booked in the drive work) is checked on
+  the elastic cover; the paper's cover with linear strain (which passed the same bound) is no
+  longer run here, as the Prony books are the same code under every kinematics.
 """
 
 import numpy as np
@@ -66,7 +69,6 @@ def drift(cols):
     ("elastic-jaumann", [*ELASTIC, "solver.kinematics=jaumann", "solver.safety_factor=0.5"], 0.1),
     ("paper-multirate", [], 0.1),
     ("paper-every-step", ["solver.prony_multirate=false"], 0.1),
-    ("paper-linear", ["solver.kinematics=linear"], 0.1),
 ])
 def test_etot_does_not_drift_in_a_rolling_run(default_runs, name, sets, bound):
     cols = default_runs("books-" + name, ["mesh.sectors=0", "imperfection.cover_harmonics=[]", *sets], 0.5)

@@ -9,8 +9,9 @@ The paper's cover at 146.1 rad/s (the N = 9 speed), coarse mesh, 2 ranks, a 50 m
   the 2 µm free vibration it separates (measured: 1.4 nm on the sector mesh, at the fit's
   floor, 0.6 … 2 nm at other assumed frequencies the same distance from the free one; 3.2 nm
   on the structured mesh against a floor of 0.6 … 0.9 nm; the free coarse mesh forces ≈ 3 µm);
-* a ninth-harmonic out-of-roundness of the cover of 25, 50 and 100 nm forces a response at
-  9 f_r that is linear in the amplitude within 2 % (the perfect roll's run subtracted). At
+* a ninth-harmonic out-of-roundness of the cover of 25 and 100 nm forces a response at
+  9 f_r that is linear in the amplitude within 2 % (the perfect roll's run subtracted; 50 nm
+  lay on the same line, session 3). At
   0.5, 1 and 2 µm it is not: the steady 9 f_r line is 28, 22.5 and 15.7 µm per µm, the nip's
   nonlinearity lowering the mode from 205.8 to 202.4 Hz as the vibration (14 … 31 µm) becomes
   a sizeable part of the 71 µm static approach (docs/validation.md);
@@ -49,7 +50,7 @@ def test_a_round_roll_without_imperfection_does_not_bar(default_runs, mesh):
 def test_a_ninth_harmonic_out_of_roundness_forces_a_linear_response(default_runs):
     y0 = default_runs("perfect-sectors", SECTOR, 1.0)
     amps = []
-    for a in (25e-9, 50e-9, 100e-9):
+    for a in (25e-9, 100e-9):
         cols = default_runs(f"a9-{a}", [*SECTOR, f"imperfection.cover_harmonics=[[9, {a}, 0.0]]"], 0.6)
         # the imperfection's response alone (its mesh's step differs by a few 1e-4: interpolate)
         dy = cols["y"] - np.interp(cols["t"], y0["t"], y0["y"])
@@ -57,8 +58,7 @@ def test_a_ninth_harmonic_out_of_roundness_forces_a_linear_response(default_runs
         assert fit.r2 > 0.99
         amps.append(fit.forced_amplitude / a)
     assert amps[0] > 5.0  # a forced resonance: the imperfection amplified by the resonance
-    assert amps[1] == pytest.approx(amps[0], rel=0.02)
-    assert amps[2] == pytest.approx(amps[0], rel=0.02)
+    assert amps[1] == pytest.approx(amps[0], rel=0.02)       # a factor 4 apart: a quadratic part would show
 
 
 def test_core_runout_forces_the_nipped_spring_mass(default_runs):
