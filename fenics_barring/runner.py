@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from fenics_barring import __version__, checkpoint, io, roundness
+from fenics_barring import __version__, checkpoint, config, io, roundness
 from fenics_barring.errors import InputError, RunStopped, on_root
 from fenics_barring.solver import Solver, records_from_series, series, summarize
 
@@ -220,7 +220,9 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
     meta = None
     if restart:
         meta = on_root(comm, lambda: checkpoint.read_meta(ck_path))
-        diff = checkpoint.case_difference(meta["case"], case.to_dict())
+        # keys added to the case since the checkpoint was written take their defaults, the behaviour it ran with
+        saved = config.case_from_dict(meta["case"]).to_dict()
+        diff = checkpoint.case_difference(saved, case.to_dict())
         if diff:
             raise checkpoint.CheckpointError(f"{ck_path}: the case does not match the checkpoint: {diff}")
         if meta["version"] != __version__:

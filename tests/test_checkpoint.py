@@ -196,6 +196,15 @@ def test_bad_checkpoints_and_mismatches_are_one_line_errors(reference, tmp_path)
     assert res.stderr.strip().splitlines() == [
         f"error: {ref}/checkpoint.h5: the case does not match the checkpoint: material.nu = 0.3 but the "
         "checkpoint was written with 0.35"]
+    # a key added to the case since the checkpoint was written takes its default: restarts
+    older = tmp_path / "older"
+    shutil.copytree(ref, older)
+    with h5py.File(older / "checkpoint.h5", "r+") as h5:
+        saved = json.loads(h5.attrs["case"])
+        del saved["contact"]["normal"]
+        h5.attrs["case"] = json.dumps(saved)
+    res = _run(["run", "--restart", older, "--set", "end_time=0.051", "--no-plots"])
+    assert res.returncode == 0, res.stderr
     # a finished run has nothing left to do
     res = _run(["run", "--restart", ref, "--no-plots"])
     assert res.returncode == 2 and "past end_time" in res.stderr
