@@ -3,16 +3,21 @@
 Round coarse mesh (64 sectors), perfect roll, constant speed, 50 kN ramped in 5 ms, the core
 kicked with 1.5 N s at 15 ms; the free vertical vibration after the kick (which the nip
 writes onto the cover as a 2πf/ω-hump pattern) is fitted by
-:func:`fenics_barring.analysis.free_vibration_fit`. The over-viscous test cover of
-docs/validation.md (one Prony term g = k = 0.6 at τ = 0.1 s, no fast terms) is predicted
-unstable in a window just above the N = 9 resonance (149.5-156 rad/s on this mesh) and stable
-beside it. The explicit growth rate must agree in sign with the predictor's core root at
-146, 154 and 160 rad/s (inside and on both sides of the window), and an elastic cover must
-not grow. Green-Lagrange strain (the default) at safety factor 0.7: without fast Prony terms
-nothing damps the cover's highest modes and 0.9 goes unstable after 0.5 s (docs/validation.md).
-Measured (1 rank, 0.4 s): explicit −1.60 / +2.18 / −2.11 1/s against the predictor's
-−0.90 / +0.20 / −0.32; the explicit window (≈ 147-157 rad/s) is wider and lower than the
-predicted one (149.5-156), so speeds at its edges (148, 152) are not used.
+:func:`fenics_barring.analysis.free_vibration_fit`. The test cover is the over-viscous one of
+docs/validation.md (g = k = 0.6 at τ = 0.1 s) *with the paper's fastest term* (g = k = 0.0291
+at τ = 10 µs): without that term nothing damps the cover's highest modes, which the kinematic
+contact keeps exciting, and on this mesh even an elastic cover then grows or decays at up to
+±2 1/s depending on speed, Δt and mesh (measured, session 5: +2.2 1/s at 154 rad/s, +0.6 with
+Δt halved, −0.04 on the medium mesh; docs/validation.md), so a growth rate of that cover says
+nothing about its memory. With the fast term the elastic control decays (−0.55 1/s at
+154 rad/s) and the memory's window shows: the predictor calls 148 rad/s unstable and 154 and
+160 stable; the explicit growth rate must agree in sign at the three, the elastic cover with
+the same fast term must decay at the unstable speed. Green-Lagrange strain (the default) at
+safety factor 0.7. Measured (1 rank, 0.4 s): explicit +0.45 / −0.56 / −1.19 1/s against the
+predictor's +0.73 / −0.23 / −0.78; elastic with the fast term at 148 rad/s: −0.56 1/s. The
+explicit window (growth at 146 and 148, −0.14 at 150) lies ≈ 2 rad/s below the predicted one
+(148–151.5) as its frequency lies 0.7 % below (208.4 against 210.0 Hz), so the speeds at its
+edges are not used.
 """
 
 import numpy as np
@@ -26,8 +31,9 @@ pytestmark = [pytest.mark.slow, pytest.mark.mpi]
 #: the kicked, constant-speed case of docs/cases/map-coarse.toml, from the shipped default
 KICKED = ["mesh.sectors=64", "imperfection.cover_harmonics=[]", "load.ramp_time=0.005", "load.kick_impulse=1.5",
           "load.kick_time=0.015", "rotation.schedule=constant", "solver.safety_factor=0.7"]
-OVERVISCOUS = ["material.g=[0.6]", "material.k=[0.6]", "material.tau=[0.1]"]
-ELASTIC = ["material.g=[]", "material.k=[]", "material.tau=[]"]
+#: the over-viscous term with the paper's fastest one, and that fast term alone
+OVERVISCOUS = ["material.g=[0.0291, 0.6]", "material.k=[0.0291, 0.6]", "material.tau=[1e-5, 0.1]"]
+ELASTIC = ["material.g=[0.0291]", "material.k=[0.0291]", "material.tau=[1e-5]"]
 
 
 def _sigma(default_runs, name, sets, omega, end_time=0.4):
@@ -39,11 +45,11 @@ def _sigma(default_runs, name, sets, omega, end_time=0.4):
 def test_the_explicit_growth_rate_agrees_in_sign_with_the_predictor(default_runs, tmp_path_factory):
     case = config.load_case("default", [*KICKED, *OVERVISCOUS, "rotation.omega=150"])
     model = DelayModel.from_nip(nip.nip_result(case, directory=tmp_path_factory.mktemp("nip")), case, "fe")
-    speeds = np.array([146.0, 154.0, 160.0])
+    speeds = np.array([148.0, 154.0, 160.0])
     predicted = stability_map(model, speeds).core_sigma
-    assert list(np.sign(predicted)) == [-1.0, 1.0, -1.0]          # the window of the over-viscous cover
-    explicit = np.array([_sigma(default_runs, f"overviscous-{w:g}", OVERVISCOUS, w) for w in speeds])
+    assert list(np.sign(predicted)) == [1.0, -1.0, -1.0]          # the memory's window, and beside it
+    explicit = np.array([_sigma(default_runs, f"overviscous-fast-{w:g}", OVERVISCOUS, w) for w in speeds])
     assert np.all(np.sign(explicit) == np.sign(predicted)), (explicit, predicted)
-    assert explicit[1] > 1.0                                        # grows clearly: ≥ 45 % over the window
-    # elastic: measured −0.006 1/s (with linear kinematics the same run grows at +1.65 1/s, docs/validation.md)
-    assert _sigma(default_runs, "elastic-150", ELASTIC, 150.0, end_time=0.3) < 0.25
+    assert explicit[0] > 0.2                                        # grows: ≥ 8 % over the 0.38-s window
+    # no memory, the same fast damping: decays at the speed where the over-viscous cover grows
+    assert _sigma(default_runs, "elastic-fast-148", ELASTIC, 148.0) < -0.1
