@@ -62,8 +62,8 @@ class PatternHistory:
 
 
 def nip_angle(theta) -> np.ndarray:
-    """Body-frame polar angle (rad) of the nip for the roll angle θ (rad): -π/2 - θ."""
-    return -0.5 * np.pi - np.asarray(theta, float)
+    """Body-frame polar angle (rad) of the nip for the roll angle θ (rad): (-π/2 - θ) mod 2π."""
+    return analysis.nip_body_coordinate(theta, 1.0)
 
 
 def coefficients(s: np.ndarray, ur: np.ndarray, order: int, circumference: float) -> np.ndarray:

@@ -646,9 +646,8 @@ def plot_pattern_history(prof, cols, case, out_dir, formats=FORMATS, window=None
     if order is None or prof.get("theta") is None:
         log.info("skipping the pattern history: no stated cover harmonic or no θ in profiles.h5")
         return []
-    # the contact as scheduled, not the instantaneous contact: a roll that chatters is still nipped
-    removal = case.contact.removal_time
-    nipped = case.contact.enabled & ((prof["t"] < removal) if removal is not None else np.ones(prof["t"].size, bool))
+    # the contact as scheduled (no time series), not the instantaneous one: a roll that chatters is still nipped
+    nipped = np.array([_nip_present(prof, k, None, case) for k in range(prof["t"].size)])
     if nipped.sum() < 8:
         log.info("skipping the pattern history: fewer than 8 nipped profiles")
         return []

@@ -545,6 +545,7 @@ class Solver:
         # per-step kernel inputs, fixed for the run: Δt/m per local node (s m/kg), the free, tied
         # and owned tied nodes as uint32 (unsigned: no negative-index handling), the reduction buffer
         self._dt_over_mass = self.dt / cv.mass
+        self._normal_predicted = case.contact.normal == "predicted"   # the kinematic correction's normal at x*
         self._free, self._tied, self._tied_owned = (a.astype(np.uint32) for a in (cv.free, cv.tied, cv.tied_owned))
         self._reduce_buf = np.zeros(1)
         self._sched = None
@@ -667,8 +668,7 @@ class Solver:
         kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, self._free,
                               cv.is_outer, self._tied, cv.X, cv.spaces.n_owned, dt, c1, s1, y_new,
                               self.contact_active((self.n + 1) * dt), cx, cy,
-                              self.case.geometry.lower_radius, self.case.contact.normal == "predicted", cm, sm,
-                              self.out)
+                              self.case.geometry.lower_radius, self._normal_predicted, cm, sm, self.out)
         w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
         root = comm.rank == 0
         # drive work: the core-to-cover forces' share, less the rotation's share of the internal-force work
