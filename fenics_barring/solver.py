@@ -525,12 +525,15 @@ class Solver:
                       else ReferenceForce(cv))
         self.schedule = case.rotation.to_schedule()
         self.m_total, self.k, self.c = case.core_per_width()
-        self.m_core = self.m_total - cv.cover_mass
+        self.m_core = float(self.m_total - cv.cover_mass)  # Python floats: the step's scalar arithmetic
         if self.m_core <= 0:
             from fenics_barring.errors import InputError
             raise InputError(f"core.total_mass = {case.core.total_mass} must exceed the cover's mass "
                              f"{cv.cover_mass * case.geometry.width:.4g} kg")
-        self.m_rigid = self.m_core + cv.tied_mass
+        self.m_rigid = float(self.m_core + cv.tied_mass)
+        ct = case.contact   # contact is on at t while t < this (-inf: never; inf: to the end)
+        self._contact_until = (-math.inf if not ct.enabled else math.inf if ct.removal_time is None
+                               else float(ct.removal_time))
         g, imp = case.geometry, case.imperfection
         # the lower cylinder's lab centre, at t^{n+1} during a step (moves with its eccentricity),
         # lowered by `drop` where the imperfect roll would start inside it
@@ -542,11 +545,15 @@ class Solver:
         self.u = np.zeros((n, 2))
         self.f_lab = np.zeros((n, 2))
         self.out = np.zeros(9)
-        # per-step kernel inputs, fixed for the run: Δt/m per local node (s m/kg), the free, tied
-        # and owned tied nodes as uint32 (unsigned: no negative-index handling), the reduction buffer
+        # per-step kernel inputs, fixed for the run: Δt/m per local node (s m/kg), the node runs of the
+        # node pass, the tied and owned tied nodes as uint32 (unsigned: no negative-index handling),
+        # the reduction buffer, the tied nodes' mass moment Σ m X as Python floats
         self._dt_over_mass = self.dt / cv.mass
         self._normal_predicted = case.contact.normal == "predicted"   # the kinematic correction's normal at x*
-        self._free, self._tied, self._tied_owned = (a.astype(np.uint32) for a in (cv.free, cv.tied, cv.tied_owned))
+        self._node_sets = kernels.node_sets(cv.free, cv.is_outer, cv.tied, cv.spaces.n_owned)
+        self._tied, self._tied_owned = (a.astype(np.uint32) for a in (cv.tied, cv.tied_owned))
+        self._tied_moment = tuple(float(m) for m in cv.tied_moment)
+        self._lower_radius = float(case.geometry.lower_radius)
         self._reduce_buf = np.zeros(1)
         self._sched = None
         self.material = MaterialState.zeros(cv.n_cells, cv.prony)
@@ -582,8 +589,7 @@ class Solver:
         return float(self.schedule.omega(t))
 
     def contact_active(self, t: float) -> bool:
-        ct = self.case.contact
-        return bool(ct.enabled and (ct.removal_time is None or t < ct.removal_time))
+        return t < self._contact_until
 
     # -- one step ------------------------------------------------------------------------------
     #: steps per block of precomputed schedule values (θ, load)
@@ -658,21 +664,23 @@ class Solver:
                 comm.Allreduce(MPI.IN_PLACE, buf, op=MPI.SUM)
                 fy_tied = float(buf[0])
         # rigid core + tied nodes, vertical: m_rigid ÿ + [Σ m_t R̈ X_t]_y = -F - k y - c ẏ - Σ f_t,y
-        Sx, Sy = cv.tied_moment
+        Sx, Sy = self._tied_moment
         cm, sm = math.cos(self.theta_prev), math.sin(self.theta_prev)
         rot = ((s1 - 2 * s0 + sm) * Sx + (c1 - 2 * c0 + cm) * Sy) / dt**2
         rhs = -F - self.k * self.y - fy_tied - rot
         vm = self.ydot
         vp = (vm * (self.m_rigid / dt - 0.5 * self.c) + rhs) / (self.m_rigid / dt + 0.5 * self.c)
         y_new = self.y + dt * vp
-        kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, self._free,
-                              cv.is_outer, self._tied, cv.X, cv.spaces.n_owned, dt, c1, s1, y_new,
-                              self.contact_active((self.n + 1) * dt), cx, cy,
-                              self.case.geometry.lower_radius, self._normal_predicted, cm, sm, self.out)
+        kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, *self._node_sets,
+                              cv.X, dt, c1, s1, y_new,
+                              (self.n + 1) * dt < self._contact_until, cx, cy,
+                              self._lower_radius, self._normal_predicted, cm, sm, self.out)
         w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
         root = comm.rank == 0
+        o = self.out
+        w_tied, w_contact, w_rot = o.item(0), o.item(1), o.item(8)
         # drive work: the core-to-cover forces' share, less the rotation's share of the internal-force work
-        inc = (diss, self.out[0] - self.out[8] + (drive_core if root else 0.0), self.out[1],
+        inc = (diss, w_tied - w_rot + (drive_core if root else 0.0), w_contact,
                w_load if root else 0.0, ev if root else 0.0)
         if record:
             self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new)

@@ -47,8 +47,8 @@ def test_rotation_share_of_the_internal_work():
     xm = x - dt * v
     out = np.zeros(9)
     xs, vs = x.copy(), v.copy()
-    kernels.advance_nodes(xs, vs, f, np.cos(th0), np.sin(th0), np.zeros_like(x), dt / mass, mass, free,
-                          np.zeros(n, bool), tied, X, n, dt, np.cos(th1), np.sin(th1), 1e-5, False, 0.0, -0.61, 0.4,
+    kernels.advance_nodes(xs, vs, f, np.cos(th0), np.sin(th0), np.zeros_like(x), dt / mass, mass,
+                          *kernels.node_sets(free, np.zeros(n, bool), tied, n), X, dt, np.cos(th1), np.sin(th1), 1e-5, False, 0.0, -0.61, 0.4,
                           False, np.cos(thm), np.sin(thm), out)
     lab = 0.5 * np.sum((f @ rot(th0).T) * (xs - xm))
     body = 0.5 * np.sum(f * ((xs @ rot(th1)) - (xm @ rot(thm))))
