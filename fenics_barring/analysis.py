@@ -299,9 +299,10 @@ def free_vibration_fit(cols: dict, case, t0: float | None = None) -> FreeForcedF
 
     :func:`fit_free_and_forced` on the core displacement y over [t0, end] (default t0: the
     start of :func:`settled_window` — the kick, or a quarter into the settled load — plus
-    5 ms), with the steady harmonic at N f_r, N = the integer nearest f / f_r for the
-    dominant frequency f of the window and f_r = ω/2π the rotation frequency at the end (a
-    round roll without imperfections has none; an imperfect one is forced at N f_r).
+    5 ms), with the steady harmonic at N f_r, f_r = ω/2π the rotation frequency at the end:
+    N the order of the case's first stated cover harmonic (a seeded roll is forced at N f_r
+    whatever its free frequency), else the integer nearest f / f_r for the dominant frequency f
+    of the window (a round roll without imperfections has none).
 
     Raises:
         ValueError: the run has no settled window, fewer than 0.02 s in [t0, end], or does
@@ -320,7 +321,9 @@ def free_vibration_fit(cols: dict, case, t0: float | None = None) -> FreeForcedF
     f_r = float(rotation_frequency(cols["omega"][-1]))
     if f_r <= 0:
         raise ValueError("the roll does not turn at the end of the run: no rotation harmonic to fit")
-    return fit_free_and_forced(t, y, max(round(f_guess / f_r), 1) * f_r, t0=t0, f_guess=f_guess)
+    stated = [int(n) for n, a, _ in case.imperfection.cover_harmonics if a != 0.0]
+    order = stated[0] if stated else max(round(f_guess / f_r), 1)
+    return fit_free_and_forced(t, y, order * f_r, t0=t0, f_guess=f_guess)
 
 
 @dataclass(frozen=True)

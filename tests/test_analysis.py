@@ -228,3 +228,19 @@ def test_free_and_forced_fit_separates_a_decaying_resonance_from_a_steady_harmon
     assert fit.free_amplitude == pytest.approx(1e-6, rel=1e-6)
     assert fit.forced_amplitude == pytest.approx(0.4e-6, rel=1e-6)
     assert analysis.fit_free_and_forced(t, -70e-6 + free, 209.27).forced_amplitude < 1e-15
+
+
+def test_free_vibration_fit_forces_a_seeded_roll_at_its_stated_order():
+    """At 160 rad/s the free vibration (208.6 Hz) lies nearest 8 f_r, but a roll seeded with 9 lobes is forced at
+    9 f_r (229.2 Hz): the fit takes the stated order and recovers σ and both amplitudes."""
+    from fenics_barring import config
+    omega = 160.0
+    case = config.load_case("default", ["rotation.schedule=constant", f"rotation.omega={omega}",
+                                        "imperfection.cover_harmonics=[[9, 1e-6, 0.0]]", "end_time=0.6"])
+    f9 = 9 * omega / (2 * np.pi)
+    t = np.arange(0.0, 0.6, 1e-4)
+    y = -70e-6 + 8e-6 * np.exp(-1.0 * t) * np.cos(2 * np.pi * 208.6 * t) + 0.3e-6 * np.cos(2 * np.pi * f9 * t + 0.5)
+    cols = {"t": t, "y": y, "omega": np.full_like(t, omega)}
+    fit = analysis.free_vibration_fit(cols, case, t0=0.05)
+    assert fit.forced_frequency == pytest.approx(f9, rel=1e-12)
+    assert fit.sigma == pytest.approx(-1.0, rel=1e-5) and fit.forced_amplitude == pytest.approx(0.3e-6, rel=1e-4)
