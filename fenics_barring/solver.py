@@ -589,6 +589,7 @@ class Solver:
         return float(self.schedule.omega(t))
 
     def contact_active(self, t: float) -> bool:
+        """Whether the lower cylinder touches at time t (s): contact.enabled and t < contact.removal_time."""
         return t < self._contact_until
 
     # -- one step ------------------------------------------------------------------------------
@@ -673,7 +674,7 @@ class Solver:
         y_new = self.y + dt * vp
         kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, *self._node_sets,
                               cv.X, dt, c1, s1, y_new,
-                              (self.n + 1) * dt < self._contact_until, cx, cy,
+                              self.contact_active((self.n + 1) * dt), cx, cy,
                               self._lower_radius, self._normal_predicted, cm, sm, self.out)
         w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
         root = comm.rank == 0
