@@ -130,7 +130,8 @@ def collect(out_dir: Path, omegas, times) -> dict:
 
 def read_fit(sweep_dir: Path) -> dict:
     """The explicit stability map of a finished sweep: {"label", "omega" (rad/s), "sigma" (1/s),
-    "freq_hz", "r2"} arrays sorted by ω, from its sweep.json (:func:`collect`).
+    "freq_hz", "r2"} arrays sorted by ω, from its sweep.json (:func:`collect`); the label is the
+    case's name and the first run's element count.
 
     Raises:
         InputError: no sweep.json, or one without the free-vibration fit (written before it existed).
@@ -145,7 +146,12 @@ def read_fit(sweep_dir: Path) -> dict:
     except (ValueError, KeyError, TypeError) as err:
         raise InputError(f"{path}: no free-vibration fit in the table ({err}); rerun the sweep to collect it") from None
     order = np.argsort(cols["omega"])
-    return {"label": data.get("case", Path(sweep_dir).name), "omega": cols["omega"][order],
+    label = data.get("case", Path(sweep_dir).name)
+    for run in data.get("runs", [])[:1]:  # the mesh tells sweeps of one case on two meshes apart
+        summary = Path(sweep_dir) / run / "summary.json"
+        if summary.exists():
+            label = f"{label}, {json.loads(summary.read_text())['elements']} elements"
+    return {"label": label, "omega": cols["omega"][order],
             "sigma": cols["sigma"][order], "freq_hz": cols["freq_hz"][order], "r2": cols["fit_r2"][order]}
 
 

@@ -194,7 +194,10 @@ def test_cli_predict(run_cli, tmp_path, nip_cache):
     sweep = tmp_path / "sweep"
     sweep.mkdir()
     (sweep / "sweep.json").write_text(json.dumps({"case": "fake", "omega": [146.0, 144.0], "sigma": [0.4, -1.5],
-                                                  "freq_hz": [209.0, 208.0], "fit_r2": [0.99, 0.98]}))
+                                                  "freq_hz": [209.0, 208.0], "fit_r2": [0.99, 0.98],
+                                                  "runs": ["omega-146.00", "omega-144.00"]}))
+    (sweep / "omega-146.00").mkdir()   # the label names the mesh: sweeps of one case on two meshes
+    (sweep / "omega-146.00" / "summary.json").write_text(json.dumps({"elements": 4736}))
     res = run_cli(["predict", "--case", "default", "--omega", "144:146:1", "--cache-dir", nip_cache,
                    "--out", tmp_path / "p", "--sweep", sweep])
     assert res.returncode == 0, res.stderr
@@ -207,7 +210,7 @@ def test_cli_predict(run_cli, tmp_path, nip_cache):
         k = m["omega"].index(r["omega"])
         assert r["predicted_core_sigma"] == pytest.approx(m["core_sigma"][k], rel=1e-12)
         assert r["same_sign"] == (r["sigma"] * m["core_sigma"][k] > 0)
-    assert "explicit fake at omega = 146.00 rad/s: sigma = +0.400 1/s" in res.stdout
+    assert "explicit fake, 4736 elements at omega = 146.00 rad/s: sigma = +0.400 1/s" in res.stdout
     missing = run_cli(["predict", "--omega", "144:146:1", "--cache-dir", nip_cache, "--out", tmp_path / "r",
                        "--sweep", tmp_path / "nowhere"])
     assert missing.returncode == 2 and missing.stderr.count("\n") == 1 and "sweep.json" in missing.stderr
