@@ -681,12 +681,12 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
         ax.plot(m.omega, m.sigma[:, N - 1], "-", color=color, lw=1.2, label=f"N = {N}")
         axr.plot(m.omega, m.regeneration[:, N - 1], "-", color=color, lw=1.2, label=f"N = {N}")
     axc = ax.twinx()
-    axc.plot(m.omega, m.core_sigma, "k--", lw=1.0, label="core root (right axis)")
+    axc.plot(m.omega, m.core_sigma, "k--", lw=1.0, label="core root (right)")
     markers = "os^Dv"
     for j, ex in enumerate(explicit):
         mk = markers[j % len(markers)]
         axc.plot(ex["omega"], ex["sigma"], mk, color="k", mfc="none" if j else "k", ms=5,
-                 label=f"explicit σ, {ex['label']} (right axis)")
+                 label=f"explicit σ, {ex['label']} (right)")
         ax2.plot(ex["omega"], 2 * math.pi * np.asarray(ex["freq_hz"]) / np.asarray(ex["omega"]), mk, color="k",
                  mfc="none", ms=4, label=f"explicit 2πf/ω, {ex['label']}")
     axc.set_ylabel("core root Re s (1/s)")
@@ -706,7 +706,7 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
     ax.set_ylabel("σ_N = max Re s of band N (1/s)")
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = axc.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=7, ncol=3, loc="lower left")
+    ax.legend(h1 + h2, l1 + l2, fontsize=7, ncol=3 if len(explicit) < 2 else 2, loc="lower left")
     ax.grid(alpha=0.3)
     axr.set_ylabel("regeneration r_N = 1 + τ Re s (-)")
     axr.grid(alpha=0.3)
