@@ -159,81 +159,148 @@ def _rate_strain(c0, nb, W, Z, prow, jaumann):
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _strain_at(hxx, hxy, hyx, hyy, green):
+    """A total form's strain (E_xx, E_yy, E_xy) of H: linear ε = ½(H + Hᵀ) or, with ``green`` (a constant
+    where this is inlined), Green-Lagrange E = ½(H + Hᵀ + HᵀH)."""
+    exx, eyy, exy = hxx, hyy, 0.5 * (hxy + hyx)
+    if green:
+        exx += 0.5 * (hxx * hxx + hyx * hyx)
+        eyy += 0.5 * (hxy * hxy + hyy * hyy)
+        exy += 0.5 * (hxx * hxy + hyx * hyy)
+    return exx, eyy, exy
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
 def _strain(nb, W, green):
-    """A total form's strain of the block's H (W rows 0-3) into W rows 4-6: linear ε = ½(H + Hᵀ) or, with ``green``
-    (a constant where this is inlined), Green-Lagrange E = ½(H + Hᵀ + HᵀH)."""
+    """:func:`_strain_at` of the block's H (W rows 0-3) into W rows 4-6."""
     for b in range(nb):
         hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
-        exx, eyy, exy = hxx, hyy, 0.5 * (hxy + hyx)
-        if green:
-            exx += 0.5 * (hxx * hxx + hyx * hyx)
-            eyy += 0.5 * (hxy * hxy + hyy * hyy)
-            exy += 0.5 * (hxx * hxy + hyx * hyy)
-        W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = exx, eyy, exy
+        W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = _strain_at(hxx, hxy, hyx, hyy, green)
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _terms_at(c, Z, hrow, vrow, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, exx, eyy, exy):
+    """Cell c: from the new strain (exx, eyy, exy) and the previous one (Z rows 0-2), the every-step terms
+    (advanced if ``advance``, a constant where this is inlined); returns their sums Σ g_i h_i (xx, yy, xy),
+    Σ k_i v_i and their dissipation (the kernel's weights, see :func:`cover_forces`)."""
+    phi = exx + eyy
+    dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
+    oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
+    ophi = oxx + oyy
+    pxx, pyy = oxx - ophi * _THIRD, oyy - ophi * _THIRD
+    dcell = 0.0
+    sxx, syy, sxy, sv = 0.0, 0.0, 0.0, 0.0
+    for j in range(len(l0_g)):
+        r = hrow + 3 * l0_g[j]
+        a, co, cn, dg = c0_g[j]
+        hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
+        if advance:
+            nx = a * hx + co * pxx + cn * dxx
+            ny = a * hy + co * pyy + cn * dyy
+            ns = a * hs + co * oxy + cn * exy
+            qx, qy, qs = nx - hx, ny - hy, ns - hs
+            ax, ay, az = pxx - hx + dxx - nx, pyy - hy + dyy - ny, oxy - hs + exy - ns
+            dcell += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)  # G_i (a⁻ + a⁺):q
+            Z[r, c], Z[r + 1, c], Z[r + 2, c] = nx, ny, ns
+            hx, hy, hs = nx, ny, ns
+        sxx += w0_g[j] * hx
+        syy += w0_g[j] * hy
+        sxy += w0_g[j] * hs
+    for j in range(len(l0_k)):
+        r = vrow + l0_k[j]
+        a, co, cn, dk = c0_k[j]
+        vi = Z[r, c]
+        if advance:
+            nv = a * vi + co * ophi + cn * phi
+            q = nv - vi
+            dcell += dk * (ophi - vi + phi - nv) * q  # ½K_i (b⁻ + b⁺) q
+            Z[r, c] = nv
+            vi = nv
+        sv += w0_k[j] * vi
+    return sxx, syy, sxy, sv, dcell
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
 def _every_step_terms(c0, nb, W, Z, hrow, vrow, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k):
-    """Cells c0..c0+nb-1 (c0 unsigned): from the new strain (W rows 4-6, :func:`_strain` or :func:`_rate_strain`)
-    and the previous one (Z rows 0-2), the every-step terms (advanced if ``advance``), their sums Σ g_i h_i,
-    Σ k_i v_i into W 7-10, their dissipation into W 11. Branch-free per cell: ``advance`` is a constant where
-    this is inlined, so the loop vectorises."""
+    """Cells c0..c0+nb-1 (c0 unsigned): :func:`_terms_at` of the new strain (W rows 4-6, :func:`_strain` or
+    :func:`_rate_strain`), the sums into W 7-10, the dissipation into W 11. Branch-free per cell: ``advance``
+    is a constant where this is inlined, so the loop vectorises."""
     for b in range(nb):
         c = c0 + np.uint64(b)
         exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
-        phi = exx + eyy
-        dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
-        oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
-        ophi = oxx + oyy
-        pxx, pyy = oxx - ophi * _THIRD, oyy - ophi * _THIRD
-        dcell = 0.0
-        sxx, syy, sxy, sv = 0.0, 0.0, 0.0, 0.0
-        for j in range(len(l0_g)):
-            r = hrow + 3 * l0_g[j]
-            a, co, cn, dg = c0_g[j]
-            hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
-            if advance:
-                nx = a * hx + co * pxx + cn * dxx
-                ny = a * hy + co * pyy + cn * dyy
-                ns = a * hs + co * oxy + cn * exy
-                qx, qy, qs = nx - hx, ny - hy, ns - hs
-                ax, ay, az = pxx - hx + dxx - nx, pyy - hy + dyy - ny, oxy - hs + exy - ns
-                dcell += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)  # G_i (a⁻ + a⁺):q
-                Z[r, c], Z[r + 1, c], Z[r + 2, c] = nx, ny, ns
-                hx, hy, hs = nx, ny, ns
-            sxx += w0_g[j] * hx
-            syy += w0_g[j] * hy
-            sxy += w0_g[j] * hs
-        for j in range(len(l0_k)):
-            r = vrow + l0_k[j]
-            a, co, cn, dk = c0_k[j]
-            vi = Z[r, c]
-            if advance:
-                nv = a * vi + co * ophi + cn * phi
-                q = nv - vi
-                dcell += dk * (ophi - vi + phi - nv) * q  # ½K_i (b⁻ + b⁺) q
-                Z[r, c] = nv
-                vi = nv
-            sv += w0_k[j] * vi
+        sxx, syy, sxy, sv, dcell = _terms_at(c, Z, hrow, vrow, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k,
+                                             exx, eyy, exy)
         W[7 * FORCE_BLOCK + b], W[8 * FORCE_BLOCK + b], W[9 * FORCE_BLOCK + b], W[10 * FORCE_BLOCK + b] = sxx, syy, sxy, sv
         W[11 * FORCE_BLOCK + b] = dcell
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _short_terms_at(c, Z, hrow, vrow, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, G2, K0, exx, eyy, exy, dcell):
+    """Cell c, a call ``due1``: the short-interval terms from E1 (Z rows 6-8, their last update) to this call's
+    strain (exx, eyy, exy), with the previous call's strain in Z rows 0-2; their change of the held stress
+    into Z rows 3-5, this strain into E1; returns ``dcell`` plus their dissipation."""
+    phi = exx + eyy
+    dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
+    oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
+    ophi = oxx + oyy
+    pxx, pyy = oxx - ophi * _THIRD, oyy - ophi * _THIRD
+    lxx, lyy, lxy = Z[6, c], Z[7, c], Z[8, c]
+    lphi = lxx + lyy
+    lxx, lyy = lxx - lphi * _THIRD, lyy - lphi * _THIRD
+    tx, ty, ts = Z[3, c], Z[4, c], Z[5, c]
+    for j in range(len(l1_g)):
+        r = hrow + 3 * l1_g[j]
+        a, co, cn, dg = c1_g[j]
+        hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
+        qx = a * hx + co * lxx + cn * dxx - hx
+        qy = a * hy + co * lyy + cn * dyy - hy
+        qs = a * hs + co * lxy + cn * exy - hs
+        ax, ay, az = pxx - hx + dxx - hx - qx, pyy - hy + dyy - hy - qy, oxy - hs + exy - hs - qs
+        dcell += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)
+        Z[r, c], Z[r + 1, c], Z[r + 2, c] = hx + qx, hy + qy, hs + qs
+        gi = G2 * w1_g[j]
+        tx -= gi * qx
+        ty -= gi * qy
+        ts -= gi * qs
+    for j in range(len(l1_k)):
+        r = vrow + l1_k[j]
+        a, co, cn, dk = c1_k[j]
+        vi = Z[r, c]
+        q = a * vi + co * lphi + cn * phi - vi
+        dcell += dk * (ophi - vi + phi - vi - q) * q
+        Z[r, c] = vi + q
+        tv = K0 * w1_k[j] * q
+        tx -= tv
+        ty -= tv
+    Z[3, c], Z[4, c], Z[5, c] = tx, ty, ts
+    Z[6, c], Z[7, c], Z[8, c] = exx, eyy, exy
+    return dcell
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _stress_at(c, Z, G2, K0, exx, eyy, exy, sxx, syy, sxy, sv):
+    """Cell c: the stress S (xx, yy, xy) with the instantaneous moduli, the every-step terms' sums and the
+    held stress (Z rows 3-5); the new strain into Z rows 0-2."""
+    phi = exx + eyy
+    dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
+    p = K0 * (phi - sv)
+    s0 = G2 * (dxx - sxx) + p + Z[3, c]
+    s1 = G2 * (dyy - syy) + p + Z[4, c]
+    s2 = G2 * (exy - sxy) + Z[5, c]
+    Z[0, c], Z[1, c], Z[2, c] = exx, eyy, exy
+    return s0, s1, s2
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
 def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
-    """Cells c0..c0+nb-1 (c0 unsigned): stress S with the instantaneous moduli and the held stress (Z rows 3-5), P = (I + H) S
-    (``green``), P = τ F⁻ᵀ with τ = Q S Qᵀ, Q the frame in Z rows prow + (4, 5) (``rate``: S is the corotated
-    Kirchhoff stress τ̂) or P = S into W rows 12-15, and the new strain into Z rows 0-2."""
+    """Cells c0..c0+nb-1 (c0 unsigned): :func:`_stress_at`, then P = (I + H) S (``green``), P = τ F⁻ᵀ with
+    τ = Q S Qᵀ, Q the frame in Z rows prow + (4, 5) (``rate``: S is the corotated Kirchhoff stress τ̂) or
+    P = S into W rows 12-15."""
     for b in range(nb):
         c = c0 + np.uint64(b)
         exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
-        phi = exx + eyy
-        dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
-        p = K0 * (phi - W[10 * FORCE_BLOCK + b])
-        s0 = G2 * (dxx - W[7 * FORCE_BLOCK + b]) + p + Z[3, c]
-        s1 = G2 * (dyy - W[8 * FORCE_BLOCK + b]) + p + Z[4, c]
-        s2 = G2 * (exy - W[9 * FORCE_BLOCK + b]) + Z[5, c]
-        Z[0, c], Z[1, c], Z[2, c] = exx, eyy, exy
+        s0, s1, s2 = _stress_at(c, Z, G2, K0, exx, eyy, exy, W[7 * FORCE_BLOCK + b], W[8 * FORCE_BLOCK + b],
+                                W[9 * FORCE_BLOCK + b], W[10 * FORCE_BLOCK + b])
         if green:
             hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
             W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b] = (1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1
@@ -255,6 +322,52 @@ def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
             W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = s0, s2, s2, s1
 
 
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _fused_green(c0, nb, W, Z, hrow, vrow, G2, K0, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, due1,
+                 l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, acc1, Ei):
+    """Cells c0..c0+nb-1 (c0 unsigned), Green-Lagrange, a call that advances the every-step terms without a
+    slow update or a per-step strain sum: strain, every-step terms, (``due1``, a constant where this is
+    inlined: the short group's strain sum with acc1 > 0 and the short-interval terms), stress and P in one
+    loop per cell, from H in W rows 0-3 to the dissipation in W 11 and P in W 12-15. The same per-cell
+    functions, in the same order, as the separate loops: the same results bit for bit, without the round
+    trips of the strain and the sums through the scratch."""
+    for b in range(nb):
+        c = c0 + np.uint64(b)
+        hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
+        exx, eyy, exy = _strain_at(hxx, hxy, hyx, hyy, True)
+        sxx, syy, sxy, sv, dcell = _terms_at(c, Z, hrow, vrow, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k,
+                                             exx, eyy, exy)
+        if due1:
+            Ei[0, c] += acc1 * (Z[6, c] + exx)
+            Ei[1, c] += acc1 * (Z[7, c] + eyy)
+            Ei[2, c] += acc1 * (Z[8, c] + exy)
+            dcell = _short_terms_at(c, Z, hrow, vrow, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, G2, K0, exx, eyy, exy, dcell)
+        W[11 * FORCE_BLOCK + b] = dcell
+        s0, s1, s2 = _stress_at(c, Z, G2, K0, exx, eyy, exy, sxx, syy, sxy, sv)
+        W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b] = (1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1
+        W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _scatter(c0, nb, nodes, geo, W, f, diss):
+    """Cells c0..c0+nb-1: scatter f_a = A P ∇N_a, A ∇N_a = (b_a, d_a), of P in W rows 12-15; returns ``diss``
+    plus their dissipation (W row 11 times the area), summed in cell order."""
+    for b in range(nb):
+        c = c0 + np.uint64(b)
+        diss += W[11 * FORCE_BLOCK + b] * geo[c, 7]
+        pxx_, pxy_, pyx_, pyy_ = W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b]
+        i0, i1, i2 = nodes[c, 0], nodes[c, 1], nodes[c, 2]
+        b0, b1, b2 = geo[c, 0], geo[c, 1], geo[c, 2]
+        d0, d1, d2 = geo[c, 3], geo[c, 4], geo[c, 5]
+        f[2 * i0] += b0 * pxx_ + d0 * pxy_
+        f[2 * i0 + 1] += b0 * pyx_ + d0 * pyy_
+        f[2 * i1] += b1 * pxx_ + d1 * pxy_
+        f[2 * i1 + 1] += b1 * pyx_ + d1 * pyy_
+        f[2 * i2] += b2 * pxx_ + d2 * pxy_
+        f[2 * i2 + 1] += b2 * pyx_ + d2 * pyy_
+    return diss
+
+
 @_jit_cells
 def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
                  l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, W, f, diss):
@@ -273,6 +386,15 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, 
         W[1 * FORCE_BLOCK + b] = (geo[c, 3] * ux0 + geo[c, 4] * ux1 + geo[c, 5] * ux2) * inv_a
         W[2 * FORCE_BLOCK + b] = (geo[c, 0] * uy0 + geo[c, 1] * uy1 + geo[c, 2] * uy2) * inv_a
         W[3 * FORCE_BLOCK + b] = (geo[c, 3] * uy0 + geo[c, 4] * uy1 + geo[c, 5] * uy2) * inv_a
+    if kin == 1 and advance and not accumulate and not cross and (acc1 > 0.0 or not due1):
+        # the common Green-Lagrange call (on the paper mesh 15 of 16 steps): one loop per cell, then the scatter
+        if due1:
+            _fused_green(c0, nb, W, Z, hrow, vrow, G2, K0, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, True,
+                         l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, acc1, Ei)
+        else:
+            _fused_green(c0, nb, W, Z, hrow, vrow, G2, K0, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, False,
+                         l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, acc1, Ei)
+        return _scatter(c0, nb, nodes, geo, W, f, diss)
     # strain of the kinematics, then the every-step terms (tuples: unrolled at compile time); constant flags
     # select the loop (one inlined copy of the terms per value of ``advance``, whatever the kinematics)
     if kin == 0:
@@ -303,43 +425,8 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, 
         for b in range(nb):
             c = c0 + np.uint64(b)
             exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
-            phi = exx + eyy
-            dxx, dyy = exx - phi * _THIRD, eyy - phi * _THIRD
-            oxx, oyy, oxy = Z[0, c], Z[1, c], Z[2, c]
-            ophi = oxx + oyy
-            pxx, pyy = oxx - ophi * _THIRD, oyy - ophi * _THIRD
-            lxx, lyy, lxy = Z[6, c], Z[7, c], Z[8, c]
-            lphi = lxx + lyy
-            lxx, lyy = lxx - lphi * _THIRD, lyy - lphi * _THIRD
-            tx, ty, ts = Z[3, c], Z[4, c], Z[5, c]
-            dcell = W[11 * FORCE_BLOCK + b]
-            for j in range(len(l1_g)):
-                r = hrow + 3 * l1_g[j]
-                a, co, cn, dg = c1_g[j]
-                hx, hy, hs = Z[r, c], Z[r + 1, c], Z[r + 2, c]
-                qx = a * hx + co * lxx + cn * dxx - hx
-                qy = a * hy + co * lyy + cn * dyy - hy
-                qs = a * hs + co * lxy + cn * exy - hs
-                ax, ay, az = pxx - hx + dxx - hx - qx, pyy - hy + dyy - hy - qy, oxy - hs + exy - hs - qs
-                dcell += dg * (ax * qx + ay * qy + (ax + ay) * (qx + qy) + 2.0 * az * qs)
-                Z[r, c], Z[r + 1, c], Z[r + 2, c] = hx + qx, hy + qy, hs + qs
-                gi = G2 * w1_g[j]
-                tx -= gi * qx
-                ty -= gi * qy
-                ts -= gi * qs
-            for j in range(len(l1_k)):
-                r = vrow + l1_k[j]
-                a, co, cn, dk = c1_k[j]
-                vi = Z[r, c]
-                q = a * vi + co * lphi + cn * phi - vi
-                dcell += dk * (ophi - vi + phi - vi - q) * q
-                Z[r, c] = vi + q
-                tv = K0 * w1_k[j] * q
-                tx -= tv
-                ty -= tv
-            W[11 * FORCE_BLOCK + b] = dcell
-            Z[3, c], Z[4, c], Z[5, c] = tx, ty, ts
-            Z[6, c], Z[7, c], Z[8, c] = exx, eyy, exy
+            W[11 * FORCE_BLOCK + b] = _short_terms_at(c, Z, hrow, vrow, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, G2, K0,
+                                                      exx, eyy, exy, W[11 * FORCE_BLOCK + b])
     if cross:  # the slow update's share: its h jumped between the two ends of the step
         for b in range(nb):
             c = c0 + np.uint64(b)
@@ -351,20 +438,7 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, 
         _stress(c0, nb, W, Z, G2, K0, False, True, prow)
     else:
         _stress(c0, nb, W, Z, G2, K0, False, False, prow)
-    for b in range(nb):  # scatter f_a = A P ∇N_a, A ∇N_a = (b_a, d_a); the dissipation in cell order
-        c = c0 + np.uint64(b)
-        diss += W[11 * FORCE_BLOCK + b] * geo[c, 7]
-        pxx_, pxy_, pyx_, pyy_ = W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b]
-        i0, i1, i2 = nodes[c, 0], nodes[c, 1], nodes[c, 2]
-        b0, b1, b2 = geo[c, 0], geo[c, 1], geo[c, 2]
-        d0, d1, d2 = geo[c, 3], geo[c, 4], geo[c, 5]
-        f[2 * i0] += b0 * pxx_ + d0 * pxy_
-        f[2 * i0 + 1] += b0 * pyx_ + d0 * pyy_
-        f[2 * i1] += b1 * pxx_ + d1 * pxy_
-        f[2 * i1 + 1] += b1 * pyx_ + d1 * pyy_
-        f[2 * i2] += b2 * pxx_ + d2 * pxy_
-        f[2 * i2 + 1] += b2 * pyx_ + d2 * pyy_
-    return diss
+    return _scatter(c0, nb, nodes, geo, W, f, diss)
 
 
 @_jit_cells
