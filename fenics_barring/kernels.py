@@ -292,6 +292,13 @@ def _stress_at(c, Z, G2, K0, exx, eyy, exy, sxx, syy, sxy, sv):
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _pk1_green(hxx, hxy, hyx, hyy, s0, s1, s2):
+    """P = (I + H) S (xx, xy, yx, yy) of the Green-Lagrange stress S (xx, yy, xy)."""
+    return ((1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1,
+            hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1)
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
 def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
     """Cells c0..c0+nb-1 (c0 unsigned): :func:`_stress_at`, then P = (I + H) S (``green``), P = τ F⁻ᵀ with
     τ = Q S Qᵀ, Q the frame in Z rows prow + (4, 5) (``rate``: S is the corotated Kirchhoff stress τ̂) or
@@ -303,8 +310,8 @@ def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
                                 W[9 * FORCE_BLOCK + b], W[10 * FORCE_BLOCK + b])
         if green:
             hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
-            W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b] = (1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1
-            W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1
+            (W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b],
+             W[15 * FORCE_BLOCK + b]) = _pk1_green(hxx, hxy, hyx, hyy, s0, s1, s2)
         elif rate:
             fc, fs = Z[prow + 4, c], Z[prow + 5, c]
             cc, ss, cs = fc * fc, fs * fs, fc * fs
@@ -344,8 +351,8 @@ def _fused_green(c0, nb, W, Z, hrow, vrow, G2, K0, l0_g, w0_g, c0_g, l0_k, w0_k,
             dcell = _short_terms_at(c, Z, hrow, vrow, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, G2, K0, exx, eyy, exy, dcell)
         W[11 * FORCE_BLOCK + b] = dcell
         s0, s1, s2 = _stress_at(c, Z, G2, K0, exx, eyy, exy, sxx, syy, sxy, sv)
-        W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b] = (1.0 + hxx) * s0 + hxy * s2, (1.0 + hxx) * s2 + hxy * s1
-        W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1
+        (W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b],
+         W[15 * FORCE_BLOCK + b]) = _pk1_green(hxx, hxy, hyx, hyy, s0, s1, s2)
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
