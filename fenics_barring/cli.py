@@ -102,8 +102,11 @@ def build_parser():
                           "the checkpoint's case)")
     run.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
                      help="override a case value, e.g. --set material.nu=0.3 (repeatable)")
-    run.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/<case name>)")
-    run.add_argument("--force", action="store_true", help="overwrite a finished run in the output directory")
+    run.add_argument("--out", type=Path, metavar="DIR",
+                     help="output directory (default: results/<case name>, or the first free results/<case name>-2, "
+                          "-3, ... if that holds a run)")
+    run.add_argument("--force", action="store_true",
+                     help="overwrite a run in the output directory (default: results/<case name> itself)")
     run.add_argument("--restart", type=Path, metavar="RUN_DIR",
                      help="continue the run in RUN_DIR from its checkpoint (its case; --set may change end_time)")
     run.add_argument("--no-plots", action="store_true", help="do not draw the figures (plots/) after the run")
@@ -154,6 +157,26 @@ def build_parser():
     return parser
 
 
+def _unused_run_dir(base: Path) -> Path:
+    """``base`` unless it holds a run (finished or interrupted), else the first free ``base-2``, ``base-3``, …:
+    the default output directory of ``run`` never overwrites or takes over an earlier run."""
+    from fenics_barring import checkpoint
+
+    def holds_run(d):
+        return (d / "summary.json").exists() or (d / checkpoint.NAME).exists()
+
+    if not holds_run(base):
+        return base
+    k = 2
+    while base.with_name(f"{base.name}-{k}").exists():
+        k += 1
+    out = base.with_name(f"{base.name}-{k}")
+    state = ("a finished run" if (base / "summary.json").exists()
+             else f"an interrupted run (continue it with run --restart {base})")
+    logger.info("%s holds %s; writing %s", base, state, out)
+    return out
+
+
 def cmd_run(args, comm):
     """Load the case (or the checkpoint's), check the output directory and run the solver."""
     from fenics_barring import checkpoint
@@ -172,7 +195,11 @@ def cmd_run(args, comm):
                              f"{case.end_time:g} s; nothing to do (raise it with --set end_time=...)")
     else:
         case = config.load_case(args.case or "default", args.set)
-        out_dir = args.out if args.out is not None else Path("results") / case.name
+        out_dir = args.out
+        if out_dir is None:
+            out_dir = Path("results") / case.name
+            if not args.force:
+                out_dir = on_root(comm, lambda: _unused_run_dir(out_dir))
         summary_file, ck_file = out_dir / "summary.json", out_dir / checkpoint.NAME
         existed, finished, interrupted = on_root(
             comm, lambda: (out_dir.exists(), summary_file.exists(), ck_file.exists()))

@@ -75,10 +75,10 @@ def test_argparse_errors_exit_2_with_usage(run_cli, args):
 
 
 def test_refuses_to_overwrite_a_finished_run(run_cli, tmp_path):
-    out = tmp_path / "results" / "default"
+    out = tmp_path / "results" / "mine"
     out.mkdir(parents=True)
     (out / "summary.json").write_text("{}")
-    result = run_cli(["run"])
+    result = run_cli(["run", "--out", str(out)])
     assert_one_line_error(result, "holds a finished run; use --force to overwrite")
     assert (out / "summary.json").read_text() == "{}"
 
@@ -127,8 +127,17 @@ def test_run_calls_the_solver(fake_solver, tmp_path, capsys):
     (case, out_dir), = fake_solver.calls
     assert case.name == "default" and case.end_time == 0.01 and str(out_dir) == "results/default"
     assert "steps: 3" in capsys.readouterr().out
-    assert cli.main(["run", "--set", "end_time=0.01"]) == 2  # finished run in the way
+    # the default directory never overwrites an earlier run: the next free results/default-k instead
+    assert cli.main(["run", "--set", "end_time=0.01"]) == 0
+    assert str(fake_solver.calls[-1][1]) == "results/default-2"
+    (tmp_path / "results" / "default-3").mkdir()   # taken, even without a run in it
+    (tmp_path / "results" / "default-2" / "summary.json").unlink()
+    (tmp_path / "results" / "default-2" / "checkpoint.h5").write_text("")  # an interrupted run
+    assert cli.main(["run", "--set", "end_time=0.01"]) == 0
+    assert str(fake_solver.calls[-1][1]) == "results/default-4"
     assert cli.main(["run", "--set", "end_time=0.01", "--force"]) == 0
+    assert str(fake_solver.calls[-1][1]) == "results/default"
+    assert cli.main(["run", "--set", "end_time=0.01", "--out", "results/default"]) == 2  # a finished run in the way
 
 
 def test_no_arguments_runs_the_default_case(fake_solver):
