@@ -11,6 +11,14 @@
   with kinematic contact (SPEC §4); :mod:`fenics_barring.contact` holds the formulas.
 * :func:`free_energy` is :func:`fenics_barring.material.free_energy_density` summed over the cells.
 
+Compilation: the per-cell formulas (``_strain_at``, ``_terms_at``, ``_short_terms_at``, ``_stress_at``,
+``_pk1_green``) are inlined into the loops over a block of cells by numba (``inline="always"``); the
+loops themselves are functions compiled on their own, their switches (kinematics, advance, the short
+group) literal arguments (``numba.literally``: one compiled loop per value, the branch gone). numba's
+inliner copies a callee's IR statement by statement together with its whole variable scope, so its
+cost grows with the square of the callee's size: inlining the loops too (they inline the formulas)
+made one specialisation of :func:`cover_forces` take 228 s to compile, all but 2 s of it in that copy.
+
 Floating point: strict everywhere (no fast-math licence, not even FMA contraction). numba
 0.56 contracts differently in the code it compiles in-process and in the code it loads from
 its cache, so with contraction a run that compiled the kernels and its restart (which loads
@@ -113,14 +121,15 @@ FORCE_BLOCK = 256
 FORCE_ROWS = 16
 
 
-@numba.njit(inline="always", fastmath=False, error_model="numpy")
+@_jit_cells
 def _rate_strain(c0, nb, W, Z, prow, jaumann):
     """Cells c0..c0+nb-1 (c0 unsigned), a rate form (:func:`fenics_barring.kinematics.rate_increment`): the
     corotated strain ê^{n+1} = ê^n (Z rows 0-2) + Q_mᵀ ΔD Q_m from Hⁿ (Z rows prow..prow+3) to H^{n+1}
     (W rows 0-3) into W 4-6; H^{n+1} and the frame at n+1 (cos, sin) into Z rows prow..prow+5. Hughes-Winget midpoint
     ΔL = ΔF F_m⁻¹; the frame is the polar rotation of F (Green-Naghdi) or, with ``jaumann``, the stored frame
     turned by twice the half-angle rotation (1, t)/√(1 + t²), t = ¼(ΔL_yx - ΔL_xy), and renormalised.
-    Branch-free per cell: ``jaumann`` is a constant where this is inlined."""
+    Branch-free per cell: ``jaumann`` is a literal, one compiled loop per value."""
+    numba.literally(jaumann)
     for b in range(nb):
         c = c0 + np.uint64(b)
         hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
@@ -170,9 +179,10 @@ def _strain_at(hxx, hxy, hyx, hyy, green):
     return exx, eyy, exy
 
 
-@numba.njit(inline="always", fastmath=False, error_model="numpy")
+@_jit_cells
 def _strain(nb, W, green):
     """:func:`_strain_at` of the block's H (W rows 0-3) into W rows 4-6."""
+    numba.literally(green)
     for b in range(nb):
         hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
         W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = _strain_at(hxx, hxy, hyx, hyy, green)
@@ -220,11 +230,12 @@ def _terms_at(c, Z, hrow, vrow, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, exx
     return sxx, syy, sxy, sv, dcell
 
 
-@numba.njit(inline="always", fastmath=False, error_model="numpy")
+@_jit_cells
 def _every_step_terms(c0, nb, W, Z, hrow, vrow, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k):
     """Cells c0..c0+nb-1 (c0 unsigned): :func:`_terms_at` of the new strain (W rows 4-6, :func:`_strain` or
     :func:`_rate_strain`), the sums into W 7-10, the dissipation into W 11. Branch-free per cell: ``advance``
-    is a constant where this is inlined, so the loop vectorises."""
+    is a literal, one compiled loop per value, so the loop vectorises."""
+    numba.literally(advance)
     for b in range(nb):
         c = c0 + np.uint64(b)
         exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
@@ -298,11 +309,13 @@ def _pk1_green(hxx, hxy, hyx, hyy, s0, s1, s2):
             hyx * s0 + (1.0 + hyy) * s2, hyx * s2 + (1.0 + hyy) * s1)
 
 
-@numba.njit(inline="always", fastmath=False, error_model="numpy")
+@_jit_cells
 def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
     """Cells c0..c0+nb-1 (c0 unsigned): :func:`_stress_at`, then P = (I + H) S (``green``), P = τ F⁻ᵀ with
     τ = Q S Qᵀ, Q the frame in Z rows prow + (4, 5) (``rate``: S is the corotated Kirchhoff stress τ̂) or
     P = S into W rows 12-15."""
+    numba.literally(green)
+    numba.literally(rate)
     for b in range(nb):
         c = c0 + np.uint64(b)
         exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
@@ -329,15 +342,16 @@ def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
             W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = s0, s2, s2, s1
 
 
-@numba.njit(inline="always", fastmath=False, error_model="numpy")
+@_jit_cells
 def _fused_green(c0, nb, W, Z, hrow, vrow, G2, K0, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, due1,
                  l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, acc1, Ei):
     """Cells c0..c0+nb-1 (c0 unsigned), Green-Lagrange, a call that advances the every-step terms without a
-    slow update or a per-step strain sum: strain, every-step terms, (``due1``, a constant where this is
-    inlined: the short group's strain sum with acc1 > 0 and the short-interval terms), stress and P in one
+    slow update or a per-step strain sum: strain, every-step terms, (``due1``, a literal, one compiled loop
+    per value: the short group's strain sum with acc1 > 0 and the short-interval terms), stress and P in one
     loop per cell, from H in W rows 0-3 to the dissipation in W 11 and P in W 12-15. The same per-cell
     functions, in the same order, as the separate loops: the same results bit for bit, without the round
     trips of the strain and the sums through the scratch."""
+    numba.literally(due1)
     for b in range(nb):
         c = c0 + np.uint64(b)
         hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
@@ -355,7 +369,7 @@ def _fused_green(c0, nb, W, Z, hrow, vrow, G2, K0, l0_g, w0_g, c0_g, l0_k, w0_k,
          W[15 * FORCE_BLOCK + b]) = _pk1_green(hxx, hxy, hyx, hyy, s0, s1, s2)
 
 
-@numba.njit(inline="always", fastmath=False, error_model="numpy")
+@_jit_cells
 def _scatter(c0, nb, nodes, geo, W, f, diss):
     """Cells c0..c0+nb-1: scatter f_a = A P ∇N_a, A ∇N_a = (b_a, d_a), of P in W rows 12-15; returns ``diss``
     plus their dissipation (W row 11 times the area), summed in cell order."""
@@ -403,7 +417,7 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, 
                          l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, acc1, Ei)
         return _scatter(c0, nb, nodes, geo, W, f, diss)
     # strain of the kinematics, then the every-step terms (tuples: unrolled at compile time); constant flags
-    # select the loop (one inlined copy of the terms per value of ``advance``, whatever the kinematics)
+    # select the loop (one compiled copy of the terms per value of ``advance``, whatever the kinematics)
     if kin == 0:
         _strain(nb, W, False)
     elif kin == 1:
