@@ -11,11 +11,11 @@
   with kinematic contact (SPEC §4); :mod:`fenics_barring.contact` holds the formulas.
 * :func:`free_energy` is :func:`fenics_barring.material.free_energy_density` summed over the cells.
 
-Compilation: the per-cell formulas (``_strain_at``, ``_terms_at``, ``_short_terms_at``, ``_stress_at``,
-``_pk1_green``) are inlined into the loops over a block of cells by numba (``inline="always"``); the
-loops themselves are functions compiled on their own, their switches (kinematics, advance, the short
-group) literal arguments (``numba.literally``: one compiled loop per value, the branch gone). numba's
-inliner copies a callee's IR statement by statement together with its whole variable scope, so its
+Compilation: the per-cell formulas (``_strain_at``, ``_terms_at``, ``_short_terms_at``, ``_short_sum_at``,
+``_stress_at``, ``_pk1_green``) are inlined into the loops over a block of cells by numba
+(``inline="always"``); the loops themselves are functions compiled on their own, their switches
+(kinematics, advance, the short group) literal arguments (``numba.literally``: one compiled loop per
+value, the branch gone). numba's inliner copies a callee's IR statement by statement together with its whole variable scope, so its
 cost grows with the square of the callee's size: inlining the loops too (they inline the formulas)
 made one specialisation of :func:`cover_forces` take 228 s to compile, all but 2 s of it in that copy.
 
@@ -289,6 +289,15 @@ def _short_terms_at(c, Z, hrow, vrow, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, G2, K0
 
 
 @numba.njit(inline="always", fastmath=False, error_model="numpy")
+def _short_sum_at(c, Z, Ei, acc1, exx, eyy, exy):
+    """Cell c, a call of the short-interval group: its interval as one trapezoid of the slow terms' strain
+    sum, Ei += acc1 (E1 + E), E1 in Z rows 6-8, E = (exx, eyy, exy) this call's strain."""
+    Ei[0, c] += acc1 * (Z[6, c] + exx)
+    Ei[1, c] += acc1 * (Z[7, c] + eyy)
+    Ei[2, c] += acc1 * (Z[8, c] + exy)
+
+
+@numba.njit(inline="always", fastmath=False, error_model="numpy")
 def _stress_at(c, Z, G2, K0, exx, eyy, exy, sxx, syy, sxy, sv):
     """Cell c: the stress S (xx, yy, xy) with the instantaneous moduli, the every-step terms' sums and the
     held stress (Z rows 3-5); the new strain into Z rows 0-2."""
@@ -359,9 +368,7 @@ def _fused_green(c0, nb, W, Z, hrow, vrow, G2, K0, l0_g, w0_g, c0_g, l0_k, w0_k,
         sxx, syy, sxy, sv, dcell = _terms_at(c, Z, hrow, vrow, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k,
                                              exx, eyy, exy)
         if due1:
-            Ei[0, c] += acc1 * (Z[6, c] + exx)
-            Ei[1, c] += acc1 * (Z[7, c] + eyy)
-            Ei[2, c] += acc1 * (Z[8, c] + exy)
+            _short_sum_at(c, Z, Ei, acc1, exx, eyy, exy)
             dcell = _short_terms_at(c, Z, hrow, vrow, l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, G2, K0, exx, eyy, exy, dcell)
         W[11 * FORCE_BLOCK + b] = dcell
         s0, s1, s2 = _stress_at(c, Z, G2, K0, exx, eyy, exy, sxx, syy, sxy, sv)
@@ -439,10 +446,8 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, 
     if due1:  # short-interval terms, from E1 (their last update) to this call's strain
         if acc1 > 0.0:
             for b in range(nb):
-                c = c0 + np.uint64(b)
-                Ei[0, c] += acc1 * (Z[6, c] + W[4 * FORCE_BLOCK + b])
-                Ei[1, c] += acc1 * (Z[7, c] + W[5 * FORCE_BLOCK + b])
-                Ei[2, c] += acc1 * (Z[8, c] + W[6 * FORCE_BLOCK + b])
+                _short_sum_at(c0 + np.uint64(b), Z, Ei, acc1, W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b],
+                              W[6 * FORCE_BLOCK + b])
         for b in range(nb):
             c = c0 + np.uint64(b)
             exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
