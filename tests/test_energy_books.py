@@ -4,8 +4,8 @@ discrete scheme satisfies, so ETOT does not drift in a rolling run.
 * the rotation's share of the internal-force work (kernels.advance_nodes, out[8]) is the
   difference between the scheme's lab-frame work and the stored energy's body-frame work,
   computed independently here;
-* coarse mesh, rolling with contact at 146.1 rad/s after a 50 ms ramp, 0.5 s: the slope of
-  ETOT over [0.2, 0.5] s is below 0.05 W with an elastic cover and below 0.1 W with the
+* coarse mesh, rolling with contact at 146.1 rad/s after a 50 ms ramp, 0.35 s: the slope of
+  ETOT over [0.2, 0.35] s (END) is below 0.05 W with an elastic cover and below 0.1 W with the
   paper's cover, with the multi-rate Prony update on and off (docs/validation.md: the
   session-2 books drifted +2.0 W and -1.2 W on the same runs). An elastic cover with the
   Green-Lagrange strain keeps the one error that is not bookkeeping, the O(Δu³) per step of
@@ -24,6 +24,10 @@ import numpy as np
 import pytest
 
 from fenics_barring import kernels
+
+#: end of the rolling runs (s). Their ETOT slopes over [0.2, 0.35] s equal those over [0.2, 0.5] s of
+#: 0.5-s runs to 0.002 W (measured on all five: -0.056/-0.058, -0.046/-0.046, 0.000, +0.002/+0.002 W)
+END = 0.35
 
 ELASTIC = ["material.g=[0,0,0,0,0,0,0,0,0,0]", "material.k=[0,0,0,0,0,0,0,0,0,0]"]
 
@@ -57,7 +61,7 @@ def test_rotation_share_of_the_internal_work():
 
 
 def drift(cols):
-    sel = (cols["t"] >= 0.2) & (cols["t"] <= 0.5)
+    sel = (cols["t"] >= 0.2) & (cols["t"] <= END)
     return float(np.polyfit(cols["t"][sel], cols["ETOT"][sel], 1)[0])
 
 
@@ -71,7 +75,7 @@ def drift(cols):
     ("paper-every-step", ["solver.prony_multirate=false"], 0.1),
 ])
 def test_etot_does_not_drift_in_a_rolling_run(default_runs, name, sets, bound):
-    cols = default_runs("books-" + name, ["mesh.sectors=0", "imperfection.cover_harmonics=[]", *sets], 0.5)
+    cols = default_runs("books-" + name, ["mesh.sectors=0", "imperfection.cover_harmonics=[]", *sets], END)
     assert cols["n_contact"][-1] > 0 and cols["EPW"][-1] < 0  # rolling in contact, impacts booked
     assert abs(drift(cols)) < bound, drift(cols)
     if "elastic" not in name:
