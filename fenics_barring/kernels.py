@@ -15,9 +15,10 @@ Compilation: the per-cell formulas (``_strain_at``, ``_terms_at``, ``_short_term
 ``_stress_at``, ``_pk1_green``) are inlined into the loops over a block of cells by numba
 (``inline="always"``); the loops themselves are functions compiled on their own, their switches
 (kinematics, advance, the short group) literal arguments (``numba.literally``: one compiled loop per
-value, the branch gone). numba's inliner copies a callee's IR statement by statement together with its whole variable scope, so its
-cost grows with the square of the callee's size: inlining the loops too (they inline the formulas)
-made one specialisation of :func:`cover_forces` take 228 s to compile, all but 2 s of it in that copy.
+value, the branch gone). numba's inliner copies a callee's IR statement by statement together with
+its whole variable scope, so its cost grows with the square of the callee's size: inlining the loops
+too (they inline the formulas) made one specialisation of :func:`cover_forces` take 228 s to compile,
+all but 2 s of it in that copy (45 s now; docs/performance.md, session 7).
 
 Floating point: strict everywhere (no fast-math licence, not even FMA contraction). numba
 0.56 contracts differently in the code it compiles in-process and in the code it loads from
