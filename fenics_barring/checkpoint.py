@@ -80,6 +80,9 @@ SUMMED = ("work",)
 TRANSIENT = ("out",)
 #: case keys a restart may change: they do not alter the state's history
 MAY_CHANGE = {("end_time",), ("output", "progress"), ("output", "checkpoint_interval")}
+#: case keys (times, s; None: never) a restart may change if the old and the new value both lie after the
+#: checkpoint's time t: the history up to t is then the same (the nip is on at the times < removal_time)
+AFTER_CHECKPOINT = {("contact", "removal_time")}
 
 
 class CheckpointError(InputError):
@@ -199,8 +202,15 @@ def read_meta(path: Path) -> dict:
     return meta
 
 
-def case_difference(saved: dict, given: dict) -> str | None:
-    """The first case value that differs between the checkpoint's and the given case, as a message, or None."""
+def case_difference(saved: dict, given: dict, t: float | None = None) -> str | None:
+    """The first case value that differs between the checkpoint's and the given case, as a message, or None.
+
+    Keys in MAY_CHANGE may differ; keys in AFTER_CHECKPOINT may differ if both values lie after the
+    checkpoint's time ``t`` (s; without it they must be equal).
+    """
+    def after(value):
+        return t is not None and (value is None or float(value) > t)
+
     def walk(a, b, prefix=()):
         for key in sorted(set(a) | set(b)):
             here = (*prefix, key)
@@ -212,7 +222,13 @@ def case_difference(saved: dict, given: dict) -> str | None:
                 if found:
                     return found
             elif va != vb:
-                return f"{'.'.join(here)} = {vb!r} but the checkpoint was written with {va!r}"
+                name = ".".join(here)
+                if here in AFTER_CHECKPOINT and t is not None:
+                    if after(va) and after(vb):
+                        continue
+                    return (f"{name} = {vb!r} but the checkpoint was written with {va!r}; a restart may change it "
+                            f"only between times after the checkpoint's t = {t:.6g} s (or none)")
+                return f"{name} = {vb!r} but the checkpoint was written with {va!r}"
         return None
     return walk(saved, given)
 

@@ -104,11 +104,13 @@ def build_parser():
                      help="override a case value, e.g. --set material.nu=0.3 (repeatable)")
     run.add_argument("--out", type=Path, metavar="DIR",
                      help="output directory (default: results/<case name>, or the first free results/<case name>-2, "
-                          "-3, ... if that holds a run)")
+                          "-3, ... if that holds a run); with --restart: branch the run into DIR, leaving RUN_DIR as "
+                          "it is")
     run.add_argument("--force", action="store_true",
                      help="overwrite a run in the output directory (default: results/<case name> itself)")
     run.add_argument("--restart", type=Path, metavar="RUN_DIR",
-                     help="continue the run in RUN_DIR from its checkpoint (its case; --set may change end_time)")
+                     help="continue the run in RUN_DIR from its checkpoint (its case; --set may change end_time, "
+                          "and contact.removal_time between times after the checkpoint)")
     run.add_argument("--no-plots", action="store_true", help="do not draw the figures (plots/) after the run")
 
     mesh = sub.add_parser("mesh", parents=[verbose], help="build a cover mesh, write it as XDMF, print its statistics")
@@ -181,17 +183,19 @@ def cmd_run(args, comm):
     """Load the case (or the checkpoint's), check the output directory and run the solver."""
     from fenics_barring import checkpoint
 
+    branch_from = None
     if args.restart is not None:
-        out_dir = args.restart
-        if args.out is not None and args.out != out_dir:
-            raise InputError("--out cannot differ from --restart RUN_DIR: a run continues in its own directory")
-        meta = on_root(comm, lambda: checkpoint.read_meta(out_dir / checkpoint.NAME))
+        source = args.restart
+        out_dir = args.out if args.out is not None else source
+        if on_root(comm, lambda: out_dir.resolve() != source.resolve()):
+            branch_from = source  # a branch: the source run stays as it is
+        meta = on_root(comm, lambda: checkpoint.read_meta(source / checkpoint.NAME))
         if args.case is not None:
             case = config.load_case(args.case, args.set)
         else:
             case = config.case_from_dict(config.apply_overrides(meta["case"], args.set), source=None)
         if case.end_time <= float(meta["t"]):
-            raise InputError(f"{out_dir}: the checkpoint is at t = {float(meta['t']):.6g} s, past end_time = "
+            raise InputError(f"{source}: the checkpoint is at t = {float(meta['t']):.6g} s, past end_time = "
                              f"{case.end_time:g} s; nothing to do (raise it with --set end_time=...)")
     else:
         case = config.load_case(args.case or "default", args.set)
@@ -200,9 +204,10 @@ def cmd_run(args, comm):
             out_dir = Path("results") / case.name
             if not args.force:
                 out_dir = on_root(comm, lambda: _unused_run_dir(out_dir))
+    existed = on_root(comm, out_dir.exists)
+    if args.restart is None or branch_from is not None:
         summary_file, ck_file = out_dir / "summary.json", out_dir / checkpoint.NAME
-        existed, finished, interrupted = on_root(
-            comm, lambda: (out_dir.exists(), summary_file.exists(), ck_file.exists()))
+        finished, interrupted = on_root(comm, lambda: (summary_file.exists(), ck_file.exists()))
         if finished and not args.force:
             raise InputError(f"{out_dir} holds a finished run; use --force to overwrite")
         if interrupted and not finished and not args.force:
@@ -215,13 +220,14 @@ def cmd_run(args, comm):
     from fenics_barring.runner import run_case  # lazy: the solver pulls in dolfinx and numba
 
     logger.info("case %s (%s) -> %s%s", case.name, case.source, out_dir,
+                f" (branch of {branch_from})" if branch_from is not None else
                 " (restart)" if args.restart is not None else "")
     try:
-        summary = run_case(case, out_dir, comm, restart=args.restart is not None)
+        summary = run_case(case, out_dir, comm, restart=args.restart is not None, branch_from=branch_from)
     except InputError:
         # run_case raises InputError collectively (on every rank), so the barrier is safe.
         comm.Barrier()
-        if args.restart is None and not existed and comm.rank == 0:
+        if (args.restart is None or branch_from is not None) and not existed and comm.rank == 0:
             shutil.rmtree(out_dir, ignore_errors=True)
         raise
     except RunStopped as stopped:

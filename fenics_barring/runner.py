@@ -13,7 +13,9 @@ directory:
 
 ``run_case(..., restart=True)`` continues from the checkpoint: on the same number of ranks
 bit for bit; on another number (a run moved to a bigger machine) to round-off, the state
-redistributed by node and cell (:mod:`fenics_barring.checkpoint`).
+redistributed by node and cell (:mod:`fenics_barring.checkpoint`). With ``branch_from=SRC``
+it continues SRC's checkpoint in another directory (:func:`start_branch`: SRC is left as it
+is), e.g. with the nip lifted at another time (``contact.removal_time``, after the checkpoint).
 The guard (:func:`check_record`) stops a run whose core displacement or energy error is
 not finite or beyond the case's bounds, keeping the last checkpoint.
 """
@@ -23,6 +25,8 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
+import shutil
 import signal
 import time
 from pathlib import Path
@@ -75,6 +79,33 @@ def _prepare_dir(out_dir: Path) -> None:
         probe.unlink()
     except OSError as err:
         raise InputError(f"cannot write to the output directory {out_dir}: {err.strerror or err}") from None
+
+
+def start_branch(source: Path, out_dir: Path, segments: int) -> None:
+    """Rank 0: start ``out_dir`` as ``source`` up to its checkpoint, leaving ``source`` as it is.
+
+    Copies the checkpoint, the time series and the profiles (a restart keeps those up to the
+    checkpoint's time), and links (or copies) the closed XDMF segments 0 … ``segments`` - 1 with
+    their HDF5 files (never rewritten, so a hard link shares them safely). InputError if a file
+    cannot be read or written.
+    """
+    try:
+        for name in (checkpoint.NAME, "timeseries.h5", "profiles.h5"):
+            if (source / name).exists():
+                shutil.copyfile(source / name, out_dir / name)
+        if segments:
+            (out_dir / "fields").mkdir(exist_ok=True)
+        for k in range(segments):
+            for path in (source / "fields").glob(f"cover.{k}.*"):
+                target = out_dir / "fields" / path.name
+                target.unlink(missing_ok=True)
+                try:
+                    os.link(path, target)
+                except OSError:
+                    shutil.copyfile(path, target)
+    except OSError as err:
+        raise InputError(f"cannot branch {source} into {out_dir}: {err.strerror or err} "
+                         f"({getattr(err, 'filename', None) or out_dir})") from None
 
 
 class _Fields:
@@ -207,8 +238,12 @@ class _Run:
                 signal.signal(sig, handler)
 
 
-def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = False) -> dict:
+def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool = False,
+             branch_from: Path | None = None) -> dict:
     """Run ``case`` into ``out_dir`` (or continue it from its checkpoint); returns the summary.
+
+    With ``restart`` and ``branch_from``: continue the checkpoint of the run in ``branch_from``
+    into ``out_dir`` (:func:`start_branch`).
 
     Raises:
         InputError: unusable output directory or checkpoint (before anything is written).
@@ -219,15 +254,19 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
     ck_path = out_dir / checkpoint.NAME
     meta = None
     if restart:
-        meta = on_root(comm, lambda: checkpoint.read_meta(ck_path))
+        source = Path(branch_from) if branch_from is not None else out_dir
+        meta = on_root(comm, lambda: checkpoint.read_meta(source / checkpoint.NAME))
         # keys added to the case since the checkpoint was written take their defaults, the behaviour it ran with
         saved = config.case_from_dict(meta["case"]).to_dict()
-        diff = checkpoint.case_difference(saved, case.to_dict())
+        diff = checkpoint.case_difference(saved, case.to_dict(), t=float(meta["t"]))
         if diff:
-            raise checkpoint.CheckpointError(f"{ck_path}: the case does not match the checkpoint: {diff}")
+            raise checkpoint.CheckpointError(f"{source / checkpoint.NAME}: the case does not match the checkpoint: "
+                                             f"{diff}")
         if meta["version"] != __version__:
             log.warning("checkpoint written by fenics_barring %s, this is %s", meta["version"], __version__)
     on_root(comm, lambda: _prepare_dir(out_dir))
+    if restart and branch_from is not None:
+        on_root(comm, lambda: start_branch(Path(branch_from), out_dir, int(meta["extra"].get("xdmf_segments", 0))))
     t_start = time.perf_counter()
     solver = Solver(case, comm)
     cv = solver.cover
@@ -251,6 +290,7 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
     summary = summarize(solver, cols, wall, steps_run=solver.n - n_start)
     summary["setup_s"] = t_loop - t_start
     summary["restarted_at"] = float(meta["t"]) if meta else None
+    summary["branched_from"] = str(branch_from) if branch_from is not None else None
     # how round the (nominal) mesh is: the forcing the mesh adds to the stated imperfections
     summary["roundness"] = on_root(comm, lambda: roundness.spectrum(case.mesh_params(), case.material.E0,
                                                                      case.material.nu))

@@ -323,6 +323,39 @@ def test_redistributed_state_on_eight_ranks_ghosts_included(half_run):
     assert all(result["same"].values()), result
 
 
+def test_a_branch_that_lifts_the_nip_is_the_run_that_lifts_it_from_the_start(half_run, tmp_path):
+    """`run --restart RUN --out NEW --set contact.removal_time=T` (T after RUN's checkpoint) continues RUN in
+    NEW with the nip lifted at T: bit for bit the uninterrupted run with that removal time (2 ranks), its
+    XDMF index the same times, RUN left as it was. A removal time before the checkpoint, or a branch
+    into a finished run, is a one-line error that writes nothing."""
+    lift = 0.035
+    before = {p.name: p.read_bytes() for p in half_run.iterdir() if p.is_file()}
+    branch, fresh = tmp_path / "branch", tmp_path / "fresh"
+    res = _run(["run", "--restart", half_run, "--out", branch, "--set", "end_time=0.05",
+                "--set", f"contact.removal_time={lift}", "--no-plots"], nranks=2)
+    assert res.returncode == 0, res.stderr
+    assert f"(branch of {half_run})" in res.stdout and "restarted from" in res.stdout
+    res = _run(["run", *CASE, "--set", f"contact.removal_time={lift}", "--out", fresh], nranks=2)
+    assert res.returncode == 0, res.stderr
+    _assert_same(_state(branch), _state(fresh))
+    times = re.findall(r'Time Value="([^"]+)"', (branch / "cover.xdmf").read_text())
+    assert len(times) >= 10 and times == re.findall(r'Time Value="([^"]+)"', (fresh / "cover.xdmf").read_text())
+    ts = _time_series(branch)
+    assert ts["contact_force"][(ts["t"] > 0.01) & (ts["t"] < lift)].min() > 0   # nipped (the load ramps from 0)
+    lifted = ts["t"] > lift + 1e-4
+    assert lifted.sum() > 10 and np.all(ts["contact_force"][lifted] == 0) and np.all(ts["n_contact"][lifted] == 0)
+    assert json.loads((branch / "summary.json").read_text())["branched_from"] == str(half_run)
+    assert {p.name: p.read_bytes() for p in half_run.iterdir() if p.is_file()} == before
+    early = tmp_path / "early"
+    res = _run(["run", "--restart", half_run, "--out", early, "--set", "end_time=0.05",
+                "--set", "contact.removal_time=0.02", "--no-plots"])
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "contact.removal_time = 0.02" in res.stderr and f"after the checkpoint's t = {HALF:g}" in res.stderr
+    assert not early.exists()
+    res = _run(["run", "--restart", half_run, "--out", fresh, "--set", "end_time=0.06", "--no-plots"])
+    assert res.returncode == 2 and "holds a finished run" in res.stderr, res.stderr
+
+
 @pytest.mark.parametrize("nranks", [1, 8])
 def test_restart_on_another_rank_count_continues_to_round_off(reference, half_run, tmp_path, nranks):
     """2 → 1 and 2 → 8 ranks: the continued history is the uninterrupted 2-rank one to round-off."""

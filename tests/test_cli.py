@@ -104,7 +104,7 @@ def fake_solver(monkeypatch, tmp_path):
     """Stand in for fenics_barring.runner (run_case raises InputError if ``.fail``); cwd = tmp_path."""
     calls = []
 
-    def run_case(case, out_dir, comm, restart=False):
+    def run_case(case, out_dir, comm, restart=False, branch_from=None):
         calls.append((case, out_dir))
         out_dir.mkdir(parents=True, exist_ok=True)
         if fake.fail:
