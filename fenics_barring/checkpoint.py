@@ -209,7 +209,7 @@ def case_difference(saved: dict, given: dict, t: float | None = None) -> str | N
     checkpoint's time ``t`` (s; without it they must be equal).
     """
     def after(value):
-        return t is not None and (value is None or float(value) > t)
+        return value is None or float(value) > t
 
     def walk(a, b, prefix=()):
         for key in sorted(set(a) | set(b)):

@@ -266,7 +266,7 @@ def run_case(case, out_dir: Path, comm: MPI.Comm = MPI.COMM_WORLD, restart: bool
             log.warning("checkpoint written by fenics_barring %s, this is %s", meta["version"], __version__)
     on_root(comm, lambda: _prepare_dir(out_dir))
     if restart and branch_from is not None:
-        on_root(comm, lambda: start_branch(Path(branch_from), out_dir, int(meta["extra"].get("xdmf_segments", 0))))
+        on_root(comm, lambda: start_branch(source, out_dir, int(meta["extra"].get("xdmf_segments", 0))))
     t_start = time.perf_counter()
     solver = Solver(case, comm)
     cv = solver.cover
