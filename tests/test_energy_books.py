@@ -6,8 +6,11 @@ discrete scheme satisfies, so ETOT does not drift in a rolling run.
   computed independently here;
 * coarse mesh, rolling with contact at 146.1 rad/s after a 50 ms ramp, 0.35 s: the slope of
   ETOT over [0.2, 0.35] s (END) is below 0.05 W with an elastic cover and below 0.1 W with the
-  paper's cover, with the multi-rate Prony update on and off (docs/validation.md: the
-  session-2 books drifted +2.0 W and -1.2 W on the same runs). An elastic cover with the
+  paper's cover with the multi-rate Prony update (docs/validation.md: the session-2 books
+  drifted +2.0 W and -1.2 W on the same runs). The every-step update passed the same bound
+  in sessions 3-8 and is no longer run here (100 s of the suite): its dissipation is the multi-rate
+  run's every-step group with all ten terms in it, and tests/test_fast_path.py holds it equal to
+  the reference path's every step. An elastic cover with the
   Green-Lagrange strain keeps the one error that is not bookkeeping, the O(Δu³) per step of
   the trapezoidal work of a nonlinear energy, ≈ -0.05 W here because nothing damps the
   high-frequency vibration the contact impacts feed (measured: the trapezoid minus ΔΨ is
@@ -26,7 +29,7 @@ import pytest
 from fenics_barring import kernels
 
 #: end of the rolling runs (s). Their ETOT slopes over [0.2, 0.35] s equal those over [0.2, 0.5] s of
-#: 0.5-s runs to 0.002 W (measured on all five: -0.056/-0.058, -0.046/-0.046, 0.000, +0.002/+0.002 W)
+#: 0.5-s runs to 0.002 W (measured on the five run then, the every-step one included: -0.056/-0.058, -0.046/-0.046, 0.000, +0.002/+0.002 W)
 END = 0.35
 
 ELASTIC = ["material.g=[0,0,0,0,0,0,0,0,0,0]", "material.k=[0,0,0,0,0,0,0,0,0,0]"]
@@ -72,7 +75,6 @@ def drift(cols):
     ("elastic-gl", [*ELASTIC, "solver.safety_factor=0.5"], 0.1),
     ("elastic-jaumann", [*ELASTIC, "solver.kinematics=jaumann", "solver.safety_factor=0.5"], 0.1),
     ("paper-multirate", [], 0.1),
-    ("paper-every-step", ["solver.prony_multirate=false"], 0.1),
 ])
 def test_etot_does_not_drift_in_a_rolling_run(default_runs, name, sets, bound):
     cols = default_runs("books-" + name, ["mesh.sectors=0", "imperfection.cover_harmonics=[]", *sets], END)

@@ -6,9 +6,10 @@
   converges at second order: the error is below 0.5/N² (in units of μ) at N = 200 and 800;
 * a rigid rotation of a deformed state, in steps of 0.3 rad and to 60 rad, leaves ê (and so τ̂)
   unchanged to round-off and turns τ with the body; the internal forces carry no net torque;
-* a closed deformation cycle (an idealised nip passage back to F = I): Green-Lagrange returns to
-  zero stress, the rate forms keep a residual shear of order 1e-4 of the peak that converges, as
-  the step count grows, to the continuous law's (ODE) nonzero value;
+* a closed deformation cycle (an idealised nip passage back to F = I): the total forms (Green-Lagrange,
+  linear) return to zero stress, the rate forms keep a residual shear of order 1e-4 of the peak that
+  converges, as the step count grows, to the continuous law's (ODE) nonzero value, and is of third
+  order in the cycle's amplitude (measured; asserted: above second);
 * for gradients of 1e-8 a step from zero gives the linear kinematics' forces to 1e-7;
 * the fast kernel equals the reference path with the multi-rate update too (test_operators.py:
   without it), and a dt = 0 call is a step of the strain path;
@@ -196,8 +197,9 @@ def cycle_path(n):
     return H
 
 
-def test_green_lagrange_closes_a_cycle():
-    S = [material.stress(*material.split(kinematics.strain(H[None], "green-lagrange")), np.zeros((1, 0, 3)),
+@pytest.mark.parametrize("kind", ["green-lagrange", "linear"])
+def test_a_total_form_closes_a_cycle(kind):
+    S = [material.stress(*material.split(kinematics.strain(H[None], kind)), np.zeros((1, 0, 3)),
                          np.zeros((1, 0)), ELASTIC)[0] for H in cycle_path(400)]
     peak = np.abs(S).max()
     assert peak > 7e7
@@ -218,6 +220,18 @@ def test_a_rate_form_does_not_close_a_cycle(kind):
     # converges (second order) to the continuous law's nonzero residual, it does not vanish
     assert np.abs(residual[1600] - limit).max() < 0.3 * np.abs(residual[400] - limit).max()
     assert np.abs(residual[1600] - limit).max() < 1e-3 * np.abs(limit).max()
+
+
+@pytest.mark.parametrize("kind", RATE)
+def test_a_rate_forms_cycle_residual_is_of_higher_than_first_order_in_the_amplitude(kind):
+    """Halving the cycle's amplitude divides the residual by more than 4 (measured: 8.0, a cubic residual;
+    a first-order residual, such as a drift of the stress with the strain, would halve)."""
+    def residual_shear(a):
+        t = walk(a * cycle_path(1600), kind)[0][-1]
+        return np.hypot(0.5 * (t[0] - t[1]), t[2])
+    r = [residual_shear(a) for a in (1.0, 0.5, 0.25)]
+    for big, small in zip(r, r[1:]):
+        assert big / small > 4.0, r
 
 
 # ------------------------------------------------------------------------------------- small gradients
