@@ -15,6 +15,7 @@ displacement (µm) and the largest harmonics of orders 1–30 (nm; fenics_barrin
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -77,6 +78,11 @@ def main() -> None:
     p = sub.add_parser("pattern", help="the surface harmonics of every profile")
     p.add_argument("run")
     args = ap.parse_args()
+    needed = Path(args.run) / ("timeseries.h5" if args.what == "line" else "profiles.h5")
+    if not needed.is_file():
+        ap.error(f"run: {needed} not found (a run directory of `python -m fenics_barring run`)")
+    if args.what == "line" and not args.t0 < args.t1:
+        ap.error(f"t0 = {args.t0} must be below t1 = {args.t1} (s)")
     if args.what == "line":
         line(args.run, args.t0, args.t1)
     else:
