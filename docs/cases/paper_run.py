@@ -4,7 +4,8 @@
 T1 (s) it fits y ≈ c0 + c1 t + a cos(2π f t) + b sin(2π f t) at f = 9 f_r of the window's mean speed
 and prints the semi-amplitude √(a² + b²) (µm) and the window's mean y (µm); then the half
 peak-to-peak at the same times (:func:`fenics_barring.analysis.amplitude_at`, 4 periods) and, for
-both, the fitted exponential rate σ (1/s, of ln A) and linear rate (µm/s) with their standard errors.
+both, the exponential rate σ (1/s) and linear rate (µm/s) with their standard errors
+(:func:`fenics_barring.analysis.fit_growth`).
 ``pattern`` prints, for every surface profile of a run that lifted the nip, the mean radial
 displacement (µm) and the largest harmonics of orders 1–30 (nm; fenics_barring.analysis.harmonic_content).
 
@@ -36,11 +37,9 @@ def nine_line(t: np.ndarray, y: np.ndarray, omega: np.ndarray, start: float) -> 
 
 
 def rates(times: np.ndarray, amplitudes: np.ndarray) -> str:
-    out = []
-    for name, v, scale in (("sigma", np.log(amplitudes), 1.0), ("linear", amplitudes, 1e6)):
-        p, cov = np.polyfit(times, v * scale, 1, cov=True)
-        out.append(f"{name} {p[0]:+.4f} ± {np.sqrt(cov[0, 0]):.4f} {'1/s' if name == 'sigma' else 'µm/s'}")
-    return ", ".join(out)
+    g = analysis.fit_growth(times, amplitudes)
+    return (f"sigma {g.sigma:+.4f} ± {g.sigma_stderr:.4f} 1/s, "
+            f"linear {g.rate_linear * 1e6:+.4f} ± {g.rate_linear_stderr * 1e6:.4f} µm/s")
 
 
 def line(run: str, t0: float, t1: float) -> None:
@@ -81,12 +80,12 @@ def main() -> None:
     needed = Path(args.run) / ("timeseries.h5" if args.what == "line" else "profiles.h5")
     if not needed.is_file():
         ap.error(f"run: {needed} not found (a run directory of `python -m fenics_barring run`)")
-    if args.what == "line" and not args.t0 < args.t1:
-        ap.error(f"t0 = {args.t0} must be below t1 = {args.t1} (s)")
-    if args.what == "line":
+    if args.what == "pattern":
+        pattern(args.run)
+    elif args.t0 < args.t1:
         line(args.run, args.t0, args.t1)
     else:
-        pattern(args.run)
+        ap.error(f"t0 = {args.t0} must be below t1 = {args.t1} (s)")
 
 
 if __name__ == "__main__":
