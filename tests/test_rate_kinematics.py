@@ -197,6 +197,11 @@ def cycle_path(n):
     return H
 
 
+def largest_shear(tau):
+    """The largest in-plane shear stress of τ = (xx, yy, xy)."""
+    return np.hypot(0.5 * (tau[0] - tau[1]), tau[2])
+
+
 @pytest.mark.parametrize("kind", ["green-lagrange", "linear"])
 def test_a_total_form_closes_a_cycle(kind):
     S = [material.stress(*material.split(kinematics.strain(H[None], kind)), np.zeros((1, 0, 3)),
@@ -214,7 +219,7 @@ def test_a_rate_form_does_not_close_a_cycle(kind):
         tau, _ = walk(cycle_path(n), kind)
         peak = np.abs(tau).max()
         residual[n] = tau[-1]
-        shear = np.hypot(0.5 * (tau[-1][0] - tau[-1][1]), tau[-1][2])  # the residual's largest shear stress
+        shear = largest_shear(tau[-1])
         assert 1e-5 * peak < shear < 1e-3 * peak, (n, tau[-1], peak)  # of order 1e-4 of the peak
         assert abs(tau[-1][0] + tau[-1][1]) < 1e-3 * shear  # deviatoric: ∫ tr D dt = ln J = 0 over the cycle
     # converges (second order) to the continuous law's nonzero residual, it does not vanish
@@ -226,10 +231,7 @@ def test_a_rate_form_does_not_close_a_cycle(kind):
 def test_a_rate_forms_cycle_residual_is_of_higher_than_first_order_in_the_amplitude(kind):
     """Halving the cycle's amplitude divides the residual by more than 4 (measured: 8.0, a cubic residual;
     a first-order residual, such as a drift of the stress with the strain, would halve)."""
-    def residual_shear(a):
-        t = walk(a * cycle_path(1600), kind)[0][-1]
-        return np.hypot(0.5 * (t[0] - t[1]), t[2])
-    r = [residual_shear(a) for a in (1.0, 0.5, 0.25)]
+    r = [largest_shear(walk(a * cycle_path(1600), kind)[0][-1]) for a in (1.0, 0.5, 0.25)]
     for big, small in zip(r, r[1:]):
         assert big / small > 4.0, r
 
