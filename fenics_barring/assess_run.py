@@ -23,7 +23,7 @@ import numpy as np
 
 from fenics_barring import assess, config, sweep
 from fenics_barring.errors import InputError
-from fenics_barring.io import write_json
+from fenics_barring.io import jsonable, write_json
 
 log = logging.getLogger("fenics_barring")
 
@@ -75,21 +75,6 @@ def _forced_fit(run: Path, nu: float, omega: float) -> dict:
     fit = analysis.fit_free_and_forced(np.asarray(cols["t"]), np.asarray(cols["y"]), nu * omega / (2 * math.pi),
                                        t0=0.02)
     return {"amplitude": fit.forced_amplitude, "r2": fit.r2, "free_sigma": fit.sigma, "free_f": fit.f}
-
-
-def _clean(x):
-    """JSON-safe: non-finite floats → None, numpy scalars → Python, recursively."""
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
 
 
 def _nearest(x, y, x0: float):
@@ -294,7 +279,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
                      "runs": cmds},
         "wall_s": time.perf_counter() - t_start,
     }
-    result = _clean(result)
+    result = jsonable(result)
     write_json(out / "assessment.json", result)
     from fenics_barring import assess_report
     assess_report.write_report(out, result, m, forced)

@@ -365,16 +365,25 @@ def cmd_plot(args, comm):
     return 0
 
 
+def _speed_range_options(parser, omega_default, omega_help):
+    """--case, --set and --omega of the commands over a range of speeds (predict, sweep, assess); ``omega_default``
+    None makes --omega required."""
+    parser.add_argument("--case", default="default", metavar="NAME|PATH",
+                        help="a shipped case or a TOML case file (default: %(default)s)")
+    parser.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
+                        help="override a case value (repeatable)")
+    if omega_default is None:
+        parser.add_argument("--omega", required=True, metavar="A:B:STEP", help=omega_help)
+    else:
+        parser.add_argument("--omega", default=omega_default, metavar="A:B:STEP",
+                            help=f"{omega_help} (default: %(default)s)")
+
+
 def _add_predict_parser(sub, verbose):
     """The ``predict`` subcommand: barring speeds from the delay model on the FE nip (fenics_barring.predict)."""
     predict = sub.add_parser("predict", parents=[verbose],
                              help="predict barring speeds in seconds: delay-model stability map on the FE nip")
-    predict.add_argument("--case", default="default", metavar="NAME|PATH",
-                         help="a shipped case or a TOML case file (default: %(default)s)")
-    predict.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
-                         help="override a case value (repeatable)")
-    predict.add_argument("--omega", default="120:180:1", metavar="A:B:STEP",
-                         help="speeds ω in rad/s, A to B inclusive (default: %(default)s)")
+    _speed_range_options(predict, "120:180:1", "speeds ω in rad/s, A to B inclusive")
     predict.add_argument("--kernel", default="fe", choices=("fe", "rect", "sketch"),
                          help="memory kernel: FE strain autocorrelation, uniform strain over the contact "
                               "width, or the one-revolution point delay (default: %(default)s)")
@@ -426,12 +435,7 @@ def cmd_predict(args, comm):
 def _add_sweep_parser(sub, verbose):
     """The ``sweep`` subcommand: one run per speed, amplitudes at chosen times (fenics_barring.sweep)."""
     sweep = sub.add_parser("sweep", parents=[verbose], help="run a case at several speeds (Fig. 9), resumable")
-    sweep.add_argument("--case", default="default", metavar="NAME|PATH",
-                       help="a shipped case or a TOML case file (default: %(default)s)")
-    sweep.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
-                       help="override a case value of every run (repeatable)")
-    sweep.add_argument("--omega", required=True, metavar="A:B:STEP",
-                       help="speeds ω in rad/s, A to B inclusive; the case's ω(t) is scaled to peak at each")
+    _speed_range_options(sweep, None, "speeds ω in rad/s, A to B inclusive; the case's ω(t) is scaled to peak at each")
     sweep.add_argument("--workers", type=_positive_int, default=1, metavar="N",
                        help="runs at a time (default: %(default)s)")
     sweep.add_argument("--executor", default="process", choices=("process", "mpi"),
@@ -481,12 +485,7 @@ def _add_assess_parser(sub, verbose):
     assess = sub.add_parser("assess", parents=[verbose],
                             help="verdict on barring: predictor map, explicit runs at the deciding speeds, each "
                                  "checked at half the step, the margin; resumable")
-    assess.add_argument("--case", default="default", metavar="NAME|PATH",
-                        help="a shipped case or a TOML case file (default: %(default)s)")
-    assess.add_argument("--set", action="append", default=[], type=_key_value, metavar="KEY=VALUE",
-                        help="override a case value (repeatable)")
-    assess.add_argument("--omega", default="130:165:1", metavar="A:B:STEP",
-                        help="speed range ω in rad/s, A to B inclusive (default: %(default)s)")
+    _speed_range_options(assess, "130:165:1", "speed range ω in rad/s, A to B inclusive")
     assess.add_argument("--workers", type=_positive_int, default=1, metavar="N",
                         help="explicit runs at a time (default: %(default)s)")
     assess.add_argument("--executor", default="process", choices=("process", "mpi"),

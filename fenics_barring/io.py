@@ -32,7 +32,26 @@ def _atomic(path: Path):
     return path, path.with_name(f".{path.name}.tmp{os.getpid()}")
 
 
+def jsonable(obj):
+    """``obj`` made JSON-safe, recursively: dict keys → str, tuples and arrays → lists, numpy scalars → Python,
+    non-finite floats → None (JSON has no NaN or inf)."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
 def write_json(path: Path, data: dict) -> None:
+    """Write ``data`` as JSON atomically (temporary name, then rename)."""
     path, tmp = _atomic(path)
     tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
     os.replace(tmp, path)
@@ -50,8 +69,9 @@ def write_time_series(path: Path, cols: dict, case) -> None:
 
 
 def read_time_series(path: Path) -> dict[str, np.ndarray]:
+    """The columns of ``timeseries.h5`` (one dataset each, as :func:`write_time_series`)."""
     with h5py.File(path, "r") as h5:
-        return {name: h5[name][()] for name in h5.keys()}
+        return {name: h5[name][()] for name in h5.keys() if isinstance(h5[name], h5py.Dataset)}
 
 
 class Progress:

@@ -146,14 +146,16 @@ def _column(path, names, units, rows, name):
     return out, units[j] if j < len(units) else ""
 
 
-def _modulus_column(path, names, units, rows, name):
+def _positive_column(path, names, units, rows, name, scales, allowed):
+    """Column ``name`` in SI: its unit one of ``scales`` (lower-case unit → factor; ``allowed`` spells them
+    for the error), every value > 0."""
     values, unit = _column(path, names, units, rows, name)
-    if unit not in MODULUS_UNITS:
-        raise InputError(f"{path}: column {name} has the unit {unit!r}; allowed: Pa, kPa, MPa, GPa")
+    if unit not in scales:
+        raise InputError(f"{path}: column {name} has the unit {unit!r}; allowed: {allowed}")
     bad = np.flatnonzero(values <= 0)
     if bad.size:
         raise InputError(f"{path}: row {bad[0] + 3}, column {name} = {values[bad[0]]:g} must be > 0")
-    return values * MODULUS_UNITS[unit]
+    return values * scales[unit]
 
 
 def read_test_data(path) -> ModulusData:
@@ -165,9 +167,9 @@ def read_test_data(path) -> ModulusData:
     path = Path(path)
     names, units, rows = _read_rows(path)
     if "f" in names:
-        domain, xname, xunits = "freq", "f", ("hz",)
+        domain, xname, xunit = "freq", "f", "Hz"
     elif "t" in names:
-        domain, xname, xunits = "time", "t", ("s",)
+        domain, xname, xunit = "time", "t", "s"
     else:
         raise InputError(f"{path}: no column f (Hz, a DMA sweep) or t (s, a relaxation test) in {','.join(names)}")
     suffixes = ("stor", "loss") if domain == "freq" else ("relax",)
@@ -175,13 +177,9 @@ def read_test_data(path) -> ModulusData:
     if modulus is None:
         wanted = " and ".join(f"E_{s}" for s in suffixes)
         raise InputError(f"{path}: a {xname} column needs {wanted} (or the G_ columns of shear) beside it")
-    x, xunit = _column(path, names, units, rows, xname)
-    if xunit not in xunits:
-        raise InputError(f"{path}: column {xname} has the unit {xunit!r}; allowed: {xunits[0]}")
-    bad = np.flatnonzero(x <= 0)
-    if bad.size:
-        raise InputError(f"{path}: row {bad[0] + 3}, column {xname} = {x[bad[0]]:g} must be > 0")
-    moduli = {s: _modulus_column(path, names, units, rows, f"{modulus}_{s}") for s in suffixes}
+    x = _positive_column(path, names, units, rows, xname, {xunit.lower(): 1.0}, xunit)
+    moduli = {s: _positive_column(path, names, units, rows, f"{modulus}_{s}", MODULUS_UNITS, "Pa, kPa, MPa, GPa")
+              for s in suffixes}
     T = None
     if "T" in names:
         T, tunit = _column(path, names, units, rows, "T")

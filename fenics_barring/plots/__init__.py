@@ -58,7 +58,7 @@ from pathlib import Path
 
 from fenics_barring import analysis
 from fenics_barring.errors import InputError
-from fenics_barring.plots.common import (FORMATS, _contact_window, _jsonable, _mpl, _read, read_case, read_profiles,
+from fenics_barring.plots.common import (FORMATS, _contact_window, jsonable, _mpl, _read, read_case, read_profiles,
                                          read_time_series, write_json)
 from fenics_barring.plots.render import cover_frame, render_cover, render_run, render_scene
 from fenics_barring.plots.surface import (PROFILE_TIME, _remove_core_translation, plot_pattern, plot_pattern_history,
@@ -124,7 +124,7 @@ def plot_run(run_dir: Path, out_dir: Path, formats=FORMATS, profile_time=None, w
         except RuntimeError as err:      # e.g. no OpenGL context on this machine
             log.warning("no cover render: %s", err)
     if paths:
-        write_json(out_dir / "analysis.json", _jsonable(info))
+        write_json(out_dir / "analysis.json", jsonable(info))
         log.info("wrote %s", out_dir / "analysis.json")
     return paths
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from fenics_barring.analysis.surface import _circumference
 from fenics_barring.errors import InputError
+from fenics_barring.io import jsonable, read_time_series, write_json  # noqa: F401 (names of the plots package)
 
 log = logging.getLogger("fenics_barring")
 
@@ -25,23 +26,6 @@ def _mpl():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
-
-
-def read_time_series(path: Path) -> dict[str, np.ndarray]:
-    """The columns of ``timeseries.h5`` (one dataset each, as :func:`fenics_barring.io.write_time_series`).
-
-    Read here with h5py rather than through :mod:`fenics_barring.io`, which imports dolfinx.
-    """
-    with h5py.File(path, "r") as h5:
-        return {name: h5[name][()] for name in h5.keys() if isinstance(h5[name], h5py.Dataset)}
-
-
-def write_json(path: Path, data: dict) -> None:
-    """Write JSON atomically (temporary name, then rename)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
-    tmp.replace(path)
 
 
 def read_profiles(path: Path) -> dict:
@@ -139,17 +123,3 @@ def _interp_col(cols, name, t):
 
 def _cd(case):
     return case.material.c_d if case is not None else None
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    return obj

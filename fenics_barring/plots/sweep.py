@@ -12,7 +12,7 @@ import numpy as np
 
 from fenics_barring import analysis
 from fenics_barring.errors import InputError
-from fenics_barring.plots.common import FORMATS, _jsonable, _mpl, _read, _save, read_time_series, write_json
+from fenics_barring.plots.common import FORMATS, jsonable, _mpl, _read, _save, read_time_series, write_json
 
 log = logging.getLogger("fenics_barring")
 
@@ -142,5 +142,5 @@ def plot_sweep(sweep_dir: Path, out_dir: Path, formats=FORMATS, fn: float | None
         ax.set_title("Amplitude vs speed", fontsize=10)
     ax.legend(fontsize=8)
     paths = _save(fig, out_dir, "sweep_amplitude", formats)
-    write_json(out_dir / "sweep_analysis.json", _jsonable(info))
+    write_json(out_dir / "sweep_analysis.json", jsonable(info))
     return paths
