@@ -522,12 +522,19 @@ def _add_line_parser(sub, verbose):
     line.add_argument("--order", type=_positive_int, default=9, metavar="N",
                       help="the line's order N (lobes of the pattern; default: %(default)s)")
     line.add_argument("--from", dest="t0", type=float, metavar="T0",
-                      help="first window start, s (default: the record's start)")
+                      help="first window start, s (default: the record's start); with --free: the fit's start")
     line.add_argument("--to", dest="t1", type=float, metavar="T1",
-                      help="last window start, s (default: the end of the record less a window)")
+                      help="last window start, s (default: the end of the record less a window); with --free: the "
+                           "fit's end (default: the record's end)")
     line.add_argument("--window", type=float, default=0.25, metavar="S", help="window length, s (default: %(default)s)")
     line.add_argument("--every", type=float, default=0.5, metavar="S", help="window spacing, s (default: %(default)s)")
-    line.add_argument("--json", type=Path, metavar="FILE", help="also write the windows and the rates as JSON")
+    line.add_argument("--free", action="store_true",
+                      help="instead of windows, fit a damped free vibration plus the steady line over T0-T1 (a record "
+                           "too short for the free vibration to have decayed)")
+    line.add_argument("--subtract", type=Path, metavar="RUN_DIR",
+                      help="with --free: subtract this run's core displacement first (e.g. the roll without the "
+                           "imperfection)")
+    line.add_argument("--json", type=Path, metavar="FILE", help="also write the windows and the rates (or the fit) as JSON")
 
 
 def cmd_line(args, comm):
@@ -536,10 +543,24 @@ def cmd_line(args, comm):
         return 0
     from fenics_barring import forced_line, io
 
-    path = args.run_dir / "timeseries.h5"
-    if not path.is_file():
-        raise InputError(f"RUN_DIR: {path} not found (a run directory of `run`)")
-    cols = io.read_time_series(path)
+    def record(run_dir, what):
+        path = run_dir / "timeseries.h5"
+        if not path.is_file():
+            raise InputError(f"{what}: {path} not found (a run directory of `run`)")
+        return io.read_time_series(path)
+
+    cols = record(args.run_dir, "RUN_DIR")
+    if args.subtract is not None and not args.free:
+        raise InputError("--subtract: allowed only with --free")
+    if args.free:
+        ref = record(args.subtract, "--subtract") if args.subtract is not None else None
+        fit = forced_line.free_and_line(cols["t"], cols["y"], cols["omega"], order=args.order, t0=args.t0, t1=args.t1,
+                                        reference=None if ref is None else (ref["t"], ref["y"]))
+        for text in forced_line.report_free(fit, args.order):
+            logger.info("%s", text)
+        if args.json is not None:
+            io.write_json(args.json, {"order": args.order, **io.jsonable(fit.to_dict())})
+        return 0
     history = forced_line.line_history(cols["t"], cols["y"], cols["omega"], order=args.order, t0=args.t0,
                                        t1=args.t1, window=args.window, every=args.every)
     for text in forced_line.report(history):

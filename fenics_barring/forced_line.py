@@ -15,6 +15,11 @@ amplitude (Δf = N f_r - f_n, T the window): nothing for windows of whole beat p
 at most 1/(π |Δf| T) otherwise; so fit after it has decayed, or in windows of whole beat periods.
 The growth of the line over the windows (and that of the half peak-to-peak) is fitted
 exponentially (σ, 1/s) and linearly (m/s) by :func:`fenics_barring.analysis.fit_growth`.
+
+Over a short record, where the free vibration has not decayed, :func:`free_and_line` fits both at
+once instead (:func:`fenics_barring.analysis.fit_free_and_forced`): the damped free vibration's σ
+and f beside the steady line's amplitude, optionally after subtracting a reference run's record
+(e.g. the same roll without the imperfection, whose mesh forces the line itself).
 """
 
 from __future__ import annotations
@@ -112,3 +117,38 @@ def report(history: LineHistory) -> list[str]:
                else f"no linear trend fits (R² {g.r2_linear:.3f} < {analysis.FIT_R2_MIN:g})")
         lines.append(f"{what} over {g.n} windows: {exp}; {lin}")
     return lines
+
+
+def free_and_line(t: np.ndarray, y: np.ndarray, omega: np.ndarray, order: int = 9, t0: float | None = None,
+                  t1: float | None = None, reference: tuple | None = None) -> analysis.FreeForcedFit:
+    """``y`` (m) over [t0, t1] s as a damped free vibration plus the steady order-``order`` line (module docstring).
+
+    The line's frequency is N ω̄/2π with ω̄ the window's mean speed (rad/s); t0, t1 default to the
+    record's ends. ``reference``: (t, y) of another run, interpolated onto ``t`` and subtracted first.
+    Raises InputError (naming the bound) if the window holds fewer than 100 samples.
+    """
+    t, y, omega = (np.asarray(a, float) for a in (t, y, omega))
+    if order < 1:
+        raise InputError(f"order = {order} must be a positive integer (the lobes of the pattern)")
+    first = float(t[0]) if t0 is None else float(t0)
+    last = float(t[-1]) if t1 is None else float(t1)
+    sel = (t >= first) & (t <= last)
+    if sel.sum() < 100:
+        raise InputError(f"from t0 = {first:g} s to t1 = {last:g} s the record [{t[0]:g}, {t[-1]:g}] s holds "
+                         f"{int(sel.sum())} samples; at least 100 are needed")
+    if reference is not None:
+        y = y - np.interp(t, *(np.asarray(a, float) for a in reference))
+    f_line = order * omega[sel].mean() / (2 * np.pi)
+    return analysis.fit_free_and_forced(t, y, f_line, t0=first, t1=last)
+
+
+def report_free(fit: analysis.FreeForcedFit, order: int) -> list[str]:
+    """The fit of :func:`free_and_line` as text, or, below :data:`fenics_barring.analysis.FIT_R2_MIN`, that it
+    does not fit (the values are in ``fit``)."""
+    window = f"{fit.t0:.3f}-{fit.t1:.3f} s"
+    if not analysis.fits(fit.r2):
+        return [f"{window}: a damped free vibration plus a steady {order} f_r line does not fit "
+                f"(R² {fit.r2:.3f} < {analysis.FIT_R2_MIN:g})"]
+    return [f"{window}: free vibration σ = {fit.sigma:+.3f} 1/s at f = {fit.f:.2f} Hz ({fit.free_amplitude * 1e6:.4f} µm "
+            f"at {fit.t0:.3f} s); steady {order} f_r line {fit.forced_amplitude * 1e6:.4f} µm at "
+            f"{fit.forced_frequency:.2f} Hz ({order} f_r − f = {fit.forced_frequency - fit.f:+.2f} Hz); R² {fit.r2:.4f}"]

@@ -2,7 +2,6 @@
 synthetic records whose line is known in closed form."""
 
 import json
-import logging
 
 import numpy as np
 import pytest
@@ -69,17 +68,7 @@ def test_too_few_windows_is_an_input_error():
         forced_line.line_history(t, y, omega, order=0)
 
 
-@pytest.fixture
-def root_logging():
-    """The root logger's handlers and level as they were (cli.main configures logging)."""
-    root = logging.getLogger()
-    handlers, level = root.handlers[:], root.level
-    yield
-    root.handlers[:] = handlers
-    root.setLevel(level)
-
-
-def test_line_command_prints_the_windows_and_writes_json(tmp_path, capsys, root_logging):
+def test_line_command_prints_the_windows_and_writes_json(tmp_path, capsys):
     t, y, omega = record()
     run = tmp_path / "run"
     run.mkdir()
@@ -94,3 +83,51 @@ def test_line_command_prints_the_windows_and_writes_json(tmp_path, capsys, root_
     assert cli.main(["line", str(tmp_path / "none")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "timeseries.h5 not found" in err
+
+
+def free_record(end=0.6, dt=2e-5):
+    """y = offset + a damped free vibration (σ = -1.7 1/s, f_n, 4 µm at t = 0.15 s) + a steady 1.2 µm 9 f_r line."""
+    t = np.arange(0.0, end, dt)
+    tau = t - 0.15
+    y = -66e-6 + 4e-6 * np.exp(-1.7 * tau) * np.cos(2 * np.pi * FN * tau + 0.3) + 1.2e-6 * np.cos(2 * np.pi * F9 * t + 1.1)
+    return t, y, np.full_like(t, OMEGA)
+
+
+def test_free_vibration_and_steady_line_are_told_apart_after_a_reference_is_subtracted(tmp_path, capsys):
+    """The line 3.5 Hz from the free vibration, 0.45 s of record: σ, f_n and the line's amplitude as built; a
+    reference run's own 0.5 µm line (and offset) subtracted with --subtract, left in without it."""
+    t, y, omega = free_record()
+    own = 2e-6 + 0.5e-6 * np.cos(2 * np.pi * F9 * t + 2.0)
+    case = config.load_case("default")
+    for name, rec in (("run", y + own), ("reference", own)):
+        (tmp_path / name).mkdir()
+        io.write_time_series(tmp_path / name / "timeseries.h5", {"t": t, "y": rec, "omega": omega}, case)
+    fit = forced_line.free_and_line(t, y, omega, t0=0.15)
+    assert fit.sigma == pytest.approx(-1.7, rel=1e-3) and fit.f == pytest.approx(FN, rel=1e-6)
+    assert fit.forced_amplitude == pytest.approx(1.2e-6, rel=1e-3) and fit.free_amplitude == pytest.approx(4e-6, rel=1e-3)
+    out = tmp_path / "free.json"
+    assert cli.main(["line", str(tmp_path / "run"), "--free", "--from", "0.15", "--subtract", str(tmp_path / "reference"),
+                     "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "free vibration σ = -1.700 1/s at f = 205.80 Hz" in text and "steady 9 f_r line 1.2000 µm" in text
+    assert json.loads(out.read_text())["forced_amplitude"] == pytest.approx(1.2e-6, rel=1e-3)
+    without = forced_line.free_and_line(t, y + own, omega, t0=0.15)
+    assert abs(without.forced_amplitude - 1.2e-6) > 0.2e-6     # the reference's line is in it
+
+
+def test_free_fit_that_does_not_fit_says_so_and_bad_flags_are_one_line_errors(tmp_path, capsys):
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 0.6, 2e-5)
+    fit = forced_line.free_and_line(t, rng.normal(0.0, 1e-6, t.size), np.full_like(t, OMEGA), t0=0.15)
+    text = forced_line.report_free(fit, 9)[0]
+    assert "does not fit (R²" in text and "σ =" not in text
+    with pytest.raises(InputError, match="at least 100 are needed"):
+        forced_line.free_and_line(t, t, np.full_like(t, OMEGA), t0=0.5999)
+    (tmp_path / "run").mkdir()
+    io.write_time_series(tmp_path / "run" / "timeseries.h5", {"t": t, "y": t, "omega": np.full_like(t, OMEGA)},
+                         config.load_case("default"))
+    for args, fragment in ((["--subtract", str(tmp_path)], "--subtract: allowed only with --free"),
+                           (["--free", "--subtract", str(tmp_path / "none")], "--subtract: ")):
+        assert cli.main(["line", str(tmp_path / "run"), *args]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and fragment in err, err
