@@ -115,7 +115,8 @@ rows = [
 print(f"{'':58s} {'δ (µm)':>9s} {'f_n (Hz)':>9s}")
 for label, d, f in rows:
     print(f"{label:58s} {d:9.2f} {f:9.2f}")
-print(f"\nexplicit vs static placement 0: δ {summary['static_displacement_um'] / (1e6 * res.deflection_placement0) - 1:+.2%},"
+print(f"\nexplicit vs static placement 0: δ "
+      f"{summary['static_displacement_um'] / (1e6 * res.deflection_placement0) - 1:+.2%},"
       f" f_n {summary['vertical_frequency_hz'] / res.frequency_placement0 - 1:+.2%}")
 print(f"k_n = {res.stiffness:.4g} N/m, k + k_n = {res.spring + res.stiffness:.4g} N/m, modal mass {res.mass:.2f} kg")
 (OUT / "nip_comparison.json").write_text(json.dumps(
@@ -165,8 +166,10 @@ spec = np.abs(np.fft.rfft(yf * np.hanning(yf.size), n))
 freq = np.fft.rfftfreq(n, t[1] - t[0])
 band = freq < 600
 axf.plot(freq[band], spec[band] / spec[band].max(), lw=1)
-axf.axvline(summary["vertical_frequency_hz"], color="C0", ls=":", label=f"explicit {summary['vertical_frequency_hz']:.1f} Hz")
-axf.axvline(res.frequency_placement0, color="C3", ls="--", label=f"static, placement 0 {res.frequency_placement0:.1f} Hz")
+axf.axvline(summary["vertical_frequency_hz"], color="C0", ls=":",
+            label=f"explicit {summary['vertical_frequency_hz']:.1f} Hz")
+axf.axvline(res.frequency_placement0, color="C3", ls="--",
+            label=f"static, placement 0 {res.frequency_placement0:.1f} Hz")
 axf.axvline(res.frequency, color="C2", ls="--", label=f"static, rolling {res.frequency:.1f} Hz")
 axf.set_xlabel("frequency (Hz)")
 axf.set_ylabel("normalised amplitude")

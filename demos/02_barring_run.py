@@ -131,8 +131,10 @@ away = dist > 0.02
 h_all = analysis.harmonic_content(s, u, nmax=30, circumference=L)
 h = analysis.harmonic_content(s[away], u[away], nmax=30, circumference=L)
 print(f"profile at t = {prof['t'][k]:.4f} s: nip at s = {s_nip:.4f} m, min u_r = {1e6 * u.min():.1f} µm")
-print(f"whole profile: rms {1e6 * h_all.rms:.3f} µm, A_1..A_12 = {np.round(1e6 * h_all.amplitudes[:12], 3)} µm (flat: the nip)")
-print(f"nip left out:  rms {1e6 * h.rms:.3f} µm, dominant n = {h.dominant}, A_9 = {1e3 * 1e6 * h.amplitudes[8]:.1f} nm")
+print(f"whole profile: rms {1e6 * h_all.rms:.3f} µm, "
+      f"A_1..A_12 = {np.round(1e6 * h_all.amplitudes[:12], 3)} µm (flat: the nip)")
+print(f"nip left out:  rms {1e6 * h.rms:.3f} µm, dominant n = {h.dominant}, "
+      f"A_9 = {1e3 * 1e6 * h.amplitudes[8]:.1f} nm")
 # history of the order-9 content over the run (nip left out)
 a9 = []
 for j in range(prof["t"].size):

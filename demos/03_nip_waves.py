@@ -158,7 +158,8 @@ order = np.argsort(d)
 fig, (ax, axt) = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"width_ratios": [3, 2]})
 step = 4.0                                                    # µm between the curves
 for j, k in enumerate(np.flatnonzero(after)):
-    ax.plot(1e3 * d[order], 1e6 * (prof["ur"][k] - ref)[order] + step * j, lw=0.7, color=plt.cm.viridis(j / after.sum()))
+    ax.plot(1e3 * d[order], 1e6 * (prof["ur"][k] - ref)[order] + step * j, lw=0.7,
+            color=plt.cm.viridis(j / after.sum()))
     dt_k = tp[k] - T_RELEASE
     for sign in (1, -1):
         ax.plot(sign * 1e3 * c_d * dt_k, step * j, "|", color="C3", ms=12, mew=1.5)

@@ -94,7 +94,8 @@ print(f"{'ω (rad/s)':>10s}" + "".join(f"{f'A({t:g} s) µm':>14s}" for t in amps
 for i, w in enumerate(omega):
     print(f"{w:10.1f}" + "".join(f"{1e6 * a[i]:14.3f}" for a in amps.values()))
 fn = sweep_info.get("fn_hz")
-print(f"f_n (median of the runs) = {fn:.2f} Hz -> ω_9 = 2π f_n / 9 = {analysis.resonance_speeds(fn, [9])[0]:.2f} rad/s")
+print(f"f_n (median of the runs) = {fn:.2f} Hz -> ω_9 = 2π f_n / 9 = "
+      f"{analysis.resonance_speeds(fn, [9])[0]:.2f} rad/s")
 
 # ## The three responses
 #
@@ -134,7 +135,8 @@ plt.close(fig)
 display(Image(filename=str(OUT / "responses.png"), width=800))
 for r in rows:
     print(f"ω = {r['omega']:6.1f} rad/s: f = {r['dominant_frequency_hz']:.2f} Hz, N = {r['polygon_number']:.3f}, "
-          f"σ = {r['sigma_per_s']:+.2f} 1/s, amplitudes " + ", ".join(f"{v:.3f} µm at {k} s" for k, v in r["amplitude_um"].items()))
+          f"σ = {r['sigma_per_s']:+.2f} 1/s, amplitudes "
+          + ", ".join(f"{v:.3f} µm at {k} s" for k, v in r["amplitude_um"].items()))
 (OUT / "sweep_summary.json").write_text(json.dumps({"fn_hz": fn, "runs": rows}, indent=2))
 # -
 

@@ -435,7 +435,8 @@ def cmd_predict(args, comm):
 def _add_sweep_parser(sub, verbose):
     """The ``sweep`` subcommand: one run per speed, amplitudes at chosen times (fenics_barring.sweep)."""
     sweep = sub.add_parser("sweep", parents=[verbose], help="run a case at several speeds (Fig. 9), resumable")
-    _speed_range_options(sweep, None, "speeds ω in rad/s, A to B inclusive; the case's ω(t) is scaled to peak at each")
+    _speed_range_options(sweep, None,
+                         "speeds ω in rad/s, A to B inclusive; the case's ω(t) is scaled to peak at each")
     sweep.add_argument("--workers", type=_positive_int, default=1, metavar="N",
                        help="runs at a time (default: %(default)s)")
     sweep.add_argument("--executor", default="process", choices=("process", "mpi"),
@@ -534,7 +535,8 @@ def _add_line_parser(sub, verbose):
     line.add_argument("--subtract", type=Path, metavar="RUN_DIR",
                       help="with --free: subtract this run's core displacement first (e.g. the roll without the "
                            "imperfection)")
-    line.add_argument("--json", type=Path, metavar="FILE", help="also write the windows and the rates (or the fit) as JSON")
+    line.add_argument("--json", type=Path, metavar="FILE",
+                      help="also write the windows and the rates (or the fit) as JSON")
 
 
 def cmd_line(args, comm):

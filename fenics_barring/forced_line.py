@@ -149,6 +149,7 @@ def report_free(fit: analysis.FreeForcedFit, order: int) -> list[str]:
     if not analysis.fits(fit.r2):
         return [f"{window}: a damped free vibration plus a steady {order} f_r line does not fit "
                 f"(R² {fit.r2:.3f} < {analysis.FIT_R2_MIN:g})"]
-    return [f"{window}: free vibration σ = {fit.sigma:+.3f} 1/s at f = {fit.f:.2f} Hz ({fit.free_amplitude * 1e6:.4f} µm "
-            f"at {fit.t0:.3f} s); steady {order} f_r line {fit.forced_amplitude * 1e6:.4f} µm at "
-            f"{fit.forced_frequency:.2f} Hz ({order} f_r − f = {fit.forced_frequency - fit.f:+.2f} Hz); R² {fit.r2:.4f}"]
+    return [f"{window}: free vibration σ = {fit.sigma:+.3f} 1/s at f = {fit.f:.2f} Hz "
+            f"({fit.free_amplitude * 1e6:.4f} µm at {fit.t0:.3f} s); steady {order} f_r line "
+            f"{fit.forced_amplitude * 1e6:.4f} µm at {fit.forced_frequency:.2f} Hz "
+            f"({order} f_r − f = {fit.forced_frequency - fit.f:+.2f} Hz); R² {fit.r2:.4f}"]

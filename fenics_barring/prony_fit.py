@@ -2,7 +2,8 @@
 
 Model (SPEC §3.1), M the measured modulus (E or G), M_i = g_i M0, M∞ = M0 (1 − Σ g_i):
 
-    M′(ω) = M∞ + Σ M_i ω²τ_i²/(1 + ω²τ_i²),   M″(ω) = Σ M_i ωτ_i/(1 + ω²τ_i²),   M(t) = M∞ + Σ M_i e^{−t/τ_i}.
+    M′(ω) = M∞ + Σ M_i ω²τ_i²/(1 + ω²τ_i²),   M″(ω) = Σ M_i ωτ_i/(1 + ω²τ_i²),
+    M(t) = M∞ + Σ M_i e^{−t/τ_i}.
 
 The fit (:func:`fit_prony`) minimises the relative residuals (M′_fit − M′)/M′ and
 (M″_fit − M″)/M″ (or (M_fit − M)/M) in least squares (or, ``weighting="modulus"``, the
@@ -33,7 +34,8 @@ import numpy as np
 
 
 def storage_loss(M0: float, g, tau, omega):
-    """M′(ω), M″(ω) (Pa) of the series (M0 in Pa, weights g, times τ in s) at the angular frequencies ω (rad/s)."""
+    """M′(ω), M″(ω) (Pa) of the series (M0 in Pa, weights g, times τ in s) at the angular frequencies
+    ω (rad/s)."""
     g, tau = np.asarray(g, float), np.asarray(tau, float)
     wt = np.asarray(omega, float)[..., None] * tau
     stor = M0 * (1.0 - np.sum(g, axis=-1)) + M0 * np.sum(g * wt**2 / (1.0 + wt**2), axis=-1)

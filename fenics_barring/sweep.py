@@ -61,11 +61,14 @@ def run_one(task: dict) -> dict:
     ``task``: case (name or path), overrides (list), omega (rad/s), out (directory). Output of
     the run goes to ``<out>/run.log``.
     """
+    from fenics_barring import restart
+
     out = Path(task["out"])
-    if (out / "summary.json").exists():
+    state = restart.run_state(out)
+    if state == "finished":
         return {"omega": task["omega"], "status": "done", "skipped": True}
     cmd = [sys.executable, "-m", "fenics_barring", "run", "--no-plots"]
-    if (out / "checkpoint.h5").exists():
+    if state == "interrupted":
         cmd += ["--restart", str(out)]
         action = "restarted"
     else:

@@ -3,8 +3,9 @@
 * the fast kernel equals the reference path with both on (a rolling start with contact, Prony terms, two
   kinematics), to round-off;
 * a homogeneously strained cover, strain E = (φ/2, φ/2, γ) with φ = ε0 (1 - cos ωt), γ = γ0 (1 - cos ωt) over
-  one period, dissipates the analytic ∫ σ_v : Ė dt = π ω [ρ c_d b1 ε0² Σ A L_e + β ((G0/3 + K0) ε0² + 4 G0 γ0²) Σ A]
-  + (4/3) ρ b2² ε0³ ω² Σ A L_e² (the quadratic term in the compression half only);
+  one period, dissipates the analytic ∫ σ_v : Ė dt
+  = π ω [ρ c_d b1 ε0² Σ A L_e + β ((G0/3 + K0) ε0² + 4 G0 γ0²) Σ A] + (4/3) ρ b2² ε0³ ω² Σ A L_e²
+  (the quadratic term in the compression half only);
 * the damped step (2/ω_max)(√(1 + ξ²) - ξ) is sharp: below it the damped scheme is stable, just above
   it (still below the undamped 2/ω_max) it blows up;
 * a short rolling run with damping on closes its energy books: the error is a small fraction of the

@@ -50,7 +50,8 @@ def test_info_under_mpirun_prints_once(run_cli):
 
 def test_missing_case_is_one_line_and_creates_nothing(run_cli, tmp_path):
     result = run_cli(["run", "--case", "nonexistent"])
-    assert_one_line_error(result, "case 'nonexistent' not found", "default, paper-fig3, paper-fig3-sectors, paper-fig6, paper-fig6-sectors")
+    assert_one_line_error(result, "case 'nonexistent' not found",
+                          "default, paper-fig3, paper-fig3-sectors, paper-fig6, paper-fig6-sectors")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -211,8 +211,8 @@ def test_unknown_keys_in_a_file(tmp_path, text, message):
 def test_missing_case():
     with pytest.raises(CaseError) as err:
         load_case("foo")
-    assert str(err.value) == ("case 'foo' not found: not a shipped case (default, paper-fig3, paper-fig3-sectors, paper-fig6, "
-                              "paper-fig6-sectors) nor a file")
+    assert str(err.value) == ("case 'foo' not found: not a shipped case (default, paper-fig3, paper-fig3-sectors, "
+                              "paper-fig6, paper-fig6-sectors) nor a file")
 
 
 @pytest.mark.parametrize("text, line", [

@@ -26,7 +26,8 @@ def test_compiled_contact_equals_the_readable_correction(normal):
     x0, v0 = x.copy(), v.copy()
     out = np.zeros(9)
     kernels.advance_nodes(x, v, f_body, 1.0, 0.0, np.zeros_like(x), DT / mass, mass,
-                          *kernels.node_sets(np.arange(n), np.ones(n, bool), np.arange(0), n), x0.copy(), DT, 1.0, 0.0, 0.0, True, centre[0], centre[1], R_LOWER,
+                          *kernels.node_sets(np.arange(n), np.ones(n, bool), np.arange(0), n), x0.copy(), DT, 1.0,
+                          0.0, 0.0, True, centre[0], centre[1], R_LOWER,
                           normal == "predicted", 1.0, 0.0, out)
     v_pred = v0 - DT * f_body / mass[:, None]
     x_pred = x0 + DT * v_pred

@@ -29,8 +29,9 @@ import pytest
 from fenics_barring import kernels
 from tests import test_round
 
-#: end of the rolling runs (s). Their ETOT slopes over [0.2, 0.35] s equal those over [0.2, 0.5] s of
-#: 0.5-s runs to 0.002 W (measured on the five run then, the every-step one included: -0.056/-0.058, -0.046/-0.046, 0.000, +0.002/+0.002 W)
+#: end of the rolling runs (s). Their ETOT slopes over [0.2, 0.35] s equal those over [0.2, 0.5] s of 0.5-s runs
+#: to 0.002 W (measured on five such runs, the every-step update's included: -0.056/-0.058, -0.046/-0.046, 0.000,
+#: +0.002/+0.002 W)
 END = 0.35
 
 ELASTIC = ["material.g=[0,0,0,0,0,0,0,0,0,0]", "material.k=[0,0,0,0,0,0,0,0,0,0]"]
@@ -56,7 +57,8 @@ def test_rotation_share_of_the_internal_work():
     out = np.zeros(9)
     xs, vs = x.copy(), v.copy()
     kernels.advance_nodes(xs, vs, f, np.cos(th0), np.sin(th0), np.zeros_like(x), dt / mass, mass,
-                          *kernels.node_sets(free, np.zeros(n, bool), tied, n), X, dt, np.cos(th1), np.sin(th1), 1e-5, False, 0.0, -0.61, 0.4,
+                          *kernels.node_sets(free, np.zeros(n, bool), tied, n), X, dt, np.cos(th1), np.sin(th1), 1e-5,
+                          False, 0.0, -0.61, 0.4,
                           False, np.cos(thm), np.sin(thm), out)
     lab = 0.5 * np.sum((f @ rot(th0).T) * (xs - xm))
     body = 0.5 * np.sum(f * ((xs @ rot(th1)) - (xm @ rot(thm))))

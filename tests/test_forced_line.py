@@ -89,7 +89,8 @@ def free_record(end=0.6, dt=2e-5):
     """y = offset + a damped free vibration (σ = -1.7 1/s, f_n, 4 µm at t = 0.15 s) + a steady 1.2 µm 9 f_r line."""
     t = np.arange(0.0, end, dt)
     tau = t - 0.15
-    y = -66e-6 + 4e-6 * np.exp(-1.7 * tau) * np.cos(2 * np.pi * FN * tau + 0.3) + 1.2e-6 * np.cos(2 * np.pi * F9 * t + 1.1)
+    y = (-66e-6 + 4e-6 * np.exp(-1.7 * tau) * np.cos(2 * np.pi * FN * tau + 0.3)
+         + 1.2e-6 * np.cos(2 * np.pi * F9 * t + 1.1))
     return t, y, np.full_like(t, OMEGA)
 
 
@@ -104,10 +105,11 @@ def test_free_vibration_and_steady_line_are_told_apart_after_a_reference_is_subt
         io.write_time_series(tmp_path / name / "timeseries.h5", {"t": t, "y": rec, "omega": omega}, case)
     fit = forced_line.free_and_line(t, y, omega, t0=0.15)
     assert fit.sigma == pytest.approx(-1.7, rel=1e-3) and fit.f == pytest.approx(FN, rel=1e-6)
-    assert fit.forced_amplitude == pytest.approx(1.2e-6, rel=1e-3) and fit.free_amplitude == pytest.approx(4e-6, rel=1e-3)
+    assert fit.forced_amplitude == pytest.approx(1.2e-6, rel=1e-3)
+    assert fit.free_amplitude == pytest.approx(4e-6, rel=1e-3)
     out = tmp_path / "free.json"
-    assert cli.main(["line", str(tmp_path / "run"), "--free", "--from", "0.15", "--subtract", str(tmp_path / "reference"),
-                     "--json", str(out)]) == 0
+    assert cli.main(["line", str(tmp_path / "run"), "--free", "--from", "0.15",
+                     "--subtract", str(tmp_path / "reference"), "--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert "free vibration σ = -1.700 1/s at f = 205.80 Hz" in text and "steady 9 f_r line 1.2000 µm" in text
     assert json.loads(out.read_text())["forced_amplitude"] == pytest.approx(1.2e-6, rel=1e-3)

@@ -270,7 +270,8 @@ def test_fast_path_with_multirate_has_the_reference_kinematics(block, kind):
 
 @pytest.mark.parametrize("kind", RATE)
 def test_the_first_call_starts_from_the_undeformed_state(block, kind):
-    """Zero displacement: ê = 0, Hⁿ = 0, α = 0 and no force; a repeated dt = 0 call at the same u changes nothing."""
+    """Zero displacement: ê = 0, Hⁿ = 0, α = 0 and no force; a repeated dt = 0 call at the same u changes
+    nothing."""
     cv = block[kind]
     force, state = FastForce(cv), MaterialState.zeros(cv.spaces.n_cells, cv.prony)
     f, _ = force(np.zeros(cv.X.size), state, 0.0)

@@ -84,7 +84,8 @@ def _rate_strain(c0, nb, W, Z, prow, jaumann):
     numba.literally(jaumann)
     for b in range(nb):
         c = c0 + np.uint64(b)
-        hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
+        hxx, hxy, hyx, hyy = (W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b],
+                              W[3 * FORCE_BLOCK + b])
         pxx, pxy, pyx, pyy = Z[prow, c], Z[prow + 1, c], Z[prow + 2, c], Z[prow + 3, c]
         dxx, dxy, dyx, dyy = hxx - pxx, hxy - pxy, hyx - pyx, hyy - pyy
         mxx, mxy = 1.0 + 0.5 * (pxx + hxx), 0.5 * (pxy + hxy)
@@ -136,7 +137,8 @@ def _strain(nb, W, green):
     """:func:`_strain_at` of the block's H (W rows 0-3) into W rows 4-6."""
     numba.literally(green)
     for b in range(nb):
-        hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
+        hxx, hxy, hyx, hyy = (W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b],
+                              W[3 * FORCE_BLOCK + b])
         W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b] = _strain_at(hxx, hxy, hyx, hyy, green)
 
 
@@ -193,7 +195,8 @@ def _every_step_terms(c0, nb, W, Z, hrow, vrow, advance, l0_g, w0_g, c0_g, l0_k,
         exx, eyy, exy = W[4 * FORCE_BLOCK + b], W[5 * FORCE_BLOCK + b], W[6 * FORCE_BLOCK + b]
         sxx, syy, sxy, sv, dcell = _terms_at(c, Z, hrow, vrow, advance, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k,
                                              exx, eyy, exy)
-        W[7 * FORCE_BLOCK + b], W[8 * FORCE_BLOCK + b], W[9 * FORCE_BLOCK + b], W[10 * FORCE_BLOCK + b] = sxx, syy, sxy, sv
+        (W[7 * FORCE_BLOCK + b], W[8 * FORCE_BLOCK + b], W[9 * FORCE_BLOCK + b],
+         W[10 * FORCE_BLOCK + b]) = sxx, syy, sxy, sv
         W[11 * FORCE_BLOCK + b] = dcell
 
 
@@ -283,7 +286,8 @@ def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
         s0, s1, s2 = _stress_at(c, Z, G2, K0, exx, eyy, exy, W[7 * FORCE_BLOCK + b], W[8 * FORCE_BLOCK + b],
                                 W[9 * FORCE_BLOCK + b], W[10 * FORCE_BLOCK + b])
         if green:
-            hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
+            hxx, hxy, hyx, hyy = (W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b],
+                                  W[3 * FORCE_BLOCK + b])
             (W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b],
              W[15 * FORCE_BLOCK + b]) = _pk1_green(hxx, hxy, hyx, hyy, s0, s1, s2)
         elif rate:
@@ -300,7 +304,8 @@ def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
             W[14 * FORCE_BLOCK + b] = (txy * fyy - tyy * fxy) * ij
             W[15 * FORCE_BLOCK + b] = (tyy * fxx - txy * fyx) * ij
         else:
-            W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b] = s0, s2, s2, s1
+            (W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b],
+             W[15 * FORCE_BLOCK + b]) = s0, s2, s2, s1
 
 
 @_jit_cells
@@ -344,7 +349,8 @@ def _fused_green(c0, nb, W, Z, hrow, vrow, G2, K0, l0_g, w0_g, c0_g, l0_k, w0_k,
     numba.literally(due1)
     for b in range(nb):
         c = c0 + np.uint64(b)
-        hxx, hxy, hyx, hyy = W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b], W[3 * FORCE_BLOCK + b]
+        hxx, hxy, hyx, hyy = (W[0 * FORCE_BLOCK + b], W[1 * FORCE_BLOCK + b], W[2 * FORCE_BLOCK + b],
+                              W[3 * FORCE_BLOCK + b])
         exx, eyy, exy = _strain_at(hxx, hxy, hyx, hyy, True)
         sxx, syy, sxy, sv, dcell = _terms_at(c, Z, hrow, vrow, True, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k,
                                              exx, eyy, exy)
@@ -364,7 +370,8 @@ def _scatter(c0, nb, nodes, geo, W, f, diss):
     for b in range(nb):
         c = c0 + np.uint64(b)
         diss += W[11 * FORCE_BLOCK + b] * geo[c, 7]
-        pxx_, pxy_, pyx_, pyy_ = W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b], W[15 * FORCE_BLOCK + b]
+        pxx_, pxy_, pyx_, pyy_ = (W[12 * FORCE_BLOCK + b], W[13 * FORCE_BLOCK + b], W[14 * FORCE_BLOCK + b],
+                                  W[15 * FORCE_BLOCK + b])
         i0, i1, i2 = nodes[c, 0], nodes[c, 1], nodes[c, 2]
         b0, b1, b2 = geo[c, 0], geo[c, 1], geo[c, 2]
         d0, d1, d2 = geo[c, 3], geo[c, 4], geo[c, 5]
@@ -437,8 +444,9 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, 
     if cross:  # the slow update's share: its h jumped between the two ends of the step
         for b in range(nb):
             c = c0 + np.uint64(b)
-            W[11 * FORCE_BLOCK + b] -= 0.5 * (dS[0, c] * (W[4 * FORCE_BLOCK + b] - Z[0, c]) + dS[1, c] * (W[5 * FORCE_BLOCK + b] - Z[1, c])
-                               + 2.0 * dS[2, c] * (W[6 * FORCE_BLOCK + b] - Z[2, c]))
+            W[11 * FORCE_BLOCK + b] -= 0.5 * (dS[0, c] * (W[4 * FORCE_BLOCK + b] - Z[0, c])
+                                              + dS[1, c] * (W[5 * FORCE_BLOCK + b] - Z[1, c])
+                                              + 2.0 * dS[2, c] * (W[6 * FORCE_BLOCK + b] - Z[2, c]))
     if visc and advance:
         _viscous(c0, nb, W, Z, brow, G2, K0, bs)
     if kin == 1:
@@ -453,7 +461,8 @@ def _force_block(c0, nb, nodes, geo, u, Z, hrow, vrow, prow, G2, K0, kin, l0_g, 
 @_jit_cells
 def cover_forces(nodes, geo, u, Z, hrow, vrow, prow, G0, K0, kin, l0_g, w0_g, c0_g, l0_k, w0_k, c0_k, advance,
                  l1_g, w1_g, c1_g, l1_k, w1_k, c1_k, due1, accumulate, acc1, Ei, dS, cross, brow, visc, bs, W, f):
-    """Internal nodal forces f_a = A P ∇N_a (N/m, body frame) and the every-step Prony update, fused per block of cells.
+    """Internal nodal forces f_a = A P ∇N_a (N/m, body frame) and the every-step Prony update, fused per block
+    of cells.
 
     Per cell: displacement gradient H from the packed strain operator (:func:`pack_strain_operator`),
     strain E of the kinematics ``kin`` (0 linear ε = ½(H + Hᵀ), 1 Green-Lagrange E = ½(H + Hᵀ + HᵀH),

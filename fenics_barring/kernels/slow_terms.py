@@ -129,5 +129,6 @@ def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_c
     diss = 0.0
     for first in range(0, n, SLOW_BLOCK):
         diss = _slow_block(np.uint64(first), min(SLOW_BLOCK, n - first), Z, hrow, vrow, G2, K0, g, k, area, due, inv_m,
-                           g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck, El, Ei, IL, rebase, resum, slow_g, slow_k, W, dS, diss)
+                           g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck, El, Ei, IL, rebase, resum, slow_g, slow_k, W, dS,
+                           diss)
     return diss

@@ -376,4 +376,5 @@ class FastForce:
 
     def nbytes(self) -> int:
         """Bytes of the per-cell and per-node arrays this path keeps (kernel data, Prony state, forces)."""
-        return sum(a.nbytes for a in (self.nodes, self.geo, self.Z, self.El, self.Ei, self.IL, self.dS, self.f, self._W))
+        return sum(a.nbytes for a in (self.nodes, self.geo, self.Z, self.El, self.Ei, self.IL, self.dS, self.f,
+                                      self._W))
