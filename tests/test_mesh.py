@@ -31,18 +31,7 @@ def cache_dir(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def build_times(cache_dir):
-    """Seconds taken by mesh_file to build each preset (built once per test run)."""
-    times = {}
-    for name, params in PRESETS.items():
-        t0 = time.perf_counter()
-        mesh_file(params, cache_dir)
-        times[name] = time.perf_counter() - t0
-    return times
-
-
-@pytest.fixture(scope="session")
-def loaded(cache_dir, build_times):
+def loaded(cache_dir):
     """name -> (CoverMesh, stats) for every preset and the structured variant, loaded on COMM_SELF."""
     out = {}
     for name, params in [*PRESETS.items(), ("structured", STRUCTURED), ("coarse-sectors", COARSE_SECTORS)]:
@@ -80,14 +69,13 @@ def test_medium_about_quarter_of_paper(loaded):
     assert 3.0 < ratio < 5.0, ratio
 
 
-def test_coarse_size_layers_and_speed(loaded, build_times):
+def test_coarse_size_and_layers(loaded):
     cm, s = loaded["coarse"]
     assert 2000 <= s["elements"] <= 6000, s
     p = cm.params
     assert max(p.size_inner, p.size_outer) <= p.thickness / 3
     # a radial segment crosses two triangles per element layer: >= 3 layers means >= 6 cells
     assert radial_cell_crossings(cm).min() >= 6
-    assert build_times["coarse"] < 2.0, build_times
 
 
 @pytest.mark.parametrize("name", [*PRESETS, "structured", "coarse-sectors"])

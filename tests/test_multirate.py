@@ -1,6 +1,7 @@
 """Multi-rate Prony update (SPEC §3, §6 V2): the slow terms updated every m_i steps.
 
-Stated tolerances (measured values in docs/performance.md), against the every-step update:
+Stated tolerances (measured values in docs/performance.md), against the every-step update (on the homogeneous
+block: the reference path, an independent implementation; rolling: the fast path's every-step update):
 
 * linear strain history: the slow terms' internal variables equal the every-step ones to
   round-off at the updates (the update is exact for strain linear over its interval);
@@ -18,7 +19,7 @@ from dolfinx import mesh
 from mpi4py import MPI
 
 from fenics_barring import config, material
-from fenics_barring.solver import Cover, FastForce, MaterialState, Solver, series
+from fenics_barring.solver import Cover, FastForce, MaterialState, ReferenceForce, Solver, series
 from tests.blocks import cover_of
 from tests.test_material import PAPER_TAU
 
@@ -33,8 +34,9 @@ def block():
 
 
 def drive(block, strain_of_t, steps, multirate, dt=DT):
-    """Impose the homogeneous strain history; return stresses (steps, 4), total dissipation, h after each step."""
-    force = FastForce(block, multirate=multirate)
+    """Impose the homogeneous strain history; return stresses (steps, 4), total dissipation, h after each step and
+    the force: the fast path's multi-rate update, or (``multirate`` False) the reference path's every-step one."""
+    force = FastForce(block, multirate=True) if multirate else ReferenceForce(block)
     state = MaterialState.zeros(block.spaces.n_cells, block.prony)
     sig, hs, diss = [], [], 0.0
     for n in range(steps):
