@@ -44,7 +44,6 @@ import json
 import logging
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from IPython.display import Image, display

@@ -150,9 +150,11 @@ def write_report(out: Path, result: dict, m, forced) -> None:
                          f"{_um(h['amplitude_peak'])} µm at {h['omega_peak']:.2f} rad/s.")
         chk = fr["explicit_check"]
         if chk:
-            lines.append(f"- Explicit check at the explicit model's own resonance, {chk['omega']:.2f} rad/s (the "
-                         f"predicted peak speed × the explicit/predicted frequency ratio "
-                         f"{chk['frequency_ratio']:.4f}), "
+            ratio = chk["frequency_ratio"]
+            how = (f"the predicted peak speed × the explicit/predicted frequency ratio {ratio:.4f}"
+                   if ratio is not None and math.isfinite(ratio) else
+                   "the predicted peak speed: no explicit run gave a frequency")
+            lines.append(f"- Explicit check at the explicit model's own resonance, {chk['omega']:.2f} rad/s ({how}), "
                          f"ν = {chk['nu']:g}: {_um(chk['explicit'])} µm against the predicted peak "
                          f"{_um(chk['predicted'])} µm (fit of the ν f_r line beside the free vibration, "
                          f"R² {_f(chk['fit_r2'], '.4f')}).")

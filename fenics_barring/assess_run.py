@@ -112,10 +112,7 @@ def predictor(prep: dict, omegas) -> tuple:
     omegas = np.asarray(omegas, float)
     peaks = []
     if model.taus.size:
-        wn = 2 * math.pi * model.natural_frequency
-        orders = [N for N in range(1, int(1.1 * wn / omegas.min()) + 2)
-                  if omegas.min() - 1 <= wn / N <= omegas.max() + 3]
-        peaks = [p for p in predict.resonance_peaks(model, orders) if omegas.min() <= p.omega <= omegas.max()]
+        peaks = predict.peaks_in_range(model, omegas)
         omegas = np.unique(np.concatenate([omegas, [p.omega for p in peaks]]))
     return model, predict.stability_map(model, omegas), peaks
 
@@ -286,7 +283,3 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     log.info("verdict: %s (%s); wrote %s and %s", v, why, out / "assessment.json", out / "report.md")
     return result
 
-
-def load(out_dir: Path) -> dict:
-    """assessment.json of a finished assessment."""
-    return json.loads((Path(out_dir) / "assessment.json").read_text())

@@ -1,4 +1,4 @@
-"""Command line: ``python -m fenics_barring [run|mesh|cases|info|bench|plot|predict|sweep|assess|material] ...``.
+"""Command line: ``python -m fenics_barring [run|mesh|cases|info|bench|plot|predict|sweep|assess|material|line] ...``.
 
 Without arguments it runs the shipped ``default`` case. Messages go through
 :mod:`logging` and are printed by MPI rank 0 only, so ``mpirun -n 8`` prints them once:
@@ -70,6 +70,25 @@ def _positive_int(text):
     return value
 
 
+def _formats(text):
+    """argparse type of ``--format``: a comma-separated list of figure formats (png, pdf, svg)."""
+    formats = [f.strip().lower() for f in text.split(",") if f.strip()]
+    if not formats or any(f not in ("png", "pdf", "svg") for f in formats):
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of png, pdf, svg, got {text!r}")
+    return formats
+
+
+def _non_negative_int(text):
+    """argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
 def _key_value(text):
     """argparse type of ``--set``: ``section.key=value``."""
     key, sep, _ = text.partition("=")
@@ -88,7 +107,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser():
-    """The argument parser with the subcommands ``run``, ``mesh``, ``cases``, ``info``, ``bench`` and ``plot``."""
+    """The argument parser with the subcommands ``run``, ``mesh``, ``cases``, ``info``, ``bench``, ``plot``,
+    ``predict``, ``sweep``, ``assess``, ``material`` and ``line``."""
     verbose = _Parser(add_help=False)
     verbose.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                          help="log debug messages")
@@ -144,7 +164,8 @@ def build_parser():
     plot.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: RUN_DIR/plots)")
     plot.add_argument("--fn", type=float, metavar="HZ",
                       help="vertical eigenfrequency for the ω_N marks of a sweep (default: the runs' summaries)")
-    plot.add_argument("--format", default="png,pdf", metavar="LIST", help="file formats (default: %(default)s)")
+    plot.add_argument("--format", type=_formats, default="png,pdf", metavar="LIST",
+                      help="file formats: png, pdf, svg (default: %(default)s)")
     plot.add_argument("--times", type=float, nargs="+", default=[12.0, 15.0], metavar="S",
                       help="sweep amplitude times when computed from the runs (default: 12 15)")
     plot.add_argument("--profile-time", type=float, metavar="S",
@@ -356,8 +377,7 @@ def cmd_plot(args, comm):
         return 0
     from fenics_barring import plots  # lazy: matplotlib
 
-    formats = [f.strip().lower() for f in args.format.split(",") if f.strip()]
-    paths = plots.plot_dir(args.run_dir, args.out, formats, fn=args.fn, times=args.times,
+    paths = plots.plot_dir(args.run_dir, args.out, args.format, fn=args.fn, times=args.times,
                            profile_time=args.profile_time, window=args.window, fit=args.fit, span=args.span)
     if not paths:
         raise InputError(f"{args.run_dir}: nothing could be plotted")
@@ -394,13 +414,14 @@ def _add_predict_parser(sub, verbose):
     predict.add_argument("--no-cache", action="store_true", help="recompute the static nip even if cached")
     predict.add_argument("--cache-dir", type=Path, metavar="DIR",
                          help="nip cache directory (default: ~/.cache/fenics_barring/nip)")
-    predict.add_argument("--modes", type=int, default=0, metavar="NEV",
+    predict.add_argument("--modes", type=_non_negative_int, default=0, metavar="NEV",
                          help="also compute NEV eigenmodes of the cover on its rigid core (SLEPc) and their "
                               "critical speeds (default: none)")
     predict.add_argument("--sweep", type=Path, action="append", default=[], metavar="DIR",
                          help="a finished sweep directory whose runs' fitted growth rates and frequencies are "
                               "drawn on the map and compared with the core root (repeatable)")
-    predict.add_argument("--format", default="png,pdf", metavar="LIST", help="plot formats (default: %(default)s)")
+    predict.add_argument("--format", type=_formats, default="png,pdf", metavar="LIST",
+                         help="plot formats: png, pdf, svg (default: %(default)s)")
     predict.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/predict-<case>)")
 
 
@@ -423,11 +444,10 @@ def cmd_predict(args, comm):
     if comm.rank != 0:
         return 0
     out_dir = args.out if args.out is not None else Path("results") / f"predict-{case.name}"
-    formats = [f.strip().lower() for f in args.format.split(",") if f.strip()]
     from fenics_barring import sweep
     explicit = [sweep.read_fit(d) for d in args.sweep]
     predict.run_predict(case, omegas, out_dir, kind=args.kernel, placements=args.placements, n_max=args.nmax,
-                        use_cache=not args.no_cache, formats=formats, cache_dir=args.cache_dir,
+                        use_cache=not args.no_cache, formats=args.format, cache_dir=args.cache_dir,
                         refine=not args.no_refine, modes=args.modes, explicit=explicit)
     return 0
 

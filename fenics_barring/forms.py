@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 import ufl
 from dolfinx import fem, la
-from mpi4py import MPI
 from petsc4py import PETSc
 
 import dolfinx.fem.petsc  # noqa: F401  (registers fem.petsc)
@@ -154,7 +153,3 @@ class InternalForceForm:
         with self._vec.localForm() as loc:
             return loc.array.copy()
 
-
-def global_sum(comm: MPI.Comm, value):
-    """Sum over ranks of a scalar or numpy array (owned contributions only)."""
-    return comm.allreduce(value, op=MPI.SUM)

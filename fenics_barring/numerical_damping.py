@@ -41,12 +41,6 @@ from fenics_barring.material import Prony
 #: the recommended numerical damping, as ``--set`` overrides of a case (docs/formulation.md, "Numerical damping")
 RECOMMENDED = ["solver.stiffness_damping=5e-8"]
 
-#: no numerical damping: the paper's setting and the case default
-OFF = ["solver.bulk_viscosity=[0,0]", "solver.stiffness_damping=0"]
-
-#: ABAQUS/Explicit's default bulk viscosity coefficients (b1, b2)
-ABAQUS_DEFAULT = (0.06, 1.2)
-
 #: the cover's highest modes count as damped if the Prony series makes them decay at least this fast, 1/s
 #: (:func:`prony_decay_rate`: an e-fold within 10 ms, a quarter revolution at 150 rad/s, where the growth
 #: rates a run measures are of order 1/s); below it, and with no numerical damping, a run warns

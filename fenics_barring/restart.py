@@ -115,7 +115,7 @@ def resume(comm, source: Path, out_dir: Path | None = None, case=None, overrides
     if case.end_time <= t:
         raise InputError(f"{source}: the checkpoint is at t = {t:.6g} s, past end_time = {case.end_time:g} s; "
                          "nothing to do (raise it with --set end_time=...)")
-    # keys added to the case since the checkpoint was written take their defaults, the behaviour it ran with
+    # keys the checkpoint's case does not carry take their defaults: the behaviour it ran with
     saved = config.case_from_dict(meta["case"]).to_dict()
     diff = case_difference(saved, case.to_dict(), t=t)
     if diff:

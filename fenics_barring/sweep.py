@@ -137,7 +137,7 @@ def read_fit(sweep_dir: Path) -> dict:
     case's name and the first run's element count.
 
     Raises:
-        InputError: no sweep.json, or one without the free-vibration fit (written before it existed).
+        InputError: no sweep.json, or one without the free-vibration fit columns.
     """
     import json
     path = Path(sweep_dir) / "sweep.json"

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fenics_barring import config, numerical_damping, stability
-from fenics_barring.solver import Cover, FastForce, MaterialState, ReferenceForce, Solver
+from fenics_barring.solver import Cover, FastForce, MaterialState, Solver
 from tests.blocks import elastic_free_vibration
 
 COARSE = ["mesh.preset=coarse"]

@@ -68,11 +68,14 @@ def test_malformed_toml_names_the_line(run_cli, tmp_path):
     assert not (tmp_path / "results").exists()
 
 
-@pytest.mark.parametrize("args", [["run", "--set", "material.nu"], ["run", "--bogus"], ["frobnicate"]])
-def test_argparse_errors_exit_2_with_usage(run_cli, args):
+@pytest.mark.parametrize("args, fragment", [
+    (["run", "--set", "material.nu"], "expected section.key=value"), (["run", "--bogus"], "--bogus"),
+    (["frobnicate"], "frobnicate"), (["predict", "--format", "png,foo"], "list of png, pdf, svg"),
+    (["plot", ".", "--format", ""], "list of png, pdf, svg"), (["predict", "--modes", "-1"], "integer >= 0")])
+def test_argparse_errors_exit_2_with_usage(run_cli, args, fragment):
     result = run_cli(args)
     assert result.returncode == 2
-    assert result.stderr.startswith("usage: ") and "Traceback" not in result.stderr
+    assert result.stderr.startswith("usage: ") and "Traceback" not in result.stderr and fragment in result.stderr
 
 
 def test_refuses_to_overwrite_a_finished_run(run_cli, tmp_path):

@@ -6,7 +6,7 @@ from dolfinx import mesh
 from mpi4py import MPI
 
 from fenics_barring import material
-from fenics_barring.forms import Spaces, lumped_mass
+from fenics_barring.forms import lumped_mass
 from fenics_barring.solver import FastForce, MaterialState
 from tests.blocks import cover_of
 

@@ -88,8 +88,8 @@ class Case:
     def to_dict(self):
         """The case as plain TOML-like data (lists, numbers, strings); :func:`case_from_dict` reads it back.
 
-        A perfect roll (the default ``imperfection``) has no ``imperfection`` table, so that the
-        data of cases from before that table existed (checkpoints, output files) compare equal.
+        A perfect roll (the default ``imperfection``) has no ``imperfection`` table, so that a perfect roll's
+        data compare equal to data without the table (checkpoints, output files that carry none).
         """
         data = {name: getattr(self, name) for name in TOP_LEVEL_KEYS}
         for section in SECTIONS:

@@ -6,7 +6,7 @@ block of cells by numba (``inline="always"``); the loops themselves are function
 their switches (kinematics, advance, the short group) literal arguments (``numba.literally``: one compiled
 loop per value, the branch gone). numba's inliner copies a callee's IR statement by statement together with
 its whole variable scope, so its cost grows with the square of the callee's size: inlining the loops
-too (they inline the formulas) made one specialisation of :func:`~fenics_barring.kernels.cover_forces` take
+too (they inline the formulas) makes one specialisation of :func:`~fenics_barring.kernels.cover_forces` take
 228 s to compile, all but 2 s of it in that copy (45 s without; docs/performance.md).
 
 Floating point: strict everywhere (no fast-math licence, not even FMA contraction). numba

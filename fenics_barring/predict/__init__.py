@@ -52,8 +52,9 @@ Every public name is importable from here (``predict.DelayModel``).
 from fenics_barring.predict.delay_model import KINDS, DelayModel, Root, SpeedKernel
 from fenics_barring.predict.report import explicit_comparison, parse_range, plot_map, run_predict, table_lines
 from fenics_barring.predict.roots import exp_integral, newton, unique_roots
-from fenics_barring.predict.stability_map import ResonancePeak, StabilityMap, resonance_peaks, stability_map
+from fenics_barring.predict.stability_map import (ResonancePeak, StabilityMap, peaks_in_range, resonance_peaks,
+                                                  stability_map)
 
 __all__ = ["DelayModel", "KINDS", "ResonancePeak", "Root", "SpeedKernel", "StabilityMap", "exp_integral",
-           "explicit_comparison", "newton", "parse_range", "plot_map", "resonance_peaks", "run_predict",
-           "stability_map", "table_lines", "unique_roots"]
+           "explicit_comparison", "newton", "parse_range", "peaks_in_range", "plot_map", "resonance_peaks",
+           "run_predict", "stability_map", "table_lines", "unique_roots"]

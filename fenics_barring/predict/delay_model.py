@@ -109,10 +109,6 @@ class DelayModel:
             return float("nan")
         return math.sqrt((self.spring + self.k_n) / self.mass) / (2 * math.pi)
 
-    def resonance_speeds(self, orders) -> np.ndarray:
-        """ω_N = 2π f_n / N (rad/s)."""
-        return 2 * math.pi * self.natural_frequency / np.asarray(orders, float)
-
     def rho(self, omega: float) -> float:
         """ρ(ω) of the sketch model: the fraction of a nip indentation left after one revolution (-)."""
         if self.rho_fixed is not None:

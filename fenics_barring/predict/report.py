@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from fenics_barring.predict.delay_model import DelayModel
-from fenics_barring.predict.stability_map import StabilityMap, resonance_peaks, stability_map
+from fenics_barring.predict.stability_map import StabilityMap, peaks_in_range, stability_map
 
 log = logging.getLogger("fenics_barring")
 
@@ -176,11 +176,7 @@ def run_predict(case, omegas, out_dir: Path, kind: str = "fe", placements: int =
     omegas = np.asarray(omegas, float)
     peaks = []
     if refine and kind != "sketch" and model.taus.size:
-        wn = 2 * math.pi * model.natural_frequency
-        orders = [N for N in range(1, int(1.1 * wn / omegas.min()) + 2)
-                  if omegas.min() - 1.0 <= wn / N * 0.98 and wn / N * 0.96 <= omegas.max() + 1.0]
-        peaks = [p for p in resonance_peaks(model, orders, sigma_min)
-                 if omegas.min() <= p.omega <= omegas.max()]
+        peaks = peaks_in_range(model, omegas, sigma_min)
         omegas = np.unique(np.concatenate([omegas, [p.omega for p in peaks]]))
     m = stability_map(model, omegas, n_max, sigma_min)
     t_map = time.perf_counter() - t1

@@ -146,3 +146,14 @@ def resonance_peaks(model: DelayModel, orders, sigma_min: float = -200.0, xtol: 
             out.append(ResonancePeak(N, best["omega"], r.regeneration, r.tau, r.growth, wn / N,
                                      (core[0].s.imag if core else wn) / N))
     return out
+
+
+
+def peaks_in_range(model: DelayModel, omegas, sigma_min: float = -200.0) -> list[ResonancePeak]:
+    """The resonance peaks ω*_N (:func:`resonance_peaks`) inside [min ω, max ω] (rad/s): searched for every N whose
+    window [ω_c/N − 3, ω_c/N + 1] can reach the range, allowing the core root's ω_c to differ from 2π f_n by 4 %."""
+    lo, hi = float(np.min(omegas)), float(np.max(omegas))
+    wn = 2 * math.pi * model.natural_frequency
+    orders = [N for N in range(1, int(1.1 * wn / lo) + 2)
+              if 1.04 * wn / N >= lo - 1.0 and 0.96 * wn / N <= hi + 3.0]
+    return [p for p in resonance_peaks(model, orders, sigma_min) if lo <= p.omega <= hi]
