@@ -30,8 +30,9 @@
 # 4. `python -m fenics_barring assess` (docs/assess.md) on the cover at 40 °C: explicit runs at the
 #    speeds its rules pick near ω_9, each checked at half the step, and the verdict.
 #
-# Run time: about 1 min for 1–3 and 2 min for the assessment (5 explicit runs of 0.1 s, coarse mesh)
-# in CPU time; 7 min of wall time on the shared 2-core development machine.
+# Run time: about 1 min for 1–3 and 3 min for the assessment in CPU time (coarse mesh: four explicit
+# runs of 0.1 s, two at a time, and the 1-s run that checks the forced response; on a fresh clone
+# numba first compiles the kernels of the fitted cover, ≈ 1 min).
 
 # +
 import json
@@ -157,9 +158,10 @@ for T, res in maps.items():
 # ## 4 · The assessment of the cover at 40 °C
 #
 # `assess` over a band around the N = 9 resonance (142–144 rad/s here, to keep the notebook short;
-# its default range is 130–165 rad/s) with 0.1 s explicit runs: its rules pick the speeds, run each
-# at Δt and Δt/2, and give the verdict with the margin (docs/assess.md). The cover is passed as
-# `--set material.KEY=VALUE` on the default case.
+# its default range is 130–165 rad/s) with 0.1 s explicit runs, two at a time: its rules pick the
+# speeds, run each at Δt and Δt/2, and give the verdict with the margin (docs/assess.md); the
+# forced response of the default roll's stated imperfection is checked by a 1-s run at its
+# resonance. The cover is passed as `--set material.KEY=VALUE` on the default case.
 
 # +
 def cover_sets(temperature):
@@ -172,7 +174,7 @@ def cover_sets(temperature):
 
 assess_dir = OUT / "assess-40C"
 status = cli.main(["assess", "--case", "default", *cover_sets(T_RUN), "--omega", "142:144:1", "--end-time", "0.1",
-                   "--out", str(assess_dir)])
+                   "--workers", "2", "--out", str(assess_dir)])
 assert status == 0
 verdict = json.loads((assess_dir / "assessment.json").read_text())
 print("verdict:", verdict["verdict"], "-", verdict["verdict_reason"])

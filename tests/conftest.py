@@ -5,6 +5,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -32,19 +33,35 @@ MPI_ENV = {
 #: tests run before all others: on a fresh clone this one's run is the one that compiles the time loop's kernels,
 #: so that it checks numba's compile paths without compiling them a second time (tests/test_checkpoint.py)
 FIRST = ("tests/test_checkpoint.py::test_sigterm_then_restart_is_bit_for_bit_on_two_ranks",)
-#: the runs the session's tests marked ``default_runs`` (name -> (overrides, end time s))
+#: the runs the session's tests marked ``default_runs`` (name -> (overrides, end time s)), and their DefaultRuns
 _DEFAULT_RUN_SPECS = pytest.StashKey[dict]()
+_DEFAULT_RUNS = pytest.StashKey["DefaultRuns"]()
+#: whether the background work (the default runs, the demos) has been started
+_BACKGROUND_STARTED = pytest.StashKey[bool]()
+#: an item's place in the session: FIRST 0, the modules with tests under mpirun 1, the others 2, the readers of
+#: the default runs 3
+_RANK = pytest.StashKey[int]()
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
-    """FIRST first; the tests marked ``default_runs(NAME, ...)`` last, together, so that their runs (the
-    module's ``DEFAULT_RUNS[NAME]``: overrides, end time) are all queued when the first of them starts and
-    run side by side while no other test competes for the cores."""
-    def rank(item):
-        return 0 if item.nodeid in FIRST else 2 if item.get_closest_marker("default_runs") else 1
+    """FIRST first; then the modules that hold tests under mpirun (marked ``mpi``), whole, while nothing else runs:
+    an MPI rank that loses its core stalls every rank (docs/performance.md); then the other tests, beside the long
+    work started in the background when the first of them starts (:func:`pytest_runtest_setup`: the default runs
+    and the demos); last, together, the tests marked ``default_runs(NAME, ...)``, which read those runs (the
+    module's ``DEFAULT_RUNS[NAME]``: overrides, end time)."""
+    mpi_modules = {item.module for item in items if item.get_closest_marker("mpi")}
 
-    items.sort(key=rank)  # a stable sort: within each group the order stays
+    def rank(item):
+        if item.nodeid in FIRST:
+            return 0
+        if item.get_closest_marker("default_runs"):
+            return 3
+        return 1 if item.module in mpi_modules else 2
+
+    for item in items:
+        item.stash[_RANK] = rank(item)
+    items.sort(key=lambda item: item.stash[_RANK])  # a stable sort: within each group the order stays
     specs = {}
     for item in items:
         for mark in item.iter_markers("default_runs"):
@@ -87,9 +104,9 @@ class DefaultRuns:
     """Runs of the shipped ``default`` case with overrides, each once per session, serial (one rank each)
     and ``workers`` at a time, cached by name: :meth:`start` queues a run, calling the object waits for it.
 
-    Every run's energy error must stay below 1e-3 (SPEC §6 V8). Two serial runs side by side use the
-    two cores better than one run on two ranks (on the coarse mesh a step costs 112 µs on one rank,
-    76 µs on two: docs/performance.md) and do not stall when another process takes a core.
+    Every run's energy error must stay below 1e-3 (SPEC §6 V8). The runs go on in the background while the
+    one-process tests run (:meth:`pump`, started by :func:`pytest_runtest_setup`), so that the machine's two cores
+    stay busy.
     """
 
     QUIET = ["output.xdmf_interval=0", "output.profile_interval=0", "output.progress=false",
@@ -98,36 +115,55 @@ class DefaultRuns:
     def __init__(self, root, workers=2):
         self.root, self.workers = root, workers
         self.specs, self.queue, self.running, self.done = {}, [], {}, {}
+        self._lock = threading.Lock()
+        self._pump = None
 
     def start(self, name, sets, end_time):
         """Queue the run ``name`` (the case with ``sets``, to ``end_time`` s) unless it is queued or done."""
         spec = (tuple(sets), float(end_time))
-        assert self.specs.setdefault(name, spec) == spec, f"run {name!r} asked for with other overrides"
-        if name not in self.done and name not in self.running and name not in self.queue:
-            self.queue.append(name)
-        self._fill()
+        with self._lock:
+            assert self.specs.setdefault(name, spec) == spec, f"run {name!r} asked for with other overrides"
+            if name not in self.done and name not in self.running and name not in self.queue:
+                self.queue.append(name)
+            self._advance()
+
+    def pump(self):
+        """Keep ``workers`` runs going in a background thread until the queue is empty."""
+        def work():
+            while True:
+                with self._lock:
+                    self._advance()
+                    if not self.queue and not self.running:
+                        return
+                time.sleep(0.5)
+
+        if self._pump is None:
+            self._pump = threading.Thread(target=work, name="default-runs", daemon=True)
+            self._pump.start()
 
     def __call__(self, name, sets, end_time):
         """The time series of the run ``name`` (started now if it was not queued)."""
         from fenics_barring import io
 
         self.start(name, sets, end_time)
-        while name not in self.done:
-            finished = [n for n, (proc, _) in self.running.items() if proc.poll() is not None]
-            if not finished:
-                time.sleep(0.2)
-            for n in finished:
-                proc, log = self.running.pop(n)
-                log.close()
-                self.done[n] = (proc.returncode, self.root / n)
-            self._fill()
-        status, out = self.done[name]
+        while True:
+            with self._lock:
+                self._advance()
+                if name in self.done:
+                    status, out = self.done[name]
+                    break
+            time.sleep(0.2)
         assert status == 0, (out / "run.log").read_text()[-2000:]
         cols = io.read_time_series(out / "timeseries.h5")
         assert cols["rel_error"].max() < 1e-3, name
         return cols
 
-    def _fill(self):
+    def _advance(self):
+        """Book the finished runs and start queued ones (with the lock held)."""
+        for n in [n for n, (proc, _) in self.running.items() if proc.poll() is not None]:
+            proc, log = self.running.pop(n)
+            log.close()
+            self.done[n] = (proc.returncode, self.root / n)
         while self.queue and len(self.running) < self.workers:
             name = self.queue.pop(0)
             sets, end_time = self.specs[name]
@@ -141,20 +177,51 @@ class DefaultRuns:
             self.running[name] = (proc, log)
 
     def close(self):
-        for proc, log in self.running.values():
-            proc.kill()
-            proc.wait()
-            log.close()
+        with self._lock:
+            self.queue.clear()
+            for proc, log in self.running.values():
+                proc.kill()
+                proc.wait()
+                log.close()
+            self.running.clear()
+
+
+def _default_runs(config) -> DefaultRuns:
+    """The session's :class:`DefaultRuns`, with every run the session's tests marked ``default_runs`` queued
+    (the longest first)."""
+    runs = config.stash.get(_DEFAULT_RUNS, None)
+    if runs is None:
+        runs = config.stash[_DEFAULT_RUNS] = DefaultRuns(config._tmp_path_factory.mktemp("default-runs"))
+        specs = config.stash.get(_DEFAULT_RUN_SPECS, {})
+        for name, (sets, end_time) in sorted(specs.items(), key=lambda kv: -kv[1][1]):
+            runs.start(name, sets, end_time)
+    return runs
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """Before the first test that runs beside the background work (rank 2 or 3, :func:`pytest_collection_modifyitems`),
+    start the long work that later tests only read: the ``default_runs`` and the demos (tests/test_demos.py)."""
+    config = item.config
+    if config.stash.get(_BACKGROUND_STARTED, False) or item.stash.get(_RANK, 2) < 2:
+        return
+    config.stash[_BACKGROUND_STARTED] = True
+    if config.stash.get(_DEFAULT_RUN_SPECS, {}):
+        _default_runs(config).pump()
+    if any(getattr(i, "originalname", "") == "test_demo_runs" for i in item.session.items):
+        from tests import test_demos
+        test_demos.start(item.session, config._tmp_path_factory)
+
+
+def pytest_sessionfinish(session):
+    runs = session.config.stash.get(_DEFAULT_RUNS, None)
+    if runs is not None:
+        runs.close()
 
 
 @pytest.fixture(scope="session")
-def default_runs(tmp_path_factory, pytestconfig):
+def default_runs(pytestconfig):
     """``default_runs(name, sets, end_time)``: the time series of the shipped ``default`` case with the
     overrides ``sets`` to ``end_time`` s (no field output), run once per session (:class:`DefaultRuns`).
     Every run that the session's tests marked ``default_runs`` name is queued at once."""
-    runs = DefaultRuns(tmp_path_factory.mktemp("default-runs"))
-    specs = pytestconfig.stash.get(_DEFAULT_RUN_SPECS, {})
-    for name, (sets, end_time) in sorted(specs.items(), key=lambda kv: -kv[1][1]):  # the longest first
-        runs.start(name, sets, end_time)
-    yield runs
-    runs.close()
+    return _default_runs(pytestconfig)

@@ -143,6 +143,7 @@ def _kernels_uncompiled() -> bool:
         return False
 
 
+@pytest.mark.mpi
 def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
     """Also across numba's compile paths: the interrupted run compiles the kernels in-process, its
     restart and the reference load them from numba's cache (with FMA contraction these differed at
@@ -317,6 +318,7 @@ def half_run(tmp_path_factory):
     return out
 
 
+@pytest.mark.mpi
 def test_redistributed_state_is_the_written_one(half_run):
     """A 2-rank checkpoint loaded on 1 rank: every node's x, v and every cell's Prony state bit for bit."""
     from fenics_barring import checkpoint, config
@@ -351,6 +353,7 @@ def eight_ranks(half_run, tmp_path_factory):
     return json.loads(line), out
 
 
+@pytest.mark.mpi
 def test_redistributed_state_on_eight_ranks_ghosts_included(eight_ranks):
     """The same on 8 ranks (tests/checkpoint_mpi.py): owned and ghost nodes, owned cells, totals on rank 0."""
     result, _ = eight_ranks
@@ -358,6 +361,7 @@ def test_redistributed_state_on_eight_ranks_ghosts_included(eight_ranks):
     assert all(result["same"].values()), result
 
 
+@pytest.mark.mpi
 def test_a_branch_that_lifts_the_nip_is_the_run_that_lifts_it_from_the_start(half_run, tmp_path):
     """`run --restart RUN --out NEW --set contact.removal_time=T` (T after RUN's checkpoint) continues RUN in
     NEW with the nip lifted at T: bit for bit the uninterrupted run with that removal time (2 ranks), its
@@ -399,6 +403,7 @@ def test_a_branch_that_lifts_the_nip_is_the_run_that_lifts_it_from_the_start(hal
     assert (fresh / "summary.json").exists()
 
 
+@pytest.mark.mpi
 @pytest.mark.parametrize("nranks", [1, 8])
 def test_restart_on_another_rank_count_continues_to_round_off(reference, half_run, tmp_path, nranks, request):
     """2 → 1 and 2 → 8 ranks from HALF: the continued history is the uninterrupted 2-rank one to round-off.

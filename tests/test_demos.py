@@ -62,34 +62,30 @@ def test_notebook_is_in_sync_with_its_script(name):
             assert cell.outputs == [] and cell.execution_count is None, "commit the notebook without outputs"
 
 
-@pytest.fixture(scope="module")
-def venv_kernel(tmp_path_factory):
-    """The kernel name to execute with (a kernel spec of this interpreter first on JUPYTER_PATH), or None."""
+def _venv_kernel(root) -> str | None:
+    """The kernel name to execute with (a kernel spec of this interpreter, put first on JUPYTER_PATH for the rest
+    of the session), or None without nbclient/ipykernel."""
     try:
         import ipykernel  # noqa: F401
         import nbclient  # noqa: F401
         from jupyter_client.kernelspec import KernelSpecManager
     except ImportError:
         return None
-    root = tmp_path_factory.mktemp("jupyter")
     spec_dir = root / "kernels" / KERNEL
     spec_dir.mkdir(parents=True)
     (spec_dir / "kernel.json").write_text(json.dumps({
         "argv": [sys.executable, "-Xfrozen_modules=off", "-m", "ipykernel_launcher", "-f", "{connection_file}"],
         "display_name": "Python 3 (fenics_barring .venv, test)", "language": "python",
         "env": {"PYDEVD_DISABLE_FILE_VALIDATION": "1"}}))
-    mp = pytest.MonkeyPatch()
-    mp.setenv("JUPYTER_PATH", os.pathsep.join(filter(None, [str(root), os.environ.get("JUPYTER_PATH")])))
+    os.environ["JUPYTER_PATH"] = os.pathsep.join(filter(None, [str(root), os.environ.get("JUPYTER_PATH")]))
     spec = KernelSpecManager().get_kernel_spec(KERNEL)
     assert spec.argv[0] == sys.executable, spec.argv  # the notebooks run on the venv's interpreter
-    yield KERNEL
-    mp.undo()
+    return KERNEL
 
 
-#: the order the demos start in, two at a time: first two that run the default case (the same compiled kernels),
-#: so that on a fresh clone no two demos compile different kernel specialisations at once (numba's cache index
-#: is not safe against two processes adding different entries at the same moment)
-ORDER = ("02_barring_run", "03_nip_waves", "01_static_nip", "04_speed_sweep", "05_cover_from_dma")
+#: the order the demos start in, two at a time: the longest first (demo 05 compiles the kernels of its fitted cover
+#: and runs an assessment), the others, on the default case's kernels, beside it
+ORDER = ("05_cover_from_dma", "02_barring_run", "04_speed_sweep", "01_static_nip", "03_nip_waves")
 
 
 def _selected_demos(session) -> list[str]:
@@ -111,7 +107,8 @@ async def _notebooks(jobs: dict, kernel: str, workers: int) -> dict:
     async def one(name, out, cwd):
         nb = jupytext.read(DEMOS_DIR / f"{name}.py")
         nb.metadata["kernelspec"] = {"name": kernel, "display_name": kernel, "language": "python"}
-        client = NotebookClient(nb, kernel_name=kernel, timeout=900, resources={"metadata": {"path": str(cwd)}})
+        client = NotebookClient(nb, kernel_name=kernel, timeout=900, startup_timeout=300,
+                                resources={"metadata": {"path": str(cwd)}})
         async with gate:
             try:
                 await client.async_execute(env={**os.environ, "FB_DEMO_OUT": str(out)})
@@ -144,23 +141,44 @@ def _scripts(jobs: dict, workers: int) -> dict:
     return results
 
 
-@pytest.fixture(scope="module")
-def executed(request, tmp_path_factory, venv_kernel):
-    """name -> (output directory, executed notebook or None, exception or None) of every demo this session
-    runs, two at a time: each runs on one rank, so two use the machine's two cores."""
-    import asyncio
+#: the session's demo runs: a Future of name -> (output directory, executed notebook or None, exception or None)
+_RUNS: dict = {}
 
-    names = _selected_demos(request.session)
+
+def start(session, tmp_path_factory) -> None:
+    """Start every demo this session runs, two at a time, in a background thread (tests/conftest.py calls this
+    after the session's first test): each runs on one rank, so two use the machine's two cores."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    if "future" in _RUNS:
+        return
+    names = _selected_demos(session)
     root = tmp_path_factory.mktemp("demos")
+    kernel = _venv_kernel(tmp_path_factory.mktemp("jupyter"))
     jobs = {}
     for name in names:
         (root / name / "out").mkdir(parents=True)
         jobs[name] = (root / name / "out", root / name)
-    if venv_kernel is None:  # no nbclient/ipykernel: the scripts, with the same interpreter
-        return {name: (jobs[name][0], None, err) for name, err in _scripts(jobs, workers=2).items()}
-    done = asyncio.run(_notebooks(jobs, venv_kernel, workers=2))
-    return {name: (jobs[name][0], None, nb) if isinstance(nb, Exception) else (jobs[name][0], nb, None)
-            for name, nb in done.items()}
+
+    def run():
+        if kernel is None:  # no nbclient/ipykernel: the scripts, with the same interpreter
+            return {name: (jobs[name][0], None, err) for name, err in _scripts(jobs, workers=2).items()}
+        done = asyncio.run(_notebooks(jobs, kernel, workers=2))
+        return {name: (jobs[name][0], None, nb) if isinstance(nb, Exception) else (jobs[name][0], nb, None)
+                for name, nb in done.items()}
+
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="demos")
+    _RUNS["future"] = pool.submit(run)
+    pool.shutdown(wait=False)
+
+
+@pytest.fixture(scope="module")
+def executed(request, tmp_path_factory):
+    """name -> (output directory, executed notebook or None, exception or None) of every demo this session
+    runs (started by :func:`start`, or here if it was not)."""
+    start(request.session, tmp_path_factory)
+    return _RUNS["future"].result()
 
 
 @pytest.mark.slow

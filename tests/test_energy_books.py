@@ -5,19 +5,19 @@ discrete scheme satisfies, so ETOT does not drift in a rolling run.
   difference between the scheme's lab-frame work and the stored energy's body-frame work,
   computed independently here;
 * coarse mesh, rolling with contact at 146.1 rad/s after a 50 ms ramp: the slope of ETOT over
-  [0.2, 0.35] s (END) is below 0.05 W with an elastic cover (free mesh, 0.35-s runs) and below
+  [0.1, 0.25] s (START, END) is below 0.05 W with an elastic cover (free mesh, 0.25-s runs) and below
   0.1 W with the paper's cover with the multi-rate Prony update (the perfect round roll of
   tests/test_round.py, whose run it shares; docs/validation.md, "Energy balance"). The
   every-step update is not run here (100 s of the suite): its dissipation is the multi-rate
   run's every-step group with all ten terms in it, and tests/test_fast_path.py holds it equal to
   the reference path's every step. An elastic cover with the
   Green-Lagrange strain keeps the one error that is not bookkeeping, the O(Δu³) per step of
-  the trapezoidal work of a nonlinear energy, ≈ -0.05 W here because nothing damps the
-  high-frequency vibration the contact impacts feed (measured: the trapezoid minus ΔΨ is
-  +0.045 W, spread over all steps); its bound is 0.1 W. (At the default safety factor 0.9 that
+  the trapezoidal work of a nonlinear energy, -0.03 … -0.06 W here because nothing damps the
+  high-frequency vibration the contact impacts feed (measured over [0.2, 0.35] s: the trapezoid
+  minus ΔΨ is +0.045 W, spread over all steps); its bound is 0.1 W. (At the default safety factor 0.9 that
   undamped cover goes unstable after 0.11 s; docs/validation.md.) The rate form (Jaumann, the
   corotated Kirchhoff stress paired with ψ(ê)) has the same O(Δ³) per step and the same bound:
-  measured -0.046 W on that elastic run (Green-Naghdi differs only in the frame's formula).
+  measured -0.030 W on that elastic run (Green-Naghdi differs only in the frame's formula).
   The linear strain's own book (the rotation's share, booked in the drive work) is checked on
   the elastic cover; the paper's cover with linear strain is not run here, as the Prony books
   are the same code under every kinematics.
@@ -29,10 +29,10 @@ import pytest
 from fenics_barring import kernels
 from tests import test_round
 
-#: end of the rolling runs (s). Their ETOT slopes over [0.2, 0.35] s equal those over [0.2, 0.5] s of 0.5-s runs
-#: to 0.002 W (measured on five such runs, the every-step update's included: -0.056/-0.058, -0.046/-0.046, 0.000,
-#: +0.002/+0.002 W)
-END = 0.35
+#: the window of the ETOT slope and the end of the rolling runs (s). Measured over [0.1, 0.25] s: Green-Lagrange
+#: -0.032, Jaumann -0.030, linear 0.000 W (elastic), the paper cover +0.002 W; over [0.2, 0.35] s of 0.35-s runs
+#: -0.056, -0.046, 0.000 and +0.002 W, and over [0.2, 0.5] s of 0.5-s runs the same to 0.002 W
+START, END = 0.1, 0.25
 
 ELASTIC = ["material.g=[0,0,0,0,0,0,0,0,0,0]", "material.k=[0,0,0,0,0,0,0,0,0,0]"]
 
@@ -67,7 +67,7 @@ def test_rotation_share_of_the_internal_work():
 
 
 def drift(cols):
-    sel = (cols["t"] >= 0.2) & (cols["t"] <= END)
+    sel = (cols["t"] >= START) & (cols["t"] <= END)
     return float(np.polyfit(cols["t"][sel], cols["ETOT"][sel], 1)[0])
 
 
@@ -92,5 +92,5 @@ def test_etot_does_not_drift_in_a_rolling_run(default_runs, name, bound):
     assert abs(drift(cols)) < bound, drift(cols)
     if "elastic" not in name:
         # the books are a real check: the cover dissipates hundreds of W
-        sel = (cols["t"] >= 0.2) & (cols["t"] <= END)
+        sel = (cols["t"] >= START) & (cols["t"] <= END)
         assert np.polyfit(cols["t"][sel], cols["ECD"][sel], 1)[0] > 100.0

@@ -1,7 +1,8 @@
 """Round meshes and stated imperfections: forcing is an input, not an accident of the mesh
 (SPEC §2.2, §6 V10).
 
-The paper's cover at 146.1 rad/s (the N = 9 speed), coarse mesh, a 50 ms ramp, runs to 0.6 s:
+The paper's cover at 146.1 rad/s (the N = 9 speed), coarse mesh, a 50 ms ramp, runs to 0.6 s (the perfect
+rolls) or 0.4 s (the forced ones):
 
 * on round meshes (64 sectors, structured) without imperfection the vertical vibration left
   by the ramp decays (the envelope at 0.55 s below 0.75× its value at 0.25 s: measured 0.59 and
@@ -36,12 +37,15 @@ PERFECT = ["imperfection.cover_harmonics=[]"]
 SECTOR = ["mesh.sectors=64", *PERFECT]
 RUNOUT = 5e-6  # m
 #: the runs (tests/conftest.py default_runs): name -> (overrides of the default case, end time s); the perfect
-#: sector mesh's run is the subtracted one below and the paper cover's energy books (tests/test_energy_books.py)
+#: sector mesh's run is the subtracted one below and the paper cover's energy books (tests/test_energy_books.py).
+#: The forced runs end at 0.4 s: fitted over [0.15, 0.4] s their lines equal those over [0.15, 0.6] s within 0.3 %
+#: (25 and 100 nm: 31.49 and 31.50 µm/µm against 31.58 and 31.47; run-out 4.79 µm either way); the perfect rolls
+#: run to 0.6 s, the window their 5-nm bound needs (over [0.15, 0.5] s the sector mesh's fit floor is 5.7 nm)
 DEFAULT_RUNS = {
     "perfect-sectors": (SECTOR, 0.6),
     "perfect-structured": (["mesh.structured=true", *PERFECT], 0.6),
-    **{f"a9-{a}": ([*SECTOR, f"imperfection.cover_harmonics=[[9, {a}, 0.0]]"], 0.6) for a in (25e-9, 100e-9)},
-    "runout": ([*SECTOR, f"imperfection.runout={RUNOUT}"], 0.6),
+    **{f"a9-{a}": ([*SECTOR, f"imperfection.cover_harmonics=[[9, {a}, 0.0]]"], 0.4) for a in (25e-9, 100e-9)},
+    "runout": ([*SECTOR, f"imperfection.runout={RUNOUT}"], 0.4),
 }
 
 
