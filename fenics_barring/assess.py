@@ -58,6 +58,11 @@ CONFIRM = (0.85, 1.15)
 #: speeds closer than this (rad/s) are one explicit speed
 MERGE = 0.25
 
+#: simulated time of every explicit run (s): the map runs of docs/validation.md
+END_TIME = 0.3
+#: simulated time of the forced-response check (s): 1.5 decay times of the paper cover's |σ| ≈ 1.5 1/s, so
+#: that the fit tells the steady ν f_r line from the free vibration at the same frequency by its envelope
+FORCED_END_TIME = 1.0
 CLASSES = ("grows", "decays", "unresolved")
 VERDICTS = ("bars", "no barring", "unresolved")
 

@@ -27,11 +27,6 @@ from fenics_barring.io import jsonable, write_json
 
 log = logging.getLogger("fenics_barring")
 
-#: simulated time of every explicit run (s): the map runs of docs/validation.md
-END_TIME = 0.3
-#: simulated time of the forced-response check (s): 1.5 decay times of the paper cover's |σ| ≈ 1.5 1/s, so
-#: that the fit tells the steady ν f_r line from the free vibration at the same frequency by its envelope
-FORCED_END_TIME = 1.0
 
 
 def _run_dirs(out: Path, omega: float, tag: str) -> Path:
@@ -83,7 +78,7 @@ def _nearest(x, y, x0: float):
     return v if math.isfinite(v) else None
 
 
-def prepare(case_ref: str, overrides, omegas, end_time: float = END_TIME) -> dict:
+def prepare(case_ref: str, overrides, omegas, end_time: float = assess.END_TIME) -> dict:
     """Load and check everything before anything is written: the user's case, the explicit run's
     overrides (with the recommended numerical damping), the predictor's case. Raises InputError."""
     from fenics_barring.numerical_damping import RECOMMENDED
@@ -133,7 +128,7 @@ def _check_request(path: Path, request: dict) -> None:
 
 
 def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1, executor: str = "process",
-               end_time: float = END_TIME, argv=None) -> dict:
+               end_time: float = assess.END_TIME, argv=None) -> dict:
     """The whole assessment (module docstring); returns the content of assessment.json."""
     t_start = time.perf_counter()
     prep = prepare(case_ref, overrides, omegas, end_time)
@@ -209,7 +204,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
         w = round(top["omega_peak"] * (f_exp / f_pred if math.isfinite(f_exp) else 1.0), 2)
         d = out / "runs" / f"forced-omega-{w:.2f}"
         items = [*overrides, *[x for x in base[len(overrides):] if not x.startswith(("imperfection.", "load.kick"))],
-                 "load.kick_impulse=0.0", f"end_time={max(end_time, FORCED_END_TIME)!r}",
+                 "load.kick_impulse=0.0", f"end_time={max(end_time, assess.FORCED_END_TIME)!r}",
                  *assess.speed_overrides(w, sf)]
         fine_tasks.append({"case": ref, "omega": w, "out": str(d), "overrides": items})
         cmds[d.name] = _command(ref, items, d)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from fenics_barring import assess as assess_rules
 from fenics_barring import config, cover_fit
 from fenics_barring.errors import InputError, RunStopped, on_root
 
@@ -399,6 +400,14 @@ def _speed_range_options(parser, omega_default, omega_help):
                             help=f"{omega_help} (default: %(default)s)")
 
 
+def _pool_options(parser, workers_help):
+    """--workers and --executor of the commands that run several runs (sweep, assess)."""
+    parser.add_argument("--workers", type=_positive_int, default=1, metavar="N",
+                        help=f"{workers_help} (default: %(default)s)")
+    parser.add_argument("--executor", default="process", choices=("process", "mpi"),
+                        help="local process pool, or mpi4py.futures.MPIPoolExecutor (default: %(default)s)")
+
+
 def _add_predict_parser(sub, verbose):
     """The ``predict`` subcommand: barring speeds from the delay model on the FE nip (fenics_barring.predict)."""
     predict = sub.add_parser("predict", parents=[verbose],
@@ -457,10 +466,7 @@ def _add_sweep_parser(sub, verbose):
     sweep = sub.add_parser("sweep", parents=[verbose], help="run a case at several speeds (Fig. 9), resumable")
     _speed_range_options(sweep, None,
                          "speeds ω in rad/s, A to B inclusive; the case's ω(t) is scaled to peak at each")
-    sweep.add_argument("--workers", type=_positive_int, default=1, metavar="N",
-                       help="runs at a time (default: %(default)s)")
-    sweep.add_argument("--executor", default="process", choices=("process", "mpi"),
-                       help="local process pool, or mpi4py.futures.MPIPoolExecutor (default: %(default)s)")
+    _pool_options(sweep, "runs at a time")
     sweep.add_argument("--times", type=float, nargs="+", metavar="S",
                        help="amplitude times, s (default: 12 15 as the paper, or 0.6 and 0.9 of end_time "
                             "if the case ends sooner)")
@@ -507,11 +513,8 @@ def _add_assess_parser(sub, verbose):
                             help="verdict on barring: predictor map, explicit runs at the deciding speeds, each "
                                  "checked at half the step, the margin; resumable")
     _speed_range_options(assess, "130:165:1", "speed range ω in rad/s, A to B inclusive")
-    assess.add_argument("--workers", type=_positive_int, default=1, metavar="N",
-                        help="explicit runs at a time (default: %(default)s)")
-    assess.add_argument("--executor", default="process", choices=("process", "mpi"),
-                        help="local process pool, or mpi4py.futures.MPIPoolExecutor (default: %(default)s)")
-    assess.add_argument("--end-time", type=float, default=0.3, metavar="S",
+    _pool_options(assess, "explicit runs at a time")
+    assess.add_argument("--end-time", type=float, default=assess_rules.END_TIME, metavar="S",
                         help="simulated time of each explicit run, s (default: %(default)s)")
     assess.add_argument("--out", type=Path, required=True, metavar="DIR", help="assessment directory")
 
@@ -569,7 +572,14 @@ def cmd_line(args, comm):
         path = run_dir / "timeseries.h5"
         if not path.is_file():
             raise InputError(f"{what}: {path} not found (a run directory of `run`)")
-        return io.read_time_series(path)
+        try:
+            cols = io.read_time_series(path)
+        except OSError as err:
+            raise InputError(f"{what}: cannot read {path} ({err})") from None
+        missing = [name for name in ("t", "y", "omega") if name not in cols]
+        if missing:
+            raise InputError(f"{what}: {path} has no column {', '.join(missing)} (a time series of `run`)")
+        return cols
 
     cols = record(args.run_dir, "RUN_DIR")
     if args.subtract is not None and not args.free:

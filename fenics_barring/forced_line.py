@@ -97,6 +97,10 @@ def line_history(t: np.ndarray, y: np.ndarray, omega: np.ndarray, order: int = 9
     fits = np.array([line_in_window(t, y, f, a, window) for a, f in zip(starts, freq)])
     centres = starts + 0.5 * window
     half = analysis.amplitude_at(t, y, centres)
+    if np.isfinite(half).sum() < 3:
+        raise InputError(f"the half peak-to-peak of y (4 periods about each window centre) lies in the record at "
+                         f"{int(np.isfinite(half).sum())} of the {starts.size} window centres; at least 3 are needed "
+                         f"(move t0 = {first:g} s and t1 = {last:g} s inside the record)")
     return LineHistory(order=int(order), window=float(window), starts=starts, frequency=freq, amplitude=fits[:, 0],
                        mean=fits[:, 1], half_peak_to_peak=half, growth=analysis.fit_growth(centres, fits[:, 0]),
                        half_growth=analysis.fit_growth(centres, half))

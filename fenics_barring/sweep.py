@@ -102,8 +102,11 @@ def make_executor(kind: str, workers: int) -> Executor:
 def run_fit(run: Path) -> dict:
     """σ (1/s), f (Hz), R² of the free vertical vibration of a finished run (NaN if it has none to fit)."""
     cols = plots._read(plots.read_time_series, run / "timeseries.h5")
+    case = plots.read_case(run / "timeseries.h5")
     try:
-        fit = analysis.free_vibration_fit(cols, plots.read_case(run / "timeseries.h5"))
+        if case is None:
+            raise ValueError("its time series carries no readable case")
+        fit = analysis.free_vibration_fit(cols, case)
     except ValueError as err:
         log.warning("%s: no free-vibration fit (%s)", run, err)
         return {"sigma": float("nan"), "freq_hz": float("nan"), "r2": float("nan")}

@@ -4,7 +4,6 @@ output: the speed range (:func:`parse_range`), the table (:func:`table_lines`), 
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import time
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fenics_barring.io import jsonable, write_json
 from fenics_barring.predict.delay_model import DelayModel
 from fenics_barring.predict.stability_map import StabilityMap, peaks_in_range, stability_map
 
@@ -212,12 +212,12 @@ def run_predict(case, omegas, out_dir: Path, kind: str = "fe", placements: int =
         cm = nipmod.cover_modes(case, nev=modes)
         for line in cm.summary_lines():
             log.info("%s", line)
-        (out_dir / "cover_modes.json").write_text(json.dumps(cm.to_dict(), indent=1))
+        write_json(out_dir / "cover_modes.json", jsonable(cm.to_dict()))
         fin = [c for c in cm.critical_speed if math.isfinite(c)]
         result["cover_modes"] = {"lowest_hz": cm.frequency[0], "modes": len(cm.frequency),
                                  "lowest_critical_speed": min(fin) if fin else None, "wall_s": cm.wall_s}
         result["timing_s"]["cover_modes"] = cm.wall_s
-    (out_dir / "prediction.json").write_text(json.dumps(result, indent=1))
+    write_json(out_dir / "prediction.json", jsonable(result))
     log.info("most unstable over the range: omega = %.2f rad/s, N = %d, sigma = %.4g 1/s%s", m.omega[i], N[i], s[i],
              "  (every root decays)" if s[i] < 0 else "")
     if "most_regenerative" in result:
