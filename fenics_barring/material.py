@@ -41,6 +41,12 @@ def wlf_log_shift(T, T_ref, C1, C2):
     return -C1 * dT / (C2 + dT)
 
 
+def dilatational_speed(G0: float, K0: float, density: float) -> float:
+    """c_d = √((K0 + 4 G0/3)/ρ) = √((λ + 2μ)/ρ) (m/s), the plane-strain P-wave speed of the instantaneous
+    moduli (Pa, kg/m³)."""
+    return float(np.sqrt((K0 + 4.0 * G0 / 3.0) / density))
+
+
 def shift_factor(material) -> float:
     """a_T of a :class:`fenics_barring.config.Material` at its ``temperature`` (1 without one)."""
     if material.temperature is None or material.temperature == material.reference_temperature:

@@ -569,9 +569,8 @@ def stable_dt_estimate(min_altitude: float, E0: float, nu: float, density: float
         raise InputError(f"material.nu = {nu!r} must be in (-1, 0.5)")
     if not density > 0:
         raise InputError(f"material.density = {density!r} must be > 0")
-    lam = E0 * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
-    mu = E0 / (2.0 * (1.0 + nu))
-    return float(min_altitude / math.sqrt((lam + 2.0 * mu) / density))
+    from fenics_barring.material import dilatational_speed
+    return float(min_altitude / dilatational_speed(E0 / (2.0 * (1.0 + nu)), E0 / (3.0 * (1.0 - 2.0 * nu)), density))
 
 
 def write_xdmf(cm: CoverMesh, path: Path) -> None:

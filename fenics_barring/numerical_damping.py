@@ -58,11 +58,6 @@ def characteristic_length(geo: np.ndarray) -> np.ndarray:
     return geo[:, 7] / grad.max(axis=1)
 
 
-def dilatational_speed(G0: float, K0: float, density: float) -> float:
-    """c_d = √((K0 + 4 G0/3)/ρ) (m/s), the plane-strain P-wave speed of the instantaneous moduli (Pa, kg/m³)."""
-    return math.sqrt((K0 + 4.0 * G0 / 3.0) / density)
-
-
 def bulk_viscous_stress(rate, density: float, c_d: float, L_e, b1: float, b2: float):
     """The bulk-viscous hydrostatic stress q (Pa, tension positive) at the volume rate ε̇_vol = ``rate`` (1/s).
 

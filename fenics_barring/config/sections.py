@@ -232,7 +232,8 @@ class Material(_Section):
     @property
     def c_d(self):
         """Dilatational wave speed sqrt((λ + 2μ) / ρ) with the instantaneous moduli, m/s."""
-        return math.sqrt((self.lam + 2.0 * self.G0) / self.density)
+        from fenics_barring.material import dilatational_speed
+        return dilatational_speed(self.G0, self.K0, self.density)
 
 
 @dataclass(frozen=True)

@@ -112,7 +112,7 @@ class Cover:
         self.bulk_viscosity, self.stiffness_damping = tuple(sv.bulk_viscosity), float(sv.stiffness_damping)
         self.damped = numerical_damping.is_on(sv)
         self.char_length = numerical_damping.characteristic_length(self.cell_geo)
-        self.c_d = numerical_damping.dilatational_speed(self.prony.G0, self.prony.K0, mat.density)
+        self.c_d = material.dilatational_speed(self.prony.G0, self.prony.K0, mat.density)
         omega_top = self.omega_max if self.omega_max is not None else 2.0 / self.dt_estimate
         if self.damped:
             xi = numerical_damping.damping_ratio(self.bulk_viscosity[0], self.stiffness_damping, omega_top)
