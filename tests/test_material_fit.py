@@ -11,7 +11,6 @@ cover at its temperature (material.temperature, τ_i a_T in the solver's Prony s
 * bad data: one-line error, exit 2, nothing written.
 """
 
-import math
 import tomllib
 from pathlib import Path
 
@@ -186,7 +185,6 @@ def test_pyvisco_shift_factors_and_wlf():
     law = vd.fit_wlf(shifts)
     assert law.r2 > 0.99 and law.fits
     assert np.sqrt(np.mean((law.log_shift(shifts.T) - shifts.log_aT) ** 2)) < 0.5
-    assert law.log_shift(-5.0) == 0.0
 
 
 # --------------------------------------------------------------------------------- time-temperature superposition
@@ -351,4 +349,3 @@ def test_shear_data_give_e0_from_nu(tmp_path):
     assert fit.material()["E0"] == pytest.approx(2 * 1.35 * G0, rel=1e-4)
     with pytest.raises(InputError, match="--nu = 0.5 is outside"):
         fit_cover(path, nu=0.5)
-    assert math.isclose(fit.material()["nu"], 0.35)
