@@ -222,8 +222,12 @@ def read_shift_factors(path, T_ref: float) -> ShiftFactors:
     names, units, rows = _read_rows(path)
     if "T" not in names or "log_aT" not in names:
         raise InputError(f"{path}: a shift-factor file needs the columns T (C) and log_aT (-)")
-    T, _ = _column(path, names, units, rows, "T")
-    log_aT, _ = _column(path, names, units, rows, "log_aT")
+    T, tunit = _column(path, names, units, rows, "T")
+    log_aT, aunit = _column(path, names, units, rows, "log_aT")
+    if tunit not in ("c", "°c"):
+        raise InputError(f"{path}: column T has the unit {tunit!r}; allowed: C")
+    if aunit not in ("-", ""):
+        raise InputError(f"{path}: column log_aT has the unit {aunit!r}; allowed: - (log10 of the shift factor)")
     order = np.argsort(T)
     return ShiftFactors(T[order], log_aT[order], float(T_ref))
 

@@ -328,6 +328,15 @@ def test_bad_data_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, names,
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("units, fragment", [("K,-", "column T has the unit 'k'; allowed: C"),
+                                             ("C,ln", "column log_aT has the unit 'ln'; allowed: -")])
+def test_shift_factors_in_other_units_are_refused(tmp_path, units, fragment):
+    path = write_csv(tmp_path / "shifts.csv", "T,log_aT", units, [(20.0, 1.0), (30.0, 0.0), (40.0, -1.0)])
+    with pytest.raises(InputError) as err:
+        vd.read_shift_factors(path, 30.0)
+    assert fragment in str(err.value)
+
+
 def test_bad_data_through_the_command_line(run_cli, tmp_path):
     """The same check as a user meets it: ``python -m fenics_barring material fit`` in a subprocess."""
     data = write_csv(tmp_path / "short.csv", "t,E_relax", "s,MPa", [(1.0, 10.0), (2.0, 9.0)])
