@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fenics_barring.analysis import FIT_R2_MIN, fits
 from fenics_barring.io import jsonable, write_json
 from fenics_barring.predict.delay_model import DelayModel
 from fenics_barring.predict.stability_map import StabilityMap, peaks_in_range, stability_map
@@ -88,10 +89,14 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
     markers = "os^Dv"
     for j, ex in enumerate(explicit):
         mk = markers[j % len(markers)]
-        axc.plot(ex["omega"], ex["sigma"], mk, color="k", mfc="none" if j else "k", ms=5,
-                 label=f"explicit σ, {ex['label']} (right)")
-        ax2.plot(ex["omega"], 2 * math.pi * np.asarray(ex["freq_hz"]) / np.asarray(ex["omega"]), mk, color="k",
-                 mfc="none", ms=4, label=f"explicit 2πf/ω, {ex['label']}")
+        # a fitted rate is drawn only where its fit holds (analysis.FIT_R2_MIN); the legend counts the others
+        good = np.array([fits(r) for r in ex["r2"]], bool)
+        dropped = f", {int((~good).sum())} below R² {FIT_R2_MIN:g} not drawn" if (~good).any() else ""
+        omega, freq = np.asarray(ex["omega"])[good], np.asarray(ex["freq_hz"])[good]
+        axc.plot(omega, np.asarray(ex["sigma"])[good], mk, color="k", mfc="none" if j else "k", ms=5,
+                 label=f"explicit σ, {ex['label']}{dropped} (right)")
+        ax2.plot(omega, 2 * math.pi * freq / omega, mk, color="k", mfc="none", ms=4,
+                 label=f"explicit 2πf/ω, {ex['label']}")
     axc.set_ylabel("core root Re s (1/s)")
     for p in peaks:
         axr.plot([p.omega], [p.regeneration], "rv", ms=6)
