@@ -137,11 +137,13 @@ print(f"k_n = {res.stiffness:.4g} N/m, k + k_n = {res.spring + res.stiffness:.4g
 # ## Core displacement
 #
 # `plots.plot_displacement` draws the core displacement (the 5 ms ramp to ≈ −67 µm, the
-# kick at 15 ms) and the envelope of the free vibration with its decay rate; below it, a
-# zoom on the free response with its spectrum. The free vibration, ≈ 10 µm, is mostly left
-# by the fast load ramp through the nip (which stiffens as the load grows); the 1.5 N s
-# kick alone would give 1.5 N s / 572 kg / (2π · 200 Hz) ≈ 2 µm. With an elastic cover at
-# rest nothing but the support dashpot damps it: σ ≈ −c/2M = −84 / (2 · 572) = −0.073 1/s.
+# kick at 15 ms) and the envelope of the free vibration; below it, a zoom on the free
+# response with its spectrum. The free vibration, ≈ 10 µm, is mostly left by the fast load
+# ramp through the nip (which stiffens as the load grows); the 1.5 N s kick alone would give
+# 1.5 N s / 572 kg / (2π · 200 Hz) ≈ 2 µm. With an elastic cover at rest nothing but the
+# support dashpot damps it: σ ≈ −c/2M = −84 / (2 · 572) = −0.073 1/s, 0.5 % over the 0.07 s
+# after the kick, so the envelope is flat once the ramp's transient has passed and the figure
+# says that no exponential decay fits it (a rate is drawn only where its fit has R² ≥ 0.9).
 
 cols = plots.read_time_series(run_dir / "timeseries.h5")
 paths = plots.plot_displacement(cols, case, OUT, formats=("png",))
