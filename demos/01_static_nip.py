@@ -150,7 +150,7 @@ paths = plots.plot_displacement(cols, case, OUT, formats=("png",))
 display(Image(filename=str(paths[0]), width=700))
 
 # +
-plt = plots._mpl()  # matplotlib with the Agg backend, as the package's figures
+plt = plots.pyplot()  # matplotlib with the Agg backend, as the package's figures
 t, y = cols["t"], cols["y"]
 free = t >= case.load.kick_time
 fig, (ax, axf) = plt.subplots(1, 2, figsize=(12, 4))

@@ -142,7 +142,7 @@ for j in range(prof["t"].size):
     a9.append(analysis.harmonic_content(s[keep], prof["ur"][j][keep], nmax=30, circumference=L).amplitudes[8])
 a9 = np.array(a9)
 
-plt = plots._mpl()  # matplotlib with the Agg backend, as the package's figures
+plt = plots.pyplot()  # matplotlib with the Agg backend, as the package's figures
 fig = plt.figure(figsize=(13, 8))
 ax = fig.add_subplot(2, 2, 1)
 ax.plot(s, 1e6 * u, lw=0.8, color="k")

@@ -151,7 +151,7 @@ print("mean of both directions:", {k: f"{v:.0f} m/s" for k, v in speeds.items()}
 # -
 
 # +
-plt = plots._mpl()  # matplotlib with the Agg backend, as the package's figures
+plt = plots.pyplot()  # matplotlib with the Agg backend, as the package's figures
 d = (s - s_src + 0.5 * L) % L - 0.5 * L                      # distance from the source, −L/2 … L/2
 order = np.argsort(d)
 fig, (ax, axt) = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"width_ratios": [3, 2]})

@@ -105,7 +105,7 @@ print(f"f_n (median of the runs) = {fn:.2f} Hz -> ω_9 = 2π f_n / 9 = "
 # `analysis.FIT_R2_MIN`.
 
 # +
-plt = plots._mpl()  # matplotlib with the Agg backend, as the package's figures
+plt = plots.pyplot()  # matplotlib with the Agg backend, as the package's figures
 fig, axes = plt.subplots(len(SPEEDS), 1, figsize=(10, 2.4 * len(SPEEDS)), sharex=True, sharey=True)
 rows = []
 for ax, w in zip(axes, SPEEDS):

@@ -69,7 +69,7 @@ print("outputs in", OUT)
 # +
 print("".join(DATA.read_text().splitlines(keepends=True)[:5]), "...")
 raw = vd.read_test_data(DATA)
-plt = plots._mpl()
+plt = plots.pyplot()
 fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
 for T in np.unique(raw.T):
     part = raw.take(raw.T == T)

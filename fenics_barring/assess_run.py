@@ -66,7 +66,7 @@ def _forced_fit(run: Path, nu: float, omega: float) -> dict:
     from fenics_barring import analysis, plots
     if not (run / "summary.json").exists():
         return {"amplitude": math.nan, "r2": math.nan}
-    cols = plots._read(plots.read_time_series, run / "timeseries.h5")
+    cols = plots.read_series(run / "timeseries.h5")
     fit = analysis.fit_free_and_forced(np.asarray(cols["t"]), np.asarray(cols["y"]), nu * omega / (2 * math.pi),
                                        t0=0.02)
     return {"amplitude": fit.forced_amplitude, "r2": fit.r2, "free_sigma": fit.sigma, "free_f": fit.f}

@@ -101,7 +101,7 @@ def make_executor(kind: str, workers: int) -> Executor:
 
 def run_fit(run: Path) -> dict:
     """σ (1/s), f (Hz), R² of the free vertical vibration of a finished run (NaN if it has none to fit)."""
-    cols = plots._read(plots.read_time_series, run / "timeseries.h5")
+    cols = plots.read_series(run / "timeseries.h5")
     case = plots.read_case(run / "timeseries.h5")
     try:
         if case is None:

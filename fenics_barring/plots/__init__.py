@@ -58,18 +58,19 @@ from pathlib import Path
 
 from fenics_barring import analysis
 from fenics_barring.errors import InputError
-from fenics_barring.plots.common import (FORMATS, _contact_window, jsonable, _mpl, _read, read_case, read_profiles,
-                                         read_time_series, write_json)
+from fenics_barring.plots.common import (FORMATS, _contact_window, _read, jsonable, pyplot, read_case, read_profiles,
+                                         read_series, read_time_series, write_json)
 from fenics_barring.plots.render import cover_frame, render_cover, render_run, render_scene
 from fenics_barring.plots.surface import (PROFILE_TIME, _remove_core_translation, plot_pattern, plot_pattern_history,
                                           plot_profiles)
 from fenics_barring.plots.sweep import SWEEP_TIMES, is_sweep_dir, plot_sweep, read_sweep, run_amplitudes, sweep_fn
 from fenics_barring.plots.time_series import ENERGY_TERMS, plot_displacement, plot_energy, plot_waterfall
 
-__all__ = ["ENERGY_TERMS", "FORMATS", "PROFILE_TIME", "SWEEP_TIMES", "_mpl", "_read", "cover_frame", "is_sweep_dir",
+__all__ = ["ENERGY_TERMS", "FORMATS", "PROFILE_TIME", "SWEEP_TIMES", "cover_frame", "is_sweep_dir",
            "plot_dir", "plot_displacement", "plot_energy", "plot_pattern", "plot_pattern_history", "plot_profiles",
-           "plot_run", "plot_sweep", "plot_waterfall", "read_case", "read_profiles", "read_sweep", "read_time_series",
-           "render_cover", "render_run", "render_scene", "run_amplitudes", "sweep_fn", "write_json"]
+           "plot_run", "plot_sweep", "plot_waterfall", "pyplot", "read_case", "read_profiles", "read_series",
+           "read_sweep", "read_time_series", "render_cover", "render_run", "render_scene", "run_amplitudes", "sweep_fn",
+           "write_json"]
 
 log = logging.getLogger("fenics_barring")
 

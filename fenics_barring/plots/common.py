@@ -21,7 +21,8 @@ log = logging.getLogger("fenics_barring")
 FORMATS = ("png", "pdf")
 
 
-def _mpl():
+def pyplot():
+    """matplotlib.pyplot with the Agg backend (no display), as every figure of the package is drawn."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -80,13 +81,18 @@ def _read(reader, path):
         raise InputError(f"cannot read {path}: {err}") from None
 
 
+def read_series(path: Path) -> dict:
+    """The columns of a run's ``timeseries.h5``; an InputError naming the file if it cannot be read."""
+    return _read(read_time_series, path)
+
+
 def _save(fig, out_dir: Path, stem: str, formats) -> list[Path]:
     paths = []
     for fmt in formats:
         path = out_dir / f"{stem}.{fmt}"
         fig.savefig(path, dpi=150, bbox_inches="tight")
         paths.append(path)
-    _mpl().close(fig)
+    pyplot().close(fig)
     for path in paths:
         log.info("wrote %s", path)
     return paths

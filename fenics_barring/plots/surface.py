@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from fenics_barring import analysis
-from fenics_barring.plots.common import FORMATS, _cd, _interp_col, _mpl, _save
+from fenics_barring.plots.common import FORMATS, _cd, _interp_col, pyplot, _save
 
 log = logging.getLogger("fenics_barring")
 
@@ -92,7 +92,7 @@ def plot_profiles(prof, cols, case, out_dir, formats=FORMATS, profile_time=None,
     running through the material from a wake the nip carries along (in steady rolling the
     ripples travel with the nip, demos/03_nip_waves.py); ``fronts`` does.
     """
-    plt = _mpl()
+    plt = pyplot()
     s, ur, L = prof["s"], prof["ur"], prof["circumference"]
     tp = prof["t"]
     if profile_time is None:  # the nipped profile nearest the paper's 6 s, else any
@@ -176,7 +176,7 @@ def _plot_fronts(prof, cols, case, k, out_dir, formats, out) -> list[Path]:
     idx = slice(lo, hi + 1)
     exclude = _front_exclude(cols, float(tp[k]))
     omega = _interp_col(cols, "omega", float(tp[k]))
-    plt = _mpl()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     out["front_speeds"] = {}
     for direction, color in ((1, "C0"), (-1, "C1")):
@@ -201,7 +201,7 @@ def _plot_fronts(prof, cols, case, k, out_dir, formats, out) -> list[Path]:
         out["front_speeds"][str(direction)] = {k_: v for k_, v in fit.to_dict().items()
                                                if k_ not in ("t", "distance", "nip")}
     if not out["front_speeds"]:
-        _mpl().close(fig)
+        pyplot().close(fig)
         return []
     ax.set_xlabel("time (s)")
     ax.set_ylabel("front distance from the nip (mm)")
@@ -244,7 +244,7 @@ def plot_pattern(prof, cols, case, out_dir, formats=FORMATS, nmax=30, info=None)
     if idx.size == 0:
         log.info("skipping the pattern plot (Fig. 8): no profile after contact removal")
         return []
-    plt = _mpl()
+    plt = pyplot()
     s, L, R = prof["s"], prof["circumference"], prof["outer_radius"]
     picks = sorted({int(idx[0]), int(idx[-1])})
     fig = plt.figure(figsize=(13, 8))
@@ -338,7 +338,7 @@ def plot_pattern_history(prof, cols, case, out_dir, formats=FORMATS, window=None
         log.info("skipping the pattern history: fewer than 3 full separable windows")
         return []
     fit = analysis.fit_growth(h.t[on], h.amplitude[on])
-    plt = _mpl()
+    plt = pyplot()
     fig, (ax, axr) = plt.subplots(2, 1, figsize=(10, 7), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     ax.plot(h.t[on], 1e6 * h.amplitude[on], "o-", ms=3, label=f"amplitude 2|P|, nipped ({window:.3g} s windows)")
     ax.plot(h.t[on], 1e6 * h.along(seed_phase)[on], "s-", ms=3,

@@ -12,7 +12,7 @@ import numpy as np
 
 from fenics_barring import analysis
 from fenics_barring.errors import InputError
-from fenics_barring.plots.common import FORMATS, jsonable, _mpl, _read, _save, read_time_series, write_json
+from fenics_barring.plots.common import FORMATS, jsonable, pyplot, _read, read_time_series, _save, write_json
 
 log = logging.getLogger("fenics_barring")
 
@@ -111,7 +111,7 @@ def plot_sweep(sweep_dir: Path, out_dir: Path, formats=FORMATS, fn: float | None
     ``fn`` (Hz) overrides the runs' ``vertical_frequency_hz``; without either the ω_N
     markers are left out.
     """
-    plt = _mpl()
+    plt = pyplot()
     omega, amps, source = read_sweep(sweep_dir, times)
     fig, ax = plt.subplots(figsize=(8, 5))
     for j, (tk, a) in enumerate(amps.items()):

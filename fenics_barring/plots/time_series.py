@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from fenics_barring import analysis
-from fenics_barring.plots.common import FORMATS, _contact_window, _minmax, _mpl, _save
+from fenics_barring.plots.common import FORMATS, _contact_window, _minmax, pyplot, _save
 
 log = logging.getLogger("fenics_barring")
 
@@ -30,7 +30,7 @@ def plot_displacement(cols, case, out_dir, formats=FORMATS, fit=None, info=None)
     vibration's frequency and σ). Each is drawn only if its R² reaches
     :data:`fenics_barring.analysis.FIT_R2_MIN`; otherwise the legend says that it does not fit.
     """
-    plt = _mpl()
+    plt = pyplot()
     t, y = cols["t"], cols["y"]
     removal = case.contact.removal_time if case is not None else None
     zoom = removal is not None and removal < t[-1]
@@ -208,7 +208,7 @@ def plot_waterfall(cols, case, out_dir, formats=FORMATS, window=None, span=None,
     ``span`` = (t0, t1) s, default the nipped phase after the load ramp; ``window`` the
     segment length (s, default min(1 s, span/4)), 50 % overlap, Hann.
     """
-    plt = _mpl()
+    plt = pyplot()
     t, y = cols["t"], cols["y"]
     t0, t1 = span if span is not None else _contact_window(case, cols)
     dt = float(np.mean(np.diff(t)))
@@ -276,7 +276,7 @@ ENERGY_TERMS = (("EE", "EE strain + spring"), ("ECD", "ECD viscoelastic dissipat
 
 def plot_energy(cols, case, out_dir, formats=FORMATS) -> list[Path]:
     """Energy balance terms (J) and the relative error of ETOT (%) on a second axis (Fig. 5)."""
-    plt = _mpl()
+    plt = pyplot()
     present = [(k, label) for k, label in ENERGY_TERMS if k in cols]
     if not present:
         log.info("skipping the energy plot: no energy columns")
