@@ -153,31 +153,29 @@ def _import_gmsh():
     return gmsh
 
 
-def _gmsh_initialized(gmsh) -> bool:
+def _gmsh_start(gmsh) -> bool:
+    """Make sure gmsh is initialised; return whether this call started it (and so must finalise it).
+
+    gmsh >= 4.9 says whether it runs. gmsh 4.8 must not be asked before it is initialised: every API
+    call first checks that it is, and reports that it is not through its error handler, which then
+    reads options that are not set yet and can end the process with exit status 1 and no message.
+    So with 4.8 gmsh is initialised unconditionally (a no-op when it runs: the caller's models and
+    options stay) and counts as started here when it holds nothing but the default model of a fresh
+    start (an untouched session of the caller cannot be told from one and is finalised with it)."""
     if hasattr(gmsh, "isInitialized"):  # gmsh >= 4.9
-        return bool(gmsh.isInitialized())
-    # gmsh 4.8: option queries return "" before the first initialize() and raise (after printing an
-    # error on fd 2) once finalized; silence that probe.
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-            try:
-                return gmsh.option.getString("General.Version") != ""
-            except Exception:
-                return False
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
+        if gmsh.isInitialized():
+            return False
+        gmsh.initialize(readConfigFiles=False)
+        return True
+    gmsh.initialize(readConfigFiles=False)
+    return gmsh.model.list() == [""] and gmsh.model.getCurrent() == ""
 
 
 @contextlib.contextmanager
 def _gmsh_model(name: str):
     """A fresh current gmsh model; initialises (and then finalises) gmsh unless already running."""
     gmsh = _import_gmsh()
-    owner = not _gmsh_initialized(gmsh)
-    if owner:
-        gmsh.initialize(readConfigFiles=False)
+    owner = _gmsh_start(gmsh)
     terminal = gmsh.option.getNumber("General.Terminal")
     gmsh.option.setNumber("General.Terminal", 0)
     previous = gmsh.model.getCurrent()

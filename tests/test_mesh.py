@@ -369,13 +369,40 @@ def test_stable_dt_estimate():
             stable_dt_estimate(*bad)
 
 
-def test_gmsh_session_handling(tmp_path):
-    """An already initialised gmsh is left running (and its current model current); gmsh's
-    import-time SIGINT override is undone."""
-    import signal
+def test_gmsh_4_8_is_not_asked_anything_before_it_is_initialised():
+    """gmsh 4.8 answers an API call made before initialize() through its error handler, which reads options not
+    set yet and can end the process with exit status 1 and no message: mesh._gmsh_start initialises first."""
+    from types import SimpleNamespace
 
+    from fenics_barring import mesh
+
+    def fake(models, current):
+        calls = []
+
+        def asked(answer):
+            def call():
+                assert calls[:1] == ["initialize"], f"gmsh asked before initialize(): {calls}"
+                return answer
+            return call
+
+        class Option:
+            def __getattr__(self, name):
+                raise AssertionError(f"gmsh.option.{name} asked before it is needed")
+
+        gmsh = SimpleNamespace(initialize=lambda readConfigFiles: calls.append("initialize"), option=Option(),
+                               model=SimpleNamespace(list=asked(models), getCurrent=asked(current)))
+        return gmsh, calls
+
+    gmsh, calls = fake([""], "")
+    assert mesh._gmsh_start(gmsh) is True and calls == ["initialize"]    # a fresh start: ours to finalise
+    gmsh, calls = fake(["", "caller"], "caller")
+    assert mesh._gmsh_start(gmsh) is False                                  # the caller's session: left running
+
+
+def test_gmsh_session_handling(tmp_path):
+    """An already initialised gmsh is left running (and its current model current); gmsh's import-time SIGINT
+    override is undone (in a fresh interpreter, where the mesh module is the first to import gmsh)."""
     import gmsh
-    handler = signal.getsignal(signal.SIGINT)
     gmsh.initialize()
     try:
         gmsh.model.add("caller")
@@ -384,5 +411,9 @@ def test_gmsh_session_handling(tmp_path):
         assert "caller" in gmsh.model.list()
     finally:
         gmsh.finalize()
-    load_mesh(MeshParams(size_outer=3e-3, size_inner=3e-3), MPI.COMM_SELF, tmp_path)
-    assert signal.getsignal(signal.SIGINT) is handler
+    script = ("import signal, sys\nfrom mpi4py import MPI\nbefore = signal.getsignal(signal.SIGINT)\n"
+              "from fenics_barring.mesh import MeshParams, load_mesh\n"
+              f"load_mesh(MeshParams(size_outer=3e-3, size_inner=3e-3), MPI.COMM_SELF, {str(tmp_path)!r})\n"
+              "assert 'gmsh' in sys.modules and signal.getsignal(signal.SIGINT) is before\nprint('same')")
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and res.stdout.strip() == "same", res.stderr[-2000:]
