@@ -38,26 +38,25 @@ _DEFAULT_RUN_SPECS = pytest.StashKey[dict]()
 _DEFAULT_RUNS = pytest.StashKey["DefaultRuns"]()
 #: whether the background work (the default runs, the demos) has been started
 _BACKGROUND_STARTED = pytest.StashKey[bool]()
-#: an item's place in the session: FIRST 0, the modules with tests under mpirun 1, the others 2, the readers of
-#: the default runs 3
+#: an item's place in the session: FIRST 0, the tests under mpirun (marked ``mpi``) 1, the others 2, the readers
+#: of the default runs 3
 _RANK = pytest.StashKey[int]()
 
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
-    """FIRST first; then the modules that hold tests under mpirun (marked ``mpi``), whole, while nothing else runs:
-    an MPI rank that loses its core stalls every rank (docs/performance.md); then the other tests, beside the long
-    work started in the background when the first of them starts (:func:`pytest_runtest_setup`: the default runs
-    and the demos); last, together, the tests marked ``default_runs(NAME, ...)``, which read those runs (the
-    module's ``DEFAULT_RUNS[NAME]``: overrides, end time)."""
-    mpi_modules = {item.module for item in items if item.get_closest_marker("mpi")}
-
+    """FIRST first; then the tests under mpirun (marked ``mpi``) while nothing else runs: an MPI rank that loses its
+    core stalls every rank (docs/performance.md); then the other tests, beside the long work started in the
+    background when the first of them starts (:func:`pytest_runtest_setup`: the default runs and the demos); last,
+    together, the tests marked ``default_runs(NAME, ...)``, which read those runs (the module's
+    ``DEFAULT_RUNS[NAME]``: overrides, end time). A module fixture shared by tests of two groups is made once per
+    group."""
     def rank(item):
         if item.nodeid in FIRST:
             return 0
         if item.get_closest_marker("default_runs"):
             return 3
-        return 1 if item.module in mpi_modules else 2
+        return 1 if item.get_closest_marker("mpi") else 2
 
     for item in items:
         item.stash[_RANK] = rank(item)
