@@ -39,7 +39,7 @@ _DEFAULT_RUNS = pytest.StashKey["DefaultRuns"]()
 #: whether the background work (the default runs, the demos) has been started
 _BACKGROUND_STARTED = pytest.StashKey[bool]()
 #: an item's place in the session: FIRST 0, the tests under mpirun (marked ``mpi``) 1, the others 2, the readers
-#: of the default runs 3
+#: of the background work (the default runs, the demos) 3
 _RANK = pytest.StashKey[int]()
 
 
@@ -48,13 +48,13 @@ def pytest_collection_modifyitems(config, items):
     """FIRST first; then the tests under mpirun (marked ``mpi``) while nothing else runs: an MPI rank that loses its
     core stalls every rank (docs/performance.md); then the other tests, beside the long work started in the
     background when the first of them starts (:func:`pytest_runtest_setup`: the default runs and the demos); last,
-    together, the tests marked ``default_runs(NAME, ...)``, which read those runs (the module's
+    the tests that read that work: the demos' and those marked ``default_runs(NAME, ...)`` (the module's
     ``DEFAULT_RUNS[NAME]``: overrides, end time). A module fixture shared by tests of two groups is made once per
     group."""
     def rank(item):
         if item.nodeid in FIRST:
             return 0
-        if item.get_closest_marker("default_runs"):
+        if item.get_closest_marker("default_runs") or getattr(item, "originalname", "") == "test_demo_runs":
             return 3
         return 1 if item.get_closest_marker("mpi") else 2
 
