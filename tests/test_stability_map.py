@@ -19,8 +19,8 @@ the same fast term and the same seed must decay at the unstable speed. Green-Lag
 +0.50 / −0.57 / −1.14 and −0.55; kicked instead of seeded, to 0.4 s: +0.45 / −0.56 / −1.19 and −0.56:
 the seed and the kick start the same free vibration). A 1 µm seed forces 18 µm at 148 rad/s, where the
 nip is no longer linear (f 207.1 against 208.4 Hz) and the fitted σ depends on the window (−0.005 … +0.25): the seed
-stays at 0.1 µm. The explicit window (growth at 146 and 148, −0.14 at 150) lies ≈ 2 rad/s
-below the predicted one (148–151.5) as its frequency lies 0.7 % below (208.4 against 210.0 Hz),
+stays at 0.1 µm. The explicit window (growth at 146 and 148, −0.14 at 150) lies ≈ 1–2 rad/s
+below the predicted one (147–151.5) as its frequency lies 0.7 % below (208.4 against 210.0 Hz),
 so the speeds at its edges are not used.
 """
 
