@@ -4,7 +4,7 @@ notebook, and each notebook runs to the end and writes its figures.
 The notebooks are executed with nbclient on a kernel of *this* interpreter (the venv): the
 system's ``python3`` kernel spec runs /usr/bin/python3, which lacks the venv's packages, so a
 kernel spec ``fenics-barring`` (the name the notebooks ask for) pointing to ``sys.executable``
-is put first on JUPYTER_PATH for the test. Without nbclient/ipykernel the script is run with
+is put first on JUPYTER_PATH for the rest of the session. Without nbclient/ipykernel the script is run with
 the same interpreter instead. Each demo writes under FB_DEMO_OUT (here a temporary directory of
 its own); the demos run two at a time (each on one rank, coarse mesh), in the background from the
 session's first one-process test on (tests/conftest.py), and their tests read them last.
