@@ -161,7 +161,7 @@ def _gmsh_start(gmsh) -> bool:
     reads options that are not set yet and can end the process with exit status 1 and no message.
     So with 4.8 gmsh is initialised unconditionally (a no-op when it runs: the caller's models and
     options stay) and counts as started here when it holds nothing but the default model of a fresh
-    start (an untouched session of the caller cannot be told from one and is finalised with it)."""
+    start (a caller's gmsh that holds nothing yet cannot be told from one and is finalised with it)."""
     if hasattr(gmsh, "isInitialized"):  # gmsh >= 4.9
         if gmsh.isInitialized():
             return False

@@ -33,12 +33,12 @@ MPI_ENV = {
 #: tests run before all others: on a fresh clone this one's run is the one that compiles the time loop's kernels,
 #: so that it checks numba's compile paths without compiling them a second time (tests/test_checkpoint.py)
 FIRST = ("tests/test_checkpoint.py::test_sigterm_then_restart_is_bit_for_bit_on_two_ranks",)
-#: the runs the session's tests marked ``default_runs`` (name -> (overrides, end time s)), and their DefaultRuns
+#: the runs the test run's tests marked ``default_runs`` (name -> (overrides, end time s)), and their DefaultRuns
 _DEFAULT_RUN_SPECS = pytest.StashKey[dict]()
 _DEFAULT_RUNS = pytest.StashKey["DefaultRuns"]()
 #: whether the background work (the default runs, the demos) has been started
 _BACKGROUND_STARTED = pytest.StashKey[bool]()
-#: an item's place in the session: FIRST 0, the tests under mpirun (marked ``mpi``) 1, the others 2, the readers
+#: an item's place in the test run: FIRST 0, the tests under mpirun (marked ``mpi``) 1, the others 2, the readers
 #: of the background work (the default runs, the demos) 3
 _RANK = pytest.StashKey[int]()
 
@@ -95,12 +95,12 @@ def run_cli(tmp_path):
 
 @pytest.fixture(scope="session")
 def nip_cache(tmp_path_factory):
-    """Directory of the static-nip cache of the session: each FE nip (fenics_barring.nip) is solved once."""
+    """Directory of the static-nip cache of the test run: each FE nip (fenics_barring.nip) is solved once."""
     return tmp_path_factory.mktemp("nip-cache")
 
 
 class DefaultRuns:
-    """Runs of the shipped ``default`` case with overrides, each once per session, serial (one rank each)
+    """Runs of the shipped ``default`` case with overrides, each once per test run, serial (one rank each)
     and ``workers`` at a time, cached by name: :meth:`start` queues a run, calling the object waits for it.
 
     Every run's energy error must stay below 1e-3 (SPEC §6 V8). The runs go on in the background while the
@@ -186,7 +186,7 @@ class DefaultRuns:
 
 
 def _default_runs(config) -> DefaultRuns:
-    """The session's :class:`DefaultRuns`, with every run the session's tests marked ``default_runs`` queued
+    """The test run's :class:`DefaultRuns`, with every run its tests marked ``default_runs`` queued
     (the longest first)."""
     runs = config.stash.get(_DEFAULT_RUNS, None)
     if runs is None:
@@ -209,7 +209,7 @@ def pytest_runtest_setup(item):
         _default_runs(config).pump()
     if any(getattr(i, "originalname", "") == "test_demo_runs" for i in item.session.items):
         from tests import test_demos
-        test_demos.start(item.session, config._tmp_path_factory)
+        test_demos.start(item.session.items, config._tmp_path_factory)
 
 
 def pytest_sessionfinish(session):
@@ -221,6 +221,6 @@ def pytest_sessionfinish(session):
 @pytest.fixture(scope="session")
 def default_runs(pytestconfig):
     """``default_runs(name, sets, end_time)``: the time series of the shipped ``default`` case with the
-    overrides ``sets`` to ``end_time`` s (no field output), run once per session (:class:`DefaultRuns`).
-    Every run that the session's tests marked ``default_runs`` name is queued at once."""
+    overrides ``sets`` to ``end_time`` s (no field output), run once per test run (:class:`DefaultRuns`).
+    Every run that its tests marked ``default_runs`` name is queued at once."""
     return _default_runs(pytestconfig)

@@ -118,8 +118,8 @@ def _wait_for(predicate, proc, timeout=300):
 
 @pytest.fixture(scope="session")
 def reference(tmp_path_factory):
-    """Uninterrupted runs of CASE: {ranks: run directory}, made on demand (session-wide: the first test of the
-    session uses it, tests/conftest.py)."""
+    """Uninterrupted runs of CASE: {ranks: run directory}, made on demand, once per test run (the first test
+    uses it, tests/conftest.py)."""
     base = tmp_path_factory.mktemp("reference")
     runs = {}
 

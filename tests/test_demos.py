@@ -4,10 +4,10 @@ notebook, and each notebook runs to the end and writes its figures.
 The notebooks are executed with nbclient on a kernel of *this* interpreter (the venv): the
 system's ``python3`` kernel spec runs /usr/bin/python3, which lacks the venv's packages, so a
 kernel spec ``fenics-barring`` (the name the notebooks ask for) pointing to ``sys.executable``
-is put first on JUPYTER_PATH for the rest of the session. Without nbclient/ipykernel the script is run with
+is put first on JUPYTER_PATH for the rest of the test run. Without nbclient/ipykernel the script is run with
 the same interpreter instead. Each demo writes under FB_DEMO_OUT (here a temporary directory of
 its own); the demos run two at a time (each on one rank, coarse mesh), in the background from the
-session's first one-process test on (tests/conftest.py), and their tests read them last.
+test run's first one-process test on (tests/conftest.py), and their tests read them last.
 """
 
 import json
@@ -65,7 +65,7 @@ def test_notebook_is_in_sync_with_its_script(name):
 
 def _venv_kernel(root) -> str | None:
     """The kernel name to execute with (a kernel spec of this interpreter, put first on JUPYTER_PATH for the rest
-    of the session), or None without nbclient/ipykernel."""
+    of the test run), or None without nbclient/ipykernel."""
     try:
         import ipykernel  # noqa: F401
         import nbclient  # noqa: F401
@@ -89,9 +89,9 @@ def _venv_kernel(root) -> str | None:
 ORDER = ("05_cover_from_dma", "02_barring_run", "04_speed_sweep", "01_static_nip", "03_nip_waves")
 
 
-def _selected_demos(session) -> list[str]:
-    """The demos whose test_demo_runs the session runs, in :data:`ORDER` (others after them)."""
-    names = {item.callspec.params["name"] for item in session.items
+def _selected_demos(items) -> list[str]:
+    """The demos whose test_demo_runs are among ``items``, in :data:`ORDER` (others after them)."""
+    names = {item.callspec.params["name"] for item in items
              if getattr(item, "originalname", "") == "test_demo_runs" and hasattr(item, "callspec")}
     return sorted(names, key=lambda name: (ORDER.index(name) if name in ORDER else len(ORDER), name))
 
@@ -142,19 +142,19 @@ def _scripts(jobs: dict, workers: int) -> dict:
     return results
 
 
-#: the session's demo runs: a Future of name -> (output directory, executed notebook or None, exception or None)
+#: the test run's demo runs: a Future of name -> (output directory, executed notebook or None, exception or None)
 _RUNS: dict = {}
 
 
-def start(session, tmp_path_factory) -> None:
-    """Start every demo this session runs, two at a time, in a background thread (tests/conftest.py calls this
-    after the session's first test): each runs on one rank, so two use the machine's two cores."""
+def start(items, tmp_path_factory) -> None:
+    """Start every demo whose test is among ``items``, two at a time, in a background thread (tests/conftest.py calls this
+    after the test run's first one-process test): each runs on one rank, so two use the machine's two cores."""
     import asyncio
     from concurrent.futures import ThreadPoolExecutor
 
     if "future" in _RUNS:
         return
-    names = _selected_demos(session)
+    names = _selected_demos(items)
     root = tmp_path_factory.mktemp("demos")
     kernel = _venv_kernel(tmp_path_factory.mktemp("jupyter"))
     jobs = {}
@@ -176,9 +176,9 @@ def start(session, tmp_path_factory) -> None:
 
 @pytest.fixture(scope="module")
 def executed(request, tmp_path_factory):
-    """name -> (output directory, executed notebook or None, exception or None) of every demo this session
+    """name -> (output directory, executed notebook or None, exception or None) of every demo of this test run
     runs (started by :func:`start`, or here if it was not)."""
-    start(request.session, tmp_path_factory)
+    start(request.session.items, tmp_path_factory)
     return _RUNS["future"].result()
 
 

@@ -29,7 +29,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "docs" / "cases" / "dma-sweep-ra
 PAPER_G, PAPER_TAU, PAPER_E0 = np.array(config.PAPER_PRONY_WEIGHTS), np.array(config.PAPER_PRONY_TAU), 3.5166e9
 #: WLF constants of the temperature checks (Williams, Landel and Ferry's), T_ref in °C
 C1, C2, T_REF = 8.86, 101.6, 30.0
-#: the coarse free mesh and perfect roll of tests/test_predict.py, whose FE nip kernel the session shares
+#: the coarse free mesh and perfect roll of tests/test_predict.py, whose FE nip kernel the test run shares
 FREE_COARSE = ["mesh.preset=coarse", "mesh.sectors=0", "imperfection.cover_harmonics=[]"]
 
 

@@ -396,10 +396,10 @@ def test_gmsh_4_8_is_not_asked_anything_before_it_is_initialised():
     gmsh, calls = fake([""], "")
     assert mesh._gmsh_start(gmsh) is True and calls == ["initialize"]    # a fresh start: ours to finalise
     gmsh, calls = fake(["", "caller"], "caller")
-    assert mesh._gmsh_start(gmsh) is False                                  # the caller's session: left running
+    assert mesh._gmsh_start(gmsh) is False                                  # the caller's gmsh: left running
 
 
-def test_gmsh_session_handling(tmp_path):
+def test_a_running_gmsh_is_left_running(tmp_path):
     """An already initialised gmsh is left running (and its current model current); gmsh's import-time SIGINT
     override is undone (in a fresh interpreter, where the mesh module is the first to import gmsh)."""
     import gmsh
