@@ -147,8 +147,8 @@ _RUNS: dict = {}
 
 
 def start(items, tmp_path_factory) -> None:
-    """Start every demo whose test is among ``items``, two at a time, in a background thread (tests/conftest.py calls this
-    after the test run's first one-process test): each runs on one rank, so two use the machine's two cores."""
+    """Start every demo whose test is among ``items``, two at a time, in a background thread (tests/conftest.py
+    calls this before the test run's first one-process test): each runs on one rank, so two use the two cores."""
     import asyncio
     from concurrent.futures import ThreadPoolExecutor
 
