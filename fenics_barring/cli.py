@@ -566,16 +566,13 @@ def cmd_line(args, comm):
     """Print the N f_r line of a run's core displacement, window by window, and its growth (rank 0)."""
     if comm.rank != 0:
         return 0
-    from fenics_barring import forced_line, io
+    from fenics_barring import forced_line, io, plots
 
     def record(run_dir, what):
         path = run_dir / "timeseries.h5"
         if not path.is_file():
             raise InputError(f"{what}: {path} not found (a run directory of `run`)")
-        try:
-            cols = io.read_time_series(path)
-        except OSError as err:
-            raise InputError(f"{what}: cannot read {path} ({err})") from None
+        cols = plots.read_series(path)
         missing = [name for name in ("t", "y", "omega") if name not in cols]
         if missing:
             raise InputError(f"{what}: {path} has no column {', '.join(missing)} (a time series of `run`)")

@@ -64,6 +64,11 @@ class LineHistory:
         return self.starts + 0.5 * self.window
 
 
+def _check_order(order: int) -> None:
+    if order < 1:
+        raise InputError(f"order = {order} must be a positive integer (the lobes of the pattern)")
+
+
 def line_in_window(t: np.ndarray, y: np.ndarray, f: float, start: float, window: float) -> tuple[float, float]:
     """(semi-amplitude of the line at ``f`` Hz, mean of ``y``) (m) over [start, start + window) s (module docstring)."""
     sel = (t >= start) & (t < start + window)
@@ -82,8 +87,7 @@ def line_history(t: np.ndarray, y: np.ndarray, omega: np.ndarray, order: int = 9
     are used. Raises InputError (naming the bound) if fewer than three windows fit.
     """
     t, y, omega = (np.asarray(a, float) for a in (t, y, omega))
-    if order < 1:
-        raise InputError(f"order = {order} must be a positive integer (the lobes of the pattern)")
+    _check_order(order)
     if not (window > 0 and every > 0):
         raise InputError(f"window = {window:g} s and every = {every:g} s must be positive")
     first = float(t[0]) if t0 is None else float(t0)
@@ -132,8 +136,7 @@ def free_and_line(t: np.ndarray, y: np.ndarray, omega: np.ndarray, order: int = 
     Raises InputError (naming the bound) if the window holds fewer than 100 samples.
     """
     t, y, omega = (np.asarray(a, float) for a in (t, y, omega))
-    if order < 1:
-        raise InputError(f"order = {order} must be a positive integer (the lobes of the pattern)")
+    _check_order(order)
     first = float(t[0]) if t0 is None else float(t0)
     last = float(t[-1]) if t1 is None else float(t1)
     sel = (t >= first) & (t <= last)

@@ -45,6 +45,7 @@ import dolfinx.io
 import dolfinx.mesh
 
 from .errors import InputError
+from .material import dilatational_speed
 
 COVER, INNER_EDGE, OUTER_SURFACE = 1, 2, 3  # gmsh physical-group tags (surface, inner curve, outer curve)
 
@@ -567,7 +568,6 @@ def stable_dt_estimate(min_altitude: float, E0: float, nu: float, density: float
         raise InputError(f"material.nu = {nu!r} must be in (-1, 0.5)")
     if not density > 0:
         raise InputError(f"material.density = {density!r} must be > 0")
-    from fenics_barring.material import dilatational_speed
     return float(min_altitude / dilatational_speed(E0 / (2.0 * (1.0 + nu)), E0 / (3.0 * (1.0 - 2.0 * nu)), density))
 
 

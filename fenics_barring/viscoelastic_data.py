@@ -158,6 +158,14 @@ def _positive_column(path, names, units, rows, name, scales, allowed):
     return values * scales[unit]
 
 
+def _temperature_column(path, names, units, rows):
+    """Column ``T`` (°C); its unit must be C."""
+    T, unit = _column(path, names, units, rows, "T")
+    if unit not in ("c", "°c"):
+        raise InputError(f"{path}: column T has the unit {unit!r}; allowed: C")
+    return T
+
+
 def read_test_data(path) -> ModulusData:
     """Read a DMA sweep or relaxation test (module docstring); sorted by temperature, then f or t.
 
@@ -182,9 +190,7 @@ def read_test_data(path) -> ModulusData:
               for s in suffixes}
     T = None
     if "T" in names:
-        T, tunit = _column(path, names, units, rows, "T")
-        if tunit not in ("c", "°c"):
-            raise InputError(f"{path}: column T has the unit {tunit!r}; allowed: C")
+        T = _temperature_column(path, names, units, rows)
         if "Set" in names:
             sets, _ = _column(path, names, units, rows, "Set")
             for label in np.unique(sets):
@@ -222,10 +228,8 @@ def read_shift_factors(path, T_ref: float) -> ShiftFactors:
     names, units, rows = _read_rows(path)
     if "T" not in names or "log_aT" not in names:
         raise InputError(f"{path}: a shift-factor file needs the columns T (C) and log_aT (-)")
-    T, tunit = _column(path, names, units, rows, "T")
+    T = _temperature_column(path, names, units, rows)
     log_aT, aunit = _column(path, names, units, rows, "log_aT")
-    if tunit not in ("c", "°c"):
-        raise InputError(f"{path}: column T has the unit {tunit!r}; allowed: C")
     if aunit not in ("-", ""):
         raise InputError(f"{path}: column log_aT has the unit {aunit!r}; allowed: - (log10 of the shift factor)")
     order = np.argsort(T)

@@ -43,6 +43,11 @@ _BACKGROUND_STARTED = pytest.StashKey[bool]()
 _RANK = pytest.StashKey[int]()
 
 
+def _reads_demos(item) -> bool:
+    """Whether ``item`` reads a demo run in the background (tests/test_demos.py)."""
+    return getattr(item, "originalname", "") == "test_demo_runs"
+
+
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
     """FIRST first; then the tests under mpirun (marked ``mpi``) while nothing else runs: an MPI rank that loses its
@@ -54,7 +59,7 @@ def pytest_collection_modifyitems(config, items):
     def rank(item):
         if item.nodeid in FIRST:
             return 0
-        if item.get_closest_marker("default_runs") or getattr(item, "originalname", "") == "test_demo_runs":
+        if item.get_closest_marker("default_runs") or _reads_demos(item):
             return 3
         return 1 if item.get_closest_marker("mpi") else 2
 
@@ -207,7 +212,7 @@ def pytest_runtest_setup(item):
     config.stash[_BACKGROUND_STARTED] = True
     if config.stash.get(_DEFAULT_RUN_SPECS, {}):
         _default_runs(config).pump()
-    if any(getattr(i, "originalname", "") == "test_demo_runs" for i in item.session.items):
+    if any(_reads_demos(i) for i in item.session.items):
         from tests import test_demos
         test_demos.start(item.session.items, config._tmp_path_factory)
 

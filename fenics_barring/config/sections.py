@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from fenics_barring import kinematics, schedule
+from fenics_barring.material import dilatational_speed, shift_factor
 from fenics_barring.config.values import CaseError, _coerce, _fmt, _non_negative, _one_of, _positive, _Section
 
 #: Mesh presets known to :mod:`fenics_barring.mesh` (its ``PRESETS`` dict).
@@ -201,7 +202,6 @@ class Material(_Section):
     @property
     def shift_factor(self):
         """a_T (-): the Prony series relaxes with τ_i a_T at ``temperature`` (:func:`material.shift_factor`)."""
-        from fenics_barring.material import shift_factor
         return shift_factor(self)
 
     def temperature_summary(self):
@@ -232,7 +232,6 @@ class Material(_Section):
     @property
     def c_d(self):
         """Dilatational wave speed sqrt((λ + 2μ) / ρ) with the instantaneous moduli, m/s."""
-        from fenics_barring.material import dilatational_speed
         return dilatational_speed(self.G0, self.K0, self.density)
 
 
