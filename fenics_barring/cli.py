@@ -72,10 +72,12 @@ def _positive_int(text):
 
 
 def _formats(text):
-    """argparse type of ``--format``: a comma-separated list of figure formats (png, pdf, svg)."""
+    """argparse type of ``--format``: a comma-separated list of figure formats (plots.common.ALLOWED_FORMATS)."""
+    from fenics_barring.plots.common import ALLOWED_FORMATS  # lazy: only commands that draw take --format
     formats = [f.strip().lower() for f in text.split(",") if f.strip()]
-    if not formats or any(f not in ("png", "pdf", "svg") for f in formats):
-        raise argparse.ArgumentTypeError(f"expected a comma-separated list of png, pdf, svg, got {text!r}")
+    if not formats or any(f not in ALLOWED_FORMATS for f in formats):
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of {', '.join(ALLOWED_FORMATS)}, "
+                                         f"got {text!r}")
     return formats
 
 

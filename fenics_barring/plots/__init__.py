@@ -58,8 +58,8 @@ from pathlib import Path
 
 from fenics_barring import analysis
 from fenics_barring.errors import InputError
-from fenics_barring.plots.common import (FORMATS, _contact_window, _read, jsonable, pyplot, read_case, read_profiles,
-                                         read_series, read_time_series, write_json)
+from fenics_barring.plots.common import (ALLOWED_FORMATS, FORMATS, _contact_window, _read, jsonable, pyplot, read_case,
+                                         read_profiles, read_series, read_time_series, write_json)
 from fenics_barring.plots.render import cover_frame, render_cover, render_run, render_scene
 from fenics_barring.plots.surface import (PROFILE_TIME, _remove_core_translation, plot_pattern, plot_pattern_history,
                                           plot_profiles)
@@ -146,9 +146,9 @@ def plot_dir(path: Path, out_dir: Path | None = None, formats=FORMATS, fn: float
         raise InputError(f"{path}: no such run or sweep directory")
     out_dir = Path(out_dir) if out_dir is not None else path / "plots"
     formats = tuple(formats)
-    bad = [f for f in formats if f not in ("png", "pdf", "svg")]
+    bad = [f for f in formats if f not in ALLOWED_FORMATS]
     if bad or not formats:
-        raise InputError(f"--format {','.join(formats)}: choose from png, pdf, svg")
+        raise InputError(f"--format {','.join(formats)}: choose from {', '.join(ALLOWED_FORMATS)}")
     sweep = is_sweep_dir(path)
     if not sweep and not (path / "timeseries.h5").exists() and not (path / "profiles.h5").exists():
         raise InputError(f"{path} holds no timeseries.h5, profiles.h5 or sweep results")

@@ -17,8 +17,9 @@ from fenics_barring.io import jsonable, read_time_series, write_json  # noqa: F4
 log = logging.getLogger("fenics_barring")
 
 
-#: Default output formats.
+#: Default output formats, and every format a figure can be written in.
 FORMATS = ("png", "pdf")
+ALLOWED_FORMATS = ("png", "pdf", "svg")
 
 
 def pyplot():
