@@ -33,13 +33,17 @@ not only volumetric ones); it changes the paper cover's σ at 146.1 rad/s by 3.9
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from fenics_barring.material import Prony
 
-#: the recommended numerical damping, as ``--set`` overrides of a case (docs/formulation.md, "Numerical damping")
-RECOMMENDED = ["solver.stiffness_damping=5e-8"]
+#: the recommended stiffness damping on the coarse mesh (s): ξ = 0.024 at its highest mode
+#: (docs/formulation.md, "Numerical damping"); :meth:`StiffnessDamping.for_mesh` scales it to other meshes
+RECOMMENDED_BETA = 5e-8
+#: the recommended numerical damping, as ``--set`` overrides of a case
+RECOMMENDED = [f"solver.stiffness_damping={RECOMMENDED_BETA!r}"]
 
 #: the cover's highest modes count as damped if the Prony series makes them decay at least this fast, 1/s
 #: (:func:`prony_decay_rate`: an e-fold within 10 ms, a quarter revolution at 150 rad/s, where the growth
@@ -131,22 +135,72 @@ def is_on(solver) -> bool:
     return any(b > 0.0 for b in solver.bulk_viscosity) or solver.stiffness_damping > 0.0
 
 
+def cover_decay_rate(material, omega: float) -> float:
+    """The slower of the decay rates (1/s) the cover's Prony series gives a shear mode and a dilatational mode
+    of ω (rad/s): :func:`prony_decay_rate` of the shear series G(t)/G0 and of the P-wave modulus
+    (K + 4G/3)(t)/(K0 + 4G0/3), whose weights are the bulk and shear weights in the shares K0 : 4G0/3 (the
+    highest element modes are mostly dilatational: at ν = 0.35, K carries 69 % of the P-wave modulus).
+    """
+    p = Prony.from_material(material)  # τ at the cover's temperature
+    M0 = p.K0 + 4.0 * p.G0 / 3.0
+    w = np.concatenate([p.k * p.K0 / M0, p.g * (4.0 * p.G0 / 3.0) / M0])
+    tau = np.concatenate([p.tau_k, p.tau_g])
+    return min(prony_decay_rate(p.g, p.tau_g, omega), prony_decay_rate(w, tau, omega))
+
+
+def needs_damping(material, omega_max: float) -> bool:
+    """Whether the cover's own Prony series leaves its highest modes (ω_max, rad/s) undamped
+    (:func:`cover_decay_rate` below :data:`MIN_DECAY_RATE`)."""
+    return cover_decay_rate(material, omega_max) < MIN_DECAY_RATE
+
+
 def undamped_warning(case, omega_max: float) -> str | None:
     """One line if the cover has nothing damping its highest modes (ω_max, rad/s), else None.
 
-    Nothing damps them if the case has no numerical damping and the shear Prony series makes a mode of
-    ω_max decay slower than MIN_DECAY_RATE (:func:`prony_decay_rate`).
+    Nothing damps them if the case has no numerical damping and the Prony series makes a shear or a
+    dilatational mode of ω_max decay slower than MIN_DECAY_RATE (:func:`cover_decay_rate`).
     """
     if is_on(case.solver):
         return None
-    p = Prony.from_material(case.material)  # τ at the cover's temperature
-    rate = prony_decay_rate(p.g, p.tau_g, omega_max)
+    rate = cover_decay_rate(case.material, omega_max)
     if rate >= MIN_DECAY_RATE:
         return None
     return (f"the cover's highest modes (ω_max = {omega_max:.4g} rad/s) are undamped: its Prony series makes "
             f"them decay at {rate:.3g} 1/s (below {MIN_DECAY_RATE:g}) and there is no numerical damping, so "
             "high-frequency energy fed by the contact can grow and a growth rate may be numerical; "
             f"remedy: {remedy()}")
+
+
+@dataclass(frozen=True)
+class StiffnessDamping:
+    """Stiffness-proportional damping β (s) of a run, as typed configuration (``solver.stiffness_damping``).
+
+    :meth:`for_mesh` scales it with the mesh so that its fraction of critical at the mesh's highest mode is
+    the recommended one on every mesh (ω_max ∝ 1/h, h the element size): its effect on the ≈ 200 Hz core mode,
+    ½ β ω² of the cover's share of the mode's stiffness, shrinks as the mesh refines.
+    """
+
+    beta: float = 0.0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.beta) and self.beta >= 0.0):
+            raise ValueError(f"stiffness damping β = {self.beta!r} s must be >= 0")
+
+    @classmethod
+    def for_mesh(cls, preset: str) -> "StiffnessDamping":
+        """:data:`RECOMMENDED_BETA` on the coarse mesh, scaled by the preset's outer element size."""
+        from fenics_barring.mesh import PRESETS
+        return cls(RECOMMENDED_BETA * PRESETS[preset].size_outer / PRESETS["coarse"].size_outer)
+
+    def overrides(self) -> list[str]:
+        """The ``--set`` items of a run command that apply it (none for β = 0)."""
+        return [f"solver.stiffness_damping={self.beta!r}"] if self.beta > 0 else []
+
+    def core_bias(self, frequency: float, spring: float, k_nip: float) -> float:
+        """The extra decay (1/s, ≥ 0) it gives the core mode of ``frequency`` Hz: ½ β ω² k_n/(k + k_n), the
+        cover's share of the mode's stiffness being the nip's k_n (N/m) beside the support spring k (N/m)."""
+        w = 2 * math.pi * frequency
+        return 0.5 * self.beta * w * w * k_nip / (spring + k_nip)
 
 
 def remedy() -> str:
