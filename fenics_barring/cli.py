@@ -15,7 +15,6 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from fenics_barring import assess as assess_rules
 from fenics_barring import config, cover_fit
 from fenics_barring.errors import InputError, RunStopped, on_root
 
@@ -510,30 +509,36 @@ COMMANDS["material"] = cover_fit.cmd_material
 
 
 def _add_assess_parser(sub, verbose):
-    """The ``assess`` subcommand: will this roll bar? (fenics_barring.assess, docs/assess.md)."""
+    """The ``assess`` subcommand: will this roll bar? (fenics_barring.assessment, docs/assess.md)."""
+    from fenics_barring.assessment import runs, scan
     assess = sub.add_parser("assess", parents=[verbose],
-                            help="verdict on barring: predictor map, explicit runs at the deciding speeds, each "
-                                 "checked at half the step, the margin; resumable")
+                            help="verdict on barring: every band's resonance scanned by explicit runs, "
+                                 "mesh-checked, classes by size, margins; resumable")
     _speed_range_options(assess, "130:165:1", "speed range ω in rad/s, A to B inclusive")
     _pool_options(assess, "explicit runs at a time")
-    assess.add_argument("--end-time", type=float, default=assess_rules.END_TIME, metavar="S",
+    assess.add_argument("--end-time", type=float, default=runs.END_TIME, metavar="S",
                         help="simulated time of each explicit run, s (default: %(default)s)")
+    assess.add_argument("--scan-step", type=float, default=scan.STEP, metavar="RAD_S",
+                        help=f"step of each band's scan, rad/s, at most {scan.MAX_STEP:g} (default: %(default)s)")
+    assess.add_argument("--scan-halfwidth", type=float, default=scan.HALFWIDTH, metavar="RAD_S",
+                        help="each band is scanned over its resonance speed ± this, rad/s (default: %(default)s)")
     assess.add_argument("--out", type=Path, required=True, metavar="DIR", help="assessment directory")
 
 
 def cmd_assess(args, comm):
     """Check the case and the options, then run the assessment on rank 0 (each run is its own process)."""
     case, omegas = _case_and_speeds(args)
-    from fenics_barring import assess_run
+    from fenics_barring.assessment import command
 
-    assess_run.prepare(args.case, args.set, omegas, args.end_time)
+    command.prepare(args.case, args.set, omegas, args.end_time, args.scan_step, args.scan_halfwidth)
     if comm.rank != 0:
         return 0
     argv = ["--case", args.case, *[x for item in args.set for x in ("--set", item)], "--omega", args.omega,
             "--workers", str(args.workers), "--executor", args.executor, "--end-time", f"{args.end_time:g}",
+            "--scan-step", f"{args.scan_step:g}", "--scan-halfwidth", f"{args.scan_halfwidth:g}",
             "--out", str(args.out)]
-    assess_run.run_assess(args.case, args.set, omegas, args.out, workers=args.workers, executor=args.executor,
-                          end_time=args.end_time, argv=argv)
+    command.run_assess(args.case, args.set, omegas, args.out, workers=args.workers, executor=args.executor,
+                       end_time=args.end_time, step=args.scan_step, halfwidth=args.scan_halfwidth, argv=argv)
     return 0
 
 

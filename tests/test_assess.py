@@ -1,115 +1,137 @@
-"""``assess``: the speed-selection rule, the classification and the verdict on synthetic maps; the margin's
-search; the forced response against closed forms; the command's bad input; one small end-to-end run."""
+"""``assess``: the scan's bands and speeds, the classes by size and the verdict, the margins, the numerical
+damping's bias, the forced response against closed forms; the command's bad input; one small end-to-end run."""
 
 import json
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from fenics_barring import assess, cli, config
+from fenics_barring import cli, config
+from fenics_barring.assessment import margins, rules, scan
+from fenics_barring.assessment.forced import forced_response
+from fenics_barring.numerical_damping import (MIN_DECAY_RATE, StiffnessDamping, cover_decay_rate, needs_damping,
+                                              prony_decay_rate)
 from fenics_barring.predict import DelayModel
 
-OMEGA = np.arange(130.0, 165.5, 1.0)
-ORDERS = np.arange(1, 13)
+F_N = 202.4        # an explicit nipped frequency (Hz)
+WINDOW = 0.28      # the fit window of assess (s)
 
 
-def synthetic_map(core_sigma, core_polygon, regeneration=None, regeneration_tau=None):
-    """A stability map with the given core root (per ω) and memory regenerations (ω × N)."""
-    n = OMEGA.size
-    reg = np.full((n, ORDERS.size), 0.1) if regeneration is None else regeneration
-    rtau = np.full((n, ORDERS.size), 1.0) if regeneration_tau is None else regeneration_tau
-    sigma = (reg - 1.0) / rtau
-    cp = np.broadcast_to(np.asarray(core_polygon, int), (n,)).copy()
-    for i, (s, N) in enumerate(zip(np.broadcast_to(core_sigma, (n,)), cp)):
-        sigma[i, N - 1] = max(sigma[i, N - 1], s)
-    return SimpleNamespace(omega=OMEGA, orders=ORDERS, sigma=sigma, regeneration=reg, regeneration_tau=rtau,
-                           core_sigma=np.broadcast_to(np.asarray(core_sigma, float), (n,)).copy(), core_polygon=cp)
+# ---------------------------------------------------------------------------------- the scan
+def test_every_band_with_its_resonance_in_the_range_is_scanned():
+    """ω_N = 2π f_n/N: over 130–165 rad/s (± 3 %) at 202.4 Hz the bands N = 8 (158.96), 9 (141.30) and 10
+    (127.17, within 3 % of 130) resonate; N = 7 (181.67) and 11 (115.61) do not."""
+    b = scan.bands(F_N, 130.0, 165.0)
+    assert [x["N"] for x in b] == [10, 9, 8]
+    for x in b:
+        assert x["omega_N"] == pytest.approx(2 * math.pi * F_N / x["N"], rel=1e-12)
+    speeds = scan.speeds(b, [], 146.1, 130.0, 165.0)
+    w = np.array([s["omega"] for s in speeds])
+    assert {146.1, 130.0, 165.0} <= set(w.tolist())
+    for x in b:   # a grid point within half a step of every resonance, the band ± 3 rad/s covered
+        assert np.min(np.abs(w - x["omega_N"])) <= 0.5 * scan.STEP + 1e-9
+        inside = np.sort(w[(w >= x["omega_N"] - 3.0) & (w <= x["omega_N"] + 3.0)])
+        assert np.max(np.diff(inside)) <= scan.STEP + 1e-9 and inside.size >= 12
+    with pytest.raises(ValueError, match="scan step"):
+        scan.speeds(b, [], 146.1, 130.0, 165.0, step=1.0)
 
 
-def omegas(picks):
-    return [p["omega"] for p in picks]
+def test_a_wrong_predictor_cannot_hide_a_growing_band():
+    """The explicit roll grows only within ±0.7 rad/s of ω_9 = 141.30 while the predictor points at 150–152
+    rad/s: the scan runs the true window anyway and the verdict is "bars"; it also names the predictor's error."""
+    b = scan.bands(F_N, 130.0, 165.0)
+    pw = [{"N": 9, "lo": 150.0, "hi": 152.0}]
+    speeds = scan.speeds(b, pw, 146.1, 130.0, 165.0)
+    w9 = 2 * math.pi * F_N / 9
+
+    def sigma(w):  # the explicit rate: a growing window at the resonance, decaying elsewhere
+        return 0.6 - 1.2 * ((w - w9) / 0.7) ** 2 if abs(w - w9) < 3 else -1.5
+
+    rows = [{**s, "sigma": sigma(s["omega"]), "class": rules.classify(sigma(s["omega"]), 0.05, WINDOW)}
+            for s in speeds]
+    bands = [{"N": x["N"], "speeds": [r["omega"] for r in rows if r["N"] == x["N"]],
+              "classes": [r["class"] for r in rows if r["N"] == x["N"]]} for x in b]
+    v, why = rules.verdict(bands)
+    assert v == "bars" and "N = 9" in why
+    assert any(141.0 <= r["omega"] <= 141.6 and r["class"] == "grows" for r in rows)
 
 
-def test_far_from_instability_only_the_controls_are_run():
-    # core root −2 1/s with its least damping (−1.5) at 147 rad/s; slow memory roots at σ = −1e-4 1/s with
-    # r = 0.15 in every band: σ_N is 1e-4 from zero everywhere, but its own scale (1/τ) says far
-    core = -2.0 + 0.5 * np.exp(-((OMEGA - 147.0) / 1.5) ** 2)
-    reg = np.full((OMEGA.size, ORDERS.size), 0.15)
-    m = synthetic_map(core, 9, reg, np.full_like(reg, 1e4))
-    assert np.all(np.abs(m.sigma.max(axis=1)) < 2e-4)
-    picks = assess.select_speeds(m)
-    assert omegas(picks) == [130.0, 147.0, 165.0]
-    assert [p["reason"].split(":")[0] for p in picks] == ["control"] * 3
+def test_the_deciding_speeds_are_the_largest_sigma_and_the_one_nearest_zero():
+    rows = [{"omega": 140.0, "sigma": -1.0}, {"omega": 141.0, "sigma": 0.4}, {"omega": 142.0, "sigma": -0.05},
+            {"omega": 143.0, "sigma": float("nan")}]
+    assert scan.deciding_speeds(rows) == [141.0, 142.0]
 
 
-def test_a_predicted_window_gives_its_most_dangerous_speed_and_edges():
-    # core root in band 9 above zero for 148 <= ω <= 151 only
-    core = 0.6 - 0.6 * ((OMEGA - 149.5) / 2.0) ** 2
-    assert list(OMEGA[core > 0]) == [148.0, 149.0, 150.0, 151.0]
-    m = synthetic_map(core, 9)
-    picks = assess.select_speeds(m)
-    assert omegas(picks) == [130.0, 148.0, 149.0, 151.0, 165.0]
-    why = {p["omega"]: p["reason"] for p in picks}
-    assert why[149.0] == "most dangerous speed of N = 9"      # 149 and 150 tie; the first is kept
-    assert why[148.0].startswith("lower edge") and why[151.0].startswith("upper edge")
-    assert assess.windows(OMEGA, core) == [(148.0, 151.0)]
+# ---------------------------------------------------------------------------------- classes and verdict
+def test_the_resolution_of_a_window():
+    """A rate resolved over T changes the amplitude by more than 3 %: ln(1.03)/T."""
+    assert rules.resolution(WINDOW) == pytest.approx(math.log(1.03) / 0.28)
+    assert math.exp(rules.resolution(WINDOW) * WINDOW) == pytest.approx(1.03)
 
 
-def test_a_memory_root_is_near_by_its_regeneration_not_its_rate():
-    reg = np.full((OMEGA.size, ORDERS.size), 0.1)
-    reg[OMEGA == 160.0, 7] = 0.6  # band 8: r = 0.6 > 1 − REGEN_NEAR; σ = −0.4/τ
-    m = synthetic_map(-3.0, 9, reg, np.full_like(reg, 1.0))
-    picks = assess.select_speeds(m)
-    assert {"omega": 160.0, "N": 8, "reason": "most dangerous speed of N = 8"} in picks
-    reg[OMEGA == 160.0, 7] = 0.45  # r < 1 − REGEN_NEAR: far; only the controls
-    assert "most dangerous speed of N = 8" not in [p["reason"] for p in assess.select_speeds(m)]
-
-
-@pytest.mark.parametrize("rates, expected", [
-    ((-1.50, -1.45, None), ("decays", -1.45, 0.05)),          # within 10 %
-    ((-1.00, -1.12, None), ("unresolved", -1.12, 0.12)),       # 12 % apart, no finer mesh
-    ((-1.00, -1.12, -1.15), ("decays", -1.15, 0.03)),          # the finer mesh agrees with Δt/2
-    ((2.21, 0.60, -0.04), ("unresolved", -0.04, 2.25)),        # the elastic cover at 154 rad/s, undamped
-    ((0.05, -0.03, None), ("unresolved", -0.03, 0.08)),        # within 0.1 1/s but of opposite sign
-    ((0.30, 0.35, None), ("grows", 0.35, 0.05)),               # 0.05 apart: within ABS_TOL
-    ((float("nan"), -1.0, None), ("unresolved", -1.0, 0.0)),   # a run that did not finish
+@pytest.mark.parametrize("sigma, u, determined, expected", [
+    (0.30, 0.10, True, "grows"),        # 3 u and above the resolution (0.106 1/s)
+    (-0.30, 0.10, True, "decays"),
+    (0.30, 0.20, True, "marginal"),     # within 2 u
+    (0.08, 0.01, True, "marginal"),     # well determined, but below the window's resolution
+    (-0.08, 0.01, True, "marginal"),
+    (1.50, 0.05, False, "unresolved"),  # the record does not determine σ
+    (float("nan"), 0.1, True, "unresolved"),
+    (0.5, float("nan"), True, "unresolved"),
 ])
-def test_classify(rates, expected):
-    cls, sigma, spread = assess.classify(*rates)
-    assert cls == expected[0]
-    assert sigma == pytest.approx(expected[1]) and spread == pytest.approx(expected[2])
+def test_a_speed_is_classed_by_the_size_of_its_rate(sigma, u, determined, expected):
+    assert rules.classify(sigma, u, WINDOW, determined) == expected
 
 
-def test_a_poor_fit_does_not_resolve_a_speed():
-    assert assess.classify(0.5, 0.52, None, (0.95, 0.999))[0] == "unresolved"
-    assert assess.classify(0.5, 0.52, 0.51, (0.95, 0.999, 0.999))[0] == "grows"
+def test_the_uncertainty_adds_its_parts_in_quadrature():
+    assert rules.uncertainty(0.03, 0.04) == pytest.approx(0.05)
+    assert rules.uncertainty(0.02, 0.03, 0.06, 0.0) == pytest.approx(0.07)
+    assert rules.uncertainty(0.05, float("nan"), None) == pytest.approx(0.05)   # checks that did not run
+    assert math.isnan(rules.uncertainty(float("nan"), 0.1))
 
 
-def test_verdict_never_bars_from_an_unresolved_speed():
-    assert assess.verdict(["decays", "unresolved", "decays"])[0] == "unresolved"
-    assert assess.verdict(["decays", "unresolved", "grows"])[0] == "bars"
-    assert assess.verdict(["decays"] * 3)[0] == "no barring"
-    assert assess.verdict(["decays"] * 3, predictor_unseen_growth=True)[0] == "unresolved"
+def test_the_verdict_needs_every_band_to_decay():
+    def band(N, *classes):
+        return {"N": N, "speeds": [140.0 + k for k in range(len(classes))], "classes": list(classes)}
+
+    assert rules.verdict([band(9, "decays", "decays"), band(8, "decays")])[0] == "no barring"
+    v, why = rules.verdict([band(9, "decays", "marginal"), band(8, "decays")])
+    assert v == "unresolved" and "band N = 9" in why and "marginal" in why
+    assert rules.verdict([band(9, "decays", "unresolved"), band(8, "grows")])[0] == "bars"
+    v, why = rules.verdict([band(9, "decays")], slow_growth_bands=[9])
+    assert v == "unresolved" and "slow memory root" in why
+
+
+# ---------------------------------------------------------------------------------- margins
+def test_the_speed_margin_is_the_nearest_growing_speed_in_rad_s_and_m_min():
+    rows = [{"omega": w, "class": c} for w, c in [(138.0, "decays"), (140.0, "grows"), (150.0, "decays"),
+                                                 (160.0, "grows"), (162.0, "marginal")]]
+    m = margins.speed_margin(rows, 146.0, 0.21)
+    assert (m["below"], m["above"], m["margin_rad_s"]) == (140.0, 160.0, 6.0)
+    assert m["margin_m_min"] == pytest.approx(6.0 * 0.21 * 60.0)   # surface speed: ω R, per minute
+    none = margins.speed_margin([{"omega": 140.0, "class": "decays"}], 146.0, 0.21)
+    assert none["margin_rad_s"] is None and "beyond the scanned speeds" in none["statement"]
 
 
 def test_admissible_factor_and_the_scaled_cover():
     mat = config.Material(g=(0.2, 0.3), k=(0.1, 0.5), tau=(0.01, 1.0))
-    # scaling the 0.01-s term: Σg = 0.3 + 0.2 F < 1 → F < 3.5; Σk = 0.5 + 0.1 F < 1 → F < 5
-    assert assess.admissible_factor(mat, [0.01]) == pytest.approx(3.5)
-    assert assess.admissible_factor(mat, [0.01, 1.0]) == pytest.approx(1 / 0.6)
-    sets = assess.scaled_material(mat, [0.01], 2.0)
+    # the relaxed modulus stays above 5 % of the instantaneous one: scaling the 0.01-s term, Σg = 0.3 + 0.2 F
+    # <= 0.95 → F <= 3.25; Σk = 0.5 + 0.1 F <= 0.95 → F <= 4.5; both terms: Σk = 0.6 F <= 0.95
+    assert margins.E_INF_FLOOR == 0.05
+    assert margins.admissible_factor(mat, [0.01]) == pytest.approx(3.25)
+    assert margins.admissible_factor(mat, [0.01, 1.0]) == pytest.approx(0.95 / 0.6)
+    sets = margins.scaled_material(mat, [0.01], 2.0)
     scaled = config.load_case("default", ["material.tau=[0.01, 1.0]", *sets]).material
     assert scaled.g == pytest.approx((0.4, 0.3)) and scaled.k == pytest.approx((0.2, 0.5))
-    assert list(assess.near_revolution([1e-3, 1e-2, 1.0, 10.0], 2 * math.pi / 0.04)) == [False, True, True, False]
+    assert list(margins.near_revolution([1e-3, 1e-2, 1.0, 10.0], 2 * math.pi / 0.04)) == [False, True, True, False]
 
 
 def test_first_crossing_is_the_first_sign_change_of_the_scan():
     # φ(F) = (F − 2)(F − 5): the first crossing above 1 is 2, not 5; downwards from 1 with φ = F − 0.3: 0.3
-    assert assess.first_crossing(lambda f: (f - 2) * (f - 5), 1.0, 8.0) == pytest.approx(2.0, rel=2e-3)
-    assert assess.first_crossing(lambda f: f - 0.3, 1.0, 0.0, scan=9) == pytest.approx(0.3, rel=2e-3)
-    assert assess.first_crossing(lambda f: -1.0 - f, 1.0, 8.0) is None
+    assert margins.first_crossing(lambda f: (f - 2) * (f - 5), 1.0, 8.0) == pytest.approx(2.0, rel=2e-3)
+    assert margins.first_crossing(lambda f: f - 0.3, 1.0, 0.0, scan=9) == pytest.approx(0.3, rel=2e-3)
+    assert margins.first_crossing(lambda f: -1.0 - f, 1.0, 8.0) is None
 
 
 M, C, K, KN = 572.0, 84.0, 5.0e7, 9.7e8
@@ -123,7 +145,7 @@ def test_forced_response_on_an_elastic_nip_is_the_spring_mass_resonance():
     model = DelayModel(mass=M, damping=C, spring=K, k_n=KN)
     wn = math.sqrt((K + KN) / M)
     om = np.array([wn / 9, 0.5 * wn / 9])
-    (h,) = assess.forced_response(model, _imperfection(), om, 0.21, 0.4)
+    (h,) = forced_response(model, _imperfection(), om, 0.21, 0.4)
     assert h["nu"] == 9.0 and h["amplitude_in"] == pytest.approx(1e-7)
     # at resonance |Y| = k_n a / (c ω_n); at half the speed k_n a / |k + k_n − M (ω_n/2)²|
     assert h["amplitude"][0] == pytest.approx(KN * 1e-7 / (C * wn), rel=1e-9)
@@ -137,10 +159,48 @@ def test_forced_response_with_the_memory_of_a_point_delay():
     rho = 0.3
     model = DelayModel(mass=M, damping=C, spring=K, k_n=KN, kind="sketch", rho_fixed=rho)
     om = 140.0
-    (h,) = assess.forced_response(model, _imperfection(), [om], 0.21, 0.4)
+    (h,) = forced_response(model, _imperfection(), [om], 0.21, 0.4)
     W = 9 * om
     expected = KN * (1 - rho) * 1e-7 / abs(K + KN * (1 - rho) - M * W**2 + 1j * C * W)
     assert h["amplitude"][0] == pytest.approx(expected, rel=1e-9)
+
+
+
+# ---------------------------------------------------------------------------------- numerical damping
+def test_the_damping_bias_of_the_core_root_is_the_two_mass_closed_form():
+    """A mass M on the support spring k and the nip spring k_n whose dashpot is β k_n (stiffness-proportional
+    damping acts on the cover, i.e. on the nip): the root of M s² + β k_n s + k + k_n = 0 has Re s = −½ β k_n/M
+    = −½ β ω² k_n/(k + k_n)."""
+    M, k, kn, beta = 572.0, 5e7, 9.7e8, 3.4e-8
+    s = np.roots([M, beta * kn, k + kn])
+    f = abs(s[0].imag) / (2 * math.pi)
+    assert StiffnessDamping(beta).core_bias(f, k, kn) == pytest.approx(-s[0].real, rel=1e-6)
+    assert StiffnessDamping().core_bias(f, k, kn) == 0.0 and StiffnessDamping().overrides() == []
+
+
+def test_the_damping_is_scaled_with_the_mesh():
+    """β ∝ h keeps β ω_max/2 (ω_max ∝ 1/h) the same on every mesh."""
+    from fenics_barring.mesh import PRESETS
+    coarse, medium = StiffnessDamping.for_mesh("coarse"), StiffnessDamping.for_mesh("medium")
+    assert medium.beta / coarse.beta == pytest.approx(PRESETS["medium"].size_outer / PRESETS["coarse"].size_outer)
+    assert coarse.beta / PRESETS["coarse"].size_outer == pytest.approx(medium.beta / PRESETS["medium"].size_outer)
+    with pytest.raises(ValueError):
+        StiffnessDamping(-1.0)
+
+
+def test_the_highest_modes_are_damped_by_the_slower_of_shear_and_p_wave():
+    """A cover whose shear relaxes fast but whose bulk does not: the P-wave modulus K + 4G/3 relaxes by the
+    shear weights in the share 4G0/3 : (K0 + 4G0/3) only, so its decay rate, not the shear's, decides."""
+    mat = config.load_case("default", ["material.g=[0.3]", "material.k=[0.0]", "material.tau=[1e-5]"]).material
+    from fenics_barring.material import Prony
+    p = Prony.from_material(mat)
+    share = (4 * p.G0 / 3) / (p.K0 + 4 * p.G0 / 3)
+    w = 1e6
+    shear = prony_decay_rate([0.3], [p.tau_g[0]], w)
+    pwave = prony_decay_rate([0.3 * share], [p.tau_g[0]], w)
+    assert pwave < shear
+    assert cover_decay_rate(mat, w) == pytest.approx(pwave, rel=1e-9)
+    assert needs_damping(mat, w) == (pwave < MIN_DECAY_RATE)
 
 
 @pytest.mark.parametrize("args, field", [
@@ -159,7 +219,8 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, args
 
 @pytest.fixture(scope="module")
 def tiny_assessment(tmp_path_factory):
-    """The paper cover at one speed, 45-ms explicit runs (a 25-ms fit window) on the round coarse mesh."""
+    """The paper cover over 150 rad/s alone (no band resonates there), 45-ms explicit runs (a 25-ms fit window) on
+    the round coarse mesh, the deciding speeds checked on the medium mesh and at half the step."""
     out = tmp_path_factory.mktemp("assess") / "a"
     argv = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--omega", "150",
             "--end-time", "0.045", "--workers", "2", "--out", str(out)]
@@ -169,25 +230,31 @@ def tiny_assessment(tmp_path_factory):
 
 def test_end_to_end_files_and_keys(tiny_assessment):
     out, a = tiny_assessment
-    assert a["verdict"] in assess.VERDICTS and a["omega_range"] == [150.0, 150.0]
-    assert a["margin"]["definition"] and a["margin"]["N"] >= 1
-    (row,) = a["speeds"]
-    assert row["omega"] == 150.0 and row["class"] in assess.CLASSES
-    for key in ("N", "sigma", "sigma_half_dt", "sigma_fine"):
-        assert key in row
-    # the class and the verdict follow from the rates by the stated rules
-    fine = row["sigma_fine"]
-    assert (row["class"], row["sigma_best"]) == pytest.approx(
-        assess.classify(row["sigma"], row["sigma_half_dt"], fine, [1.0 if r is None else r for r in row["r2"]])[:2])
-    assert a["verdict"] == assess.verdict([row["class"]])[0]
-    assert (fine is None) == (not assess.needs_fine(row["sigma"], row["sigma_half_dt"], row["r2"][:2]))
-    for name in ("omega-150.00-dt", "omega-150.00-half"):
-        assert (out / "runs" / name / "summary.json").exists() and name in a["commands"]["runs"]
+    assert a["verdict"] in rules.VERDICTS and a["omega_range"] == [150.0, 150.0]
+    assert set(a["margins"]) == {"speed", "temperature", "loss"}
+    # bands: those with ω_N = 2π f_n/N within 150 ± 3 %, f_n the explicit frequency
+    f_n = a["explicit_frequency_hz"]
+    assert [b["N"] for b in a["bands"]] == [x["N"] for x in scan.bands(f_n, 150.0, 150.0)]
+    speeds = [r["omega"] for r in a["speeds"]]
+    assert 150.0 in speeds and a["case_omega"] in speeds
+    window = a["rules"]["end_time"] - a["rules"]["fit_start"]
+    for r in a["speeds"]:
+        # the class follows from the rate and its uncertainty by the stated rules
+        assert r["class"] == rules.classify(r["sigma"], r["sigma_err"], window, r["class"] != "unresolved")
+        if r["class"] != "unresolved":
+            assert r["sigma_err"] >= r["fit_err"]
+        for key in ("N", "sigma", "sigma_err", "sigma_half_dt", "sigma_fine", "mesh", "damping_bias"):
+            assert key in r
+    checked = [r for r in a["speeds"] if r["sigma_half_dt"] is not None]
+    assert checked and all(r["sigma_fine"] is not None for r in checked)   # the medium mesh where it decides
+    for r in checked:
+        for tag in (f"coarse-omega-{r['omega']:.2f}-half", f"medium-omega-{r['omega']:.2f}"):
+            assert (out / "runs" / tag / "summary.json").exists() and tag in a["commands"]["runs"]
     report = (out / "report.md").read_text()
     assert report.splitlines()[2].startswith("**") and "assessment.png" in report
     assert (out / "assessment.png").stat().st_size > 0 and (out / "prediction_map.json").exists()
-    # the kicked round roll: the free vibration near the predictor's core frequency (0.7 % lower, Green–Lagrange)
-    assert row["freq_hz"] == pytest.approx(a["predictor"]["natural_frequency_hz"], rel=0.04)
+    # the kicked round roll: the free vibration near the predictor's core frequency (Green–Lagrange, 0.7 % lower)
+    assert f_n == pytest.approx(a["predictor"]["natural_frequency_hz"], rel=0.04)
 
 
 def test_a_rerun_resumes_without_running_again(tiny_assessment, capsys):

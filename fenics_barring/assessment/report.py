@@ -1,9 +1,9 @@
-"""report.md and assessment.png|pdf of ``assess`` (:mod:`fenics_barring.assess_run`).
+"""report.md and assessment.png|pdf of ``assess`` (:mod:`fenics_barring.assessment.command`).
 
-The figure: the predictor's core root per polygon band N, the explicit rates at the chosen speeds (σ at
-Δt/2 or on the finer mesh, with the spread of the numerical check as error bar; filled: grows, open:
-decays, grey crosses: unresolved); the memory roots' regeneration r_N of the same bands (instability at
-r = 1); and, where the case states imperfections, the predicted forced amplitude per harmonic.
+The figure: the predictor's core root per polygon band N, the explicit rates of the scan (σ on the mesh
+that decides it, with its uncertainty as error bar; filled red: grows, open blue: decays, orange: marginal,
+grey crosses: unresolved); the memory roots' regeneration r_N of the same bands (instability at r = 1);
+and, where the case states imperfections, the predicted forced amplitude per harmonic.
 """
 
 from __future__ import annotations
@@ -15,12 +15,13 @@ import numpy as np
 
 CLASS_STYLE = {"grows": dict(marker="o", mfc="tab:red", color="tab:red"),
                "decays": dict(marker="o", mfc="none", color="tab:blue"),
+               "marginal": dict(marker="D", mfc="none", color="tab:orange"),
                "unresolved": dict(marker="x", color="0.4")}
 
 
 def _bands_shown(m, rows) -> list[int]:
     """The bands the predictor's core root visits over the range and those of the explicit speeds."""
-    return sorted({int(n) for n in m.core_polygon if n > 0} | {int(r["N"]) for r in rows})
+    return sorted({int(n) for n in m.core_polygon if n > 0} | {int(r["N"]) for r in rows if r["N"] is not None})
 
 
 def plot_assessment(out_stem: Path, result: dict, m, forced, formats=("png", "pdf")) -> list[Path]:
@@ -41,10 +42,11 @@ def plot_assessment(out_stem: Path, result: dict, m, forced, formats=("png", "pd
         ax.plot(m.omega, core, "-", lw=1.4, color=color, label=f"predictor core root in band N = {N}")
         axr.plot(m.omega, m.regeneration[:, N - 1], "-", lw=1.0, color=color, label=f"N = {N}")
     for cls, style in CLASS_STYLE.items():
-        sel = [r for r in rows if r["class"] == cls and r["sigma_best"] is not None]
+        sel = [r for r in rows if r["class"] == cls and r["sigma"] is not None and math.isfinite(r["sigma"])]
         if sel:
-            ax.errorbar([r["omega"] for r in sel], [r["sigma_best"] for r in sel],
-                        yerr=[r["uncertainty"] or 0.0 for r in sel], ls="none", capsize=3, ms=6,
+            ax.errorbar([r["omega"] for r in sel], [r["sigma"] for r in sel],
+                        yerr=[r["sigma_err"] if r["sigma_err"] is not None and math.isfinite(r["sigma_err"]) else 0.0
+                              for r in sel], ls="none", capsize=3, ms=5,
                         label=f"explicit: {cls}", **style)
     ax.axhline(0.0, color="0.5", lw=0.6)
     ax.set_ylabel("growth rate σ (1/s)")
@@ -96,20 +98,19 @@ def verdict_sentence(result: dict) -> str:
 
 
 def margin_lines(mg: dict) -> list[str]:
-    taus = ", ".join(f"{t:g}" for t in mg["terms_tau"]) or "none"
-    lines = [f"Most dangerous band N = {mg['N']}; at F = 1: {mg.get('now_text', '')}.", "",
-             f"- Terms near the revolution time (τ = {taus} s): {mg['statement']}"
-             + (f" (crossing at ω = {mg['omega']:.2f} rad/s; admissible up to × {_f(mg['admissible_max'], '.3g')})"
-                if mg["factor"] is not None else "") + "."]
-    al = mg["all_terms"]
-    lines.append(f"- All Prony weights: {al['statement']}"
-                 + (f" (crossing at ω = {al['omega']:.2f} rad/s)" if al["factor"] is not None else "") + ".")
-    for cf in mg.get("confirming_runs", []):
-        lines.append(f"- Explicit run with the near terms × {cf['factor']:.3g} at {cf['omega']:.2f} rad/s: "
-                     f"σ = {_f(cf.get('sigma'))} (Δt), {_f(cf.get('sigma_half_dt'))} (Δt/2) 1/s "
-                     f"→ {cf.get('class')}.")
-    if "confirmed" in mg:
-        lines.append(f"- The explicit runs {'confirm' if mg['confirmed'] else 'do not confirm'} the crossing.")
+    """The three margins in words, each with whether explicit runs confirm it."""
+    sp, tm, lo = mg["speed"], mg["temperature"], mg["loss"]
+    lines = [f"- **Speed**: {sp['statement']} (from the explicit scan).",
+             f"- **Temperature**: {tm['statement']}.",
+             f"- **Loss**: {lo.get('statement', '')}" + (f" (band N = {lo['N']}, crossing at ω = {lo['omega']:.2f} rad/s "
+                                                         "by the predictor)" if lo.get("factor") else "") + "."]
+    if lo.get("all_terms"):
+        lines.append(f"  All Prony weights: {lo['all_terms']['statement']}.")
+    for cf in lo.get("confirming_runs", []):
+        lines.append(f"  Explicit run with the near terms × {cf['factor']:.3g} at {cf['omega']:.2f} rad/s "
+                     f"(the frequency-corrected speed): σ = {_f(cf.get('sigma'))} ± {_f(cf.get('sigma_err'), '.3f')} "
+                     f"1/s → {cf.get('class')}.")
+    lines.append("  " + ("Confirmed by the explicit runs." if lo.get("confirmed") else "**Not confirmed** by explicit runs."))
     return lines
 
 
@@ -118,26 +119,40 @@ def write_report(out: Path, result: dict, m, forced) -> None:
     out = Path(out)
     plot_assessment(out / "assessment", result, m, forced)
     rules = result["rules"]
+    damping = ", ".join(f"{k}: β = {v:.3g} s" if v else f"{k}: none" for k, v in rules["numerical_damping_beta"].items())
     lines = [f"# Barring assessment: {result['case']}", "", verdict_sentence(result), "",
              "![map and explicit points](assessment.png)", "",
-             "## Explicit speeds", "",
-             f"Each speed run for {rules['end_time']:g} s at constant speed (round mesh, kicked core, no imperfection, "
-             f"numerical damping `{' '.join(rules['numerical_damping']) or 'none'}`), at safety factor "
-             f"{rules['safety_factor']:g} and {rules['safety_factor'] / 2:g} (Δt/2), and on the "
-             f"{rules['fine_preset'] or '(no finer)'} mesh where those two disagree (sign, or by more than "
-             f"max({rules['rel_tol']:.0%}, {rules['abs_tol']:g} 1/s)).", "",
-             "| ω (rad/s) | N | why | predicted core σ | σ (Δt) | σ (Δt/2) | σ (finer mesh) | f (Hz) | class "
-             "| σ ± spread |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "## Bands", "",
+             f"Explicit nipped frequency f_n = {result['explicit_frequency_hz']:.2f} Hz (the run at the case's speed "
+             f"{result['case_omega']:g} rad/s). Every band N whose resonance ω_N = 2π f_n/N lies in the range "
+             f"± {rules['range_margin']:.0%} is scanned over ω_N ± {rules['scan_halfwidth']:g} rad/s at "
+             f"{rules['scan_step']:g} rad/s.", "",
+             "| N | ω_N (rad/s) | scanned (rad/s) | largest σ (1/s) at ω | classes | meshes |", "|---|---|---|---|---|---|"]
+    for b in result["bands"]:
+        counts = ", ".join(f"{b['classes'].count(c)} {c}" for c in ("grows", "decays", "marginal", "unresolved")
+                           if b["classes"].count(c))
+        sc = "—" if b["scanned"] is None else f"{b['scanned'][0]:.2f}–{b['scanned'][1]:.2f}"
+        top = "—" if b["largest_sigma"] is None else f"{b['largest_sigma']:+.3f} at {b['largest_sigma_omega']:.2f}"
+        lines.append(f"| {b['N']} | {b['omega_N']:.2f} | {sc} | {top} | {counts} | {', '.join(b['meshes'])} |")
+    lines += ["", "## Explicit speeds", "",
+              f"Each speed run for {rules['end_time']:g} s at constant speed (round mesh, kicked core, no imperfection; "
+              f"numerical damping {damping}); σ estimated over [{rules['fit_start']:g} s, end] with its standard error "
+              f"(assessment.growth_rate). At each band's deciding speeds (largest σ, σ nearest zero) the "
+              f"{rules['fine_mesh'] or '(no finer)'} mesh and the half step run too; the class uses the finer σ. "
+              f"u combines the fit's error, the step's and the mesh's changes and the damping's bias; a speed grows or "
+              f"decays when |σ| > max({rules['significance']:g} u, {rules['resolution']:.3f} 1/s), else it is marginal.",
+              "", "| ω (rad/s) | N | why | σ ± u (1/s) | mesh | σ coarse | σ finer | σ Δt/2 | f (Hz) | class |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in result["speeds"]:
-        lines.append(f"| {r['omega']:.2f} | {r['N']} | {r['reason']} | {_f(r['predicted_core_sigma'])} | "
-                     f"{_f(r['sigma'])} | {_f(r['sigma_half_dt'])} | {_f(r['sigma_fine'])} | "
-                     f"{_f(r['freq_hz'], '.2f')} | "
-                     f"{r['class']} | {_f(r['sigma_best'])} ± {_f(r['uncertainty'], '.3f')} |")
+        lines.append(f"| {r['omega']:.2f} | {r['N']} | {r['reason']} | {_f(r['sigma'])} ± {_f(r['sigma_err'], '.3f')} | "
+                     f"{r['mesh']} | {_f(r['sigma_coarse'])} | {_f(r['sigma_fine'])} | {_f(r['sigma_half_dt'])} | "
+                     f"{_f(r['freq_hz'], '.2f')} | {r['class']} |")
     errs = [r["energy_error"] for r in result["speeds"] if r.get("energy_error") is not None]
     if errs:
         lines += ["", f"Largest relative energy error of these runs: {max(errs):.2g}."]
-    lines += ["", "## Barring margin", "", result["margin"]["definition"] + ".", "", *margin_lines(result["margin"]),
+    if result["predictor_errors"]:
+        lines += ["", "## The predictor's errors", "", *[f"- {e}." for e in result["predictor_errors"]]]
+    lines += ["", "## Margins", "", *margin_lines(result["margins"]),
               "", "## Forced response from the stated imperfections", ""]
     fr = result["forced_response"]
     if not fr["harmonics"]:

@@ -1,0 +1,140 @@
+"""The explicit runs of an assessment: what each is, where it lives, how it is run and what it measured.
+
+Every run is the ordinary ``run`` command in a child process (:func:`fenics_barring.sweep.run_one`, through
+a process or MPI pool): a finished run (``summary.json``) is skipped, an interrupted one continues from its
+checkpoint, so the same ``assess`` command again resumes. The run of a speed (:func:`explicit_base`): the
+case made round (``mesh.sectors``, 64 unless the case has sectors), its imperfections removed, the load on
+in 5 ms, the core kicked with 1.5 N s at 15 ms, constant speed, time series only; its growth rate is
+:func:`fenics_barring.assessment.growth_rate.estimate` over [:data:`FIT_START`, end].
+
+Run directories (:func:`run_dir`, the one place they are named): ``DIR/runs/<mesh>-omega-<ω>[-<tag>]``, the
+tag ``half`` for the half step, ``margin-<F>`` for a loss-margin confirmation, ``forced`` for the forced check.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import shlex
+import time
+from concurrent.futures import as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from fenics_barring import config, sweep
+
+log = logging.getLogger("fenics_barring")
+
+#: the fit window starts this long after the start of the record (s): 5 ms after the kick at 15 ms
+FIT_START = 0.02
+#: simulated time of every explicit run (s)
+END_TIME = 0.3
+#: simulated time of the forced-response check (s): 1.5 decay times of the paper cover's |σ| ≈ 1.5 1/s, so
+#: that the fit tells the steady ν f_r line from the free vibration at the same frequency by its envelope
+FORCED_END_TIME = 1.0
+
+
+def explicit_base(case, end_time: float) -> list[str]:
+    """``--set`` overrides that make ``case`` the round, kicked explicit run of a speed (module docstring)."""
+    sectors = case.mesh.sectors if case.mesh.sectors else 64
+    return [f"mesh.sectors={sectors}", "imperfection.runout=0.0", "imperfection.cover_harmonics=[]",
+            "imperfection.lower_eccentricity=0.0", "load.ramp_time=0.005", "load.kick_impulse=1.5",
+            "load.kick_time=0.015", f"end_time={end_time!r}", "output.interval=1e-4", "output.xdmf_interval=0.0",
+            "output.profile_interval=0.0", "output.profile_times=[]", "output.progress=false"]
+
+
+def finer_preset(preset: str) -> str | None:
+    """The next finer mesh preset (coarse → medium → paper), None for the finest."""
+    order = list(config.MESH_PRESETS)  # finest first
+    i = order.index(preset)
+    return order[i - 1] if i > 0 else None
+
+
+@dataclass(frozen=True)
+class Run:
+    """One explicit run: its speed ω (rad/s), mesh preset, safety factor, numerical damping
+    (:class:`fenics_barring.numerical_damping.StiffnessDamping`), extra ``--set`` items and tag."""
+
+    omega: float
+    mesh: str
+    safety_factor: float
+    damping: object
+    extra: tuple = ()
+    tag: str = ""
+    end_time: float | None = None
+
+    def overrides(self, base: list[str]) -> list[str]:
+        """The run's ``--set`` items after the assessment's ``base``."""
+        out = [*base, *self.damping.overrides(), "rotation.schedule=constant", f"rotation.omega={float(self.omega)!r}",
+               f"solver.safety_factor={self.safety_factor!r}", f"mesh.preset={self.mesh}", *self.extra]
+        return out + ([f"end_time={self.end_time!r}"] if self.end_time is not None else [])
+
+
+def run_dir(out: Path, run: Run) -> Path:
+    """DIR/runs/<mesh>-omega-<ω>[-<tag>] (module docstring)."""
+    return Path(out) / "runs" / (f"{run.mesh}-omega-{run.omega:.2f}" + (f"-{run.tag}" if run.tag else ""))
+
+
+def command(case_ref: str, overrides, out: Path) -> str:
+    """The ``run`` command that makes one run by itself."""
+    return shlex.join(["python", "-m", "fenics_barring", "run", "--case", str(case_ref), "--out", str(out),
+                       *[x for item in overrides for x in ("--set", item)]])
+
+
+@dataclass
+class Batch:
+    """Runs to execute together; ``commands`` collects each one's own command by directory name."""
+
+    case_ref: str
+    base: list
+    out: Path
+    tasks: list = field(default_factory=list)
+    commands: dict = field(default_factory=dict)
+
+    def add(self, run: Run) -> Path:
+        d = run_dir(self.out, run)
+        items = run.overrides(self.base)
+        if all(t["out"] != str(d) for t in self.tasks):
+            self.tasks.append({"case": self.case_ref, "omega": float(run.omega), "out": str(d), "overrides": items})
+        self.commands[d.name] = command(self.case_ref, items, d)
+        return d
+
+    def execute(self, workers: int, executor: str, stage: str) -> None:
+        """Run the batch through the pool, logging one line per finished run (rank 0), then empty it."""
+        if not self.tasks:
+            return
+        t0 = time.perf_counter()
+        log.info("%s: %d explicit runs (finished ones are skipped)", stage, len(self.tasks))
+        with sweep.make_executor(executor, workers) as pool:
+            futures = {pool.submit(sweep.run_one, t): t for t in self.tasks}
+            for k, fut in enumerate(as_completed(futures), 1):
+                res, task = fut.result(), futures[fut]
+                how = "already finished" if res.get("skipped") else res.get("action", "")
+                log.info("[%s %d/%d, %.0f s] %s: %s (%s)", stage, k, len(self.tasks), time.perf_counter() - t0,
+                         Path(task["out"]).name, res["status"], how)
+        self.tasks = []
+
+
+def growth(run: Path) -> dict:
+    """The growth-rate estimate of a finished run: sigma, sigma_err, freq_hz, r2, determined, reason, modes,
+    energy_error (NaN and determined False for a run that did not finish or has no record to fit)."""
+    from fenics_barring import plots
+    from fenics_barring.assessment import growth_rate
+    nan = {"sigma": math.nan, "sigma_err": math.nan, "freq_hz": math.nan, "r2": math.nan, "determined": False,
+           "modes": [], "energy_error": math.nan}
+    if not (run / "summary.json").exists():
+        return {**nan, "reason": "the run did not finish"}
+    summary = json.loads((run / "summary.json").read_text())
+    cols = plots.read_series(run / "timeseries.h5")
+    t, y = np.asarray(cols["t"], float), np.asarray(cols["y"], float)
+    try:
+        e = growth_rate.estimate(t, y, FIT_START, float(t[-1]))
+    except ValueError as err:
+        return {**nan, "reason": str(err), "energy_error": summary.get("max_rel_energy_error", math.nan)}
+    return {"sigma": e.sigma, "sigma_err": e.sigma_err, "freq_hz": e.f, "r2": e.r2, "determined": e.determined,
+            "reason": e.reason, "modes": [{"sigma": m.sigma, "sigma_err": m.sigma_err, "f": m.f,
+                                           "amplitude": m.amplitude} for m in e.modes],
+            "window": [e.t0, e.t1], "energy_error": summary.get("max_rel_energy_error", math.nan)}

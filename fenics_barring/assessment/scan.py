@@ -1,0 +1,94 @@
+"""Which speeds the explicit model runs: every band scanned, whatever the predictor says.
+
+A band N is scanned when its explicit resonance speed ω_N = 2π f_n / N (f_n the explicit nipped
+frequency, Hz, from the run at the case's own speed) lies within the assessed range widened by
+:data:`RANGE_MARGIN` either side: ω_N ± ``halfwidth`` rad/s at ``step`` rad/s (at most
+:data:`MAX_STEP`). Every predicted window (:func:`fenics_barring.assessment.rules.predicted_windows`)
+is scanned too, at the same step, widened by the predictor's calibrated error :data:`PREDICTOR_OFFSET`;
+the case's own speed and the range's ends are always run. Speeds closer than :data:`MERGE` rad/s are one.
+
+:func:`deciding_speeds` names, per band, where the finer mesh must check: the largest explicit σ and the
+σ nearest zero.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: bands whose ω_N lies within the range ± this fraction are scanned
+RANGE_MARGIN = 0.03
+#: the scan's default step and half-width around ω_N (rad/s)
+STEP = 0.5
+HALFWIDTH = 3.0
+#: the largest step of a scan (rad/s)
+MAX_STEP = 0.5
+#: the predictor's windows are widened by this (rad/s) either side: its measured offset from the explicit
+#: windows on the coarse mesh (docs/assess.md, "The predictor's error")
+PREDICTOR_OFFSET = 2.0
+#: speeds closer than this (rad/s) are one explicit speed
+MERGE = 0.2
+
+
+def resonance_speed(f_n: float, N: int) -> float:
+    """ω_N = 2π f_n / N (rad/s): the speed at which N f_r equals f_n (Hz)."""
+    return 2 * math.pi * f_n / N
+
+
+def bands(f_n: float, lo: float, hi: float, halfwidth: float = HALFWIDTH) -> list[dict]:
+    """The bands to scan: [{"N", "omega_N", "interval": [a, b]}] for every N with ω_N in [lo, hi] ± RANGE_MARGIN."""
+    out = []
+    for N in range(1, int(2 * math.pi * f_n / (lo * (1 - RANGE_MARGIN))) + 2):
+        w = resonance_speed(f_n, N)
+        if lo * (1 - RANGE_MARGIN) <= w <= hi * (1 + RANGE_MARGIN):
+            out.append({"N": N, "omega_N": w, "interval": [w - halfwidth, w + halfwidth]})
+    return sorted(out, key=lambda b: b["omega_N"])
+
+
+def grid(a: float, b: float, step: float) -> np.ndarray:
+    """Speeds from a to b (rad/s) at most ``step`` apart, both ends included, on multiples of the step."""
+    start, stop = math.floor(a / step) * step, math.ceil(b / step) * step
+    return np.round(np.arange(start, stop + 0.5 * step, step), 6)
+
+
+def speeds(band_list: list[dict], windows: list[dict], case_omega: float, lo: float, hi: float,
+           step: float = STEP) -> list[dict]:
+    """The explicit speeds: [{"omega", "N", "reason"}] sorted by ω (module docstring).
+
+    ``N`` is the band a speed belongs to: the scanned band whose ω_N is nearest.
+    """
+    if not 0 < step <= MAX_STEP:
+        raise ValueError(f"scan step {step:g} rad/s must be in (0, {MAX_STEP:g}]")
+    picks = [(case_omega, "the case's own speed")]
+    for b in band_list:
+        picks += [(float(w), f"scan of band N = {b['N']} around ω_N = {b['omega_N']:.2f}")
+                  for w in grid(*b["interval"], step)]
+    for w in windows:
+        picks += [(float(x), f"predicted window of N = {w['N']} ({w['lo']:.2f}–{w['hi']:.2f}) ± {PREDICTOR_OFFSET:g}")
+                  for x in grid(w["lo"] - PREDICTOR_OFFSET, w["hi"] + PREDICTOR_OFFSET, step)]
+    picks += [(lo, "end of the range"), (hi, "end of the range")]
+    out = []
+    for w, why in picks:
+        if w <= 0:
+            continue
+        if all(abs(w - o["omega"]) >= MERGE for o in out):
+            out.append({"omega": round(float(w), 2), "N": band_of(w, band_list), "reason": why})
+    return sorted(out, key=lambda o: o["omega"])
+
+
+def band_of(omega: float, band_list: list[dict]) -> int | None:
+    """The scanned band whose ω_N is nearest ``omega`` (None without bands)."""
+    if not band_list:
+        return None
+    return int(min(band_list, key=lambda b: abs(b["omega_N"] - omega))["N"])
+
+
+def deciding_speeds(rows: list[dict]) -> list[float]:
+    """The speeds of one band that the finer mesh checks: its largest σ and its σ nearest zero (rad/s)."""
+    ok = [r for r in rows if r.get("sigma") is not None and math.isfinite(r["sigma"])]
+    if not ok:
+        return []
+    top = max(ok, key=lambda r: r["sigma"])["omega"]
+    zero = min(ok, key=lambda r: abs(r["sigma"]))["omega"]
+    return sorted({top, zero})
