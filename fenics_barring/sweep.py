@@ -12,8 +12,8 @@ by MPI, or under ``mpirun -n K python -m mpi4py.futures -m fenics_barring sweep 
 The sweep is resumable: a run with a ``summary.json`` is skipped, one with a checkpoint
 continues with ``--restart``, others start afresh. At the end ``sweep.json`` (amplitudes in
 m at the chosen times, :func:`fenics_barring.analysis.amplitude_at`; the growth rate σ 1/s,
-frequency Hz and R² of each run's free vertical vibration, :func:`fenics_barring.analysis.free_vibration_fit`,
-the explicit stability map that ``predict --sweep`` draws on the predictor's roots) and
+its standard error, frequency Hz and R² of each run's free vertical vibration, :func:`run_fit`, the
+explicit stability map that ``predict --sweep`` draws on the predictor's roots) and
 ``sweep.csv`` hold the table and ``plots/sweep_amplitude.png|pdf`` the figure.
 """
 
@@ -100,24 +100,45 @@ def make_executor(kind: str, workers: int) -> Executor:
 
 
 def run_fit(run: Path) -> dict:
-    """σ (1/s), f (Hz), R² of the free vertical vibration of a finished run (NaN if it has none to fit)."""
+    """σ (1/s) with its standard error, f (Hz), R² of the free vertical vibration of a finished run (NaN if it
+    has none to fit).
+
+    A round roll (no stated imperfection) has no source at N f_r: its record is fitted as damped vibrations
+    only (:func:`fenics_barring.assessment.growth_rate.estimate`, right at f = N f_r); a roll with stated
+    imperfections as a free vibration beside the steady line (:func:`fenics_barring.analysis.free_vibration_fit`,
+    whose standard error is not computed: NaN).
+    """
+    from fenics_barring.assessment import growth_rate
     cols = plots.read_series(run / "timeseries.h5")
     case = plots.read_case(run / "timeseries.h5")
+    nan = {"sigma": float("nan"), "sigma_err": float("nan"), "freq_hz": float("nan"), "r2": float("nan")}
     try:
         if case is None:
             raise ValueError("its time series carries no readable case")
+        if is_round(case):
+            win = analysis.settled_window(case)
+            if win is None:
+                raise ValueError("the case has no settled loaded phase to fit")
+            e = growth_rate.estimate(cols["t"], cols["y"], win[0] + 0.005, win[1])
+            return {"sigma": e.sigma, "sigma_err": e.sigma_err, "freq_hz": e.f, "r2": e.r2}
         fit = analysis.free_vibration_fit(cols, case)
     except ValueError as err:
         log.warning("%s: no free-vibration fit (%s)", run, err)
-        return {"sigma": float("nan"), "freq_hz": float("nan"), "r2": float("nan")}
-    return {"sigma": fit.sigma, "freq_hz": fit.f, "r2": fit.r2}
+        return nan
+    return {**nan, "sigma": fit.sigma, "freq_hz": fit.f, "r2": fit.r2}
+
+
+def is_round(case) -> bool:
+    """Whether the case states no imperfection (no run-out, no cover harmonic, no mating-roll eccentricity)."""
+    imp = case.imperfection
+    return imp.runout == 0.0 and imp.lower_eccentricity == 0.0 and all(a == 0.0 for _, a, _ in imp.cover_harmonics)
 
 
 def collect(out_dir: Path, omegas, times) -> dict:
     """The sweep.json content of the finished runs (ω from the sweep's grid): amplitudes (m) at
     ``times`` (s) (:func:`plots.run_amplitudes`) and the free-vibration fit (:func:`run_fit`)."""
-    table = {"omega": [], "amplitude": {f"{float(t):g}": [] for t in times}, "sigma": [], "freq_hz": [],
-             "fit_r2": [], "runs": []}
+    table = {"omega": [], "amplitude": {f"{float(t):g}": [] for t in times}, "sigma": [], "sigma_err": [],
+             "freq_hz": [], "fit_r2": [], "runs": []}
     for omega in omegas:
         run = out_dir / run_name(omega)
         if not (run / "summary.json").exists():
@@ -129,6 +150,7 @@ def collect(out_dir: Path, omegas, times) -> dict:
         for t, a in zip(times, amps):
             table["amplitude"][f"{float(t):g}"].append(float(a))
         table["sigma"].append(fit["sigma"])
+        table["sigma_err"].append(fit["sigma_err"])
         table["freq_hz"].append(fit["freq_hz"])
         table["fit_r2"].append(fit["r2"])
     return table
@@ -167,10 +189,11 @@ def write_table(out_dir: Path, table: dict) -> None:
     tmp = out_dir / ".sweep.csv.tmp"
     with open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["omega", *[f"amp_{k}s" for k in keys], "sigma", "freq_hz", "fit_r2", "run"])
+        w.writerow(["omega", *[f"amp_{k}s" for k in keys], "sigma", "sigma_err", "freq_hz", "fit_r2", "run"])
         for i, omega in enumerate(table["omega"]):
             w.writerow([f"{omega:.6g}", *[f"{table['amplitude'][k][i]:.6e}" for k in keys],
-                        *[f"{table[k][i]:.6g}" for k in ("sigma", "freq_hz", "fit_r2")], table["runs"][i]])
+                        *[f"{table[k][i]:.6g}" for k in ("sigma", "sigma_err", "freq_hz", "fit_r2")],
+                        table["runs"][i]])
     tmp.replace(out_dir / "sweep.csv")
 
 
