@@ -1,9 +1,10 @@
 """report.md and assessment.png|pdf of ``assess`` (:mod:`fenics_barring.assessment.command`).
 
 The figure: the predictor's core root per polygon band N, the explicit rates of the scan (σ on the mesh
-that decides it, with its uncertainty as error bar; filled red: grows, open blue: decays, orange: marginal,
-grey crosses: unresolved); the memory roots' regeneration r_N of the same bands (instability at r = 1);
-and, where the case states imperfections, the predicted forced amplitude per harmonic.
+that decides it, with its uncertainty as error bar; filled red: grows, open blue: decays, orange:
+marginal; grey crosses at σ = 0: unresolved, no σ drawn); the memory roots' regeneration r_N of the
+same bands (instability at r = 1); and, where the case states imperfections, the predicted forced
+amplitude per harmonic with the explicit check (drawn only where its fit holds, R² ≥ R2_MIN).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import math
 from pathlib import Path
 
 import numpy as np
+
+from fenics_barring.assessment.growth_rate import R2_MIN
 
 CLASS_STYLE = {"grows": dict(marker="o", mfc="tab:red", color="tab:red"),
                "decays": dict(marker="o", mfc="none", color="tab:blue"),
@@ -43,11 +46,15 @@ def plot_assessment(out_stem: Path, result: dict, m, forced, formats=("png", "pd
         axr.plot(m.omega, m.regeneration[:, N - 1], "-", lw=1.0, color=color, label=f"N = {N}")
     for cls, style in CLASS_STYLE.items():
         sel = [r for r in rows if r["class"] == cls and r["sigma"] is not None and math.isfinite(r["sigma"])]
-        if sel:
-            ax.errorbar([r["omega"] for r in sel], [r["sigma"] for r in sel],
-                        yerr=[r["sigma_err"] if r["sigma_err"] is not None and math.isfinite(r["sigma_err"]) else 0.0
-                              for r in sel], ls="none", capsize=3, ms=5,
-                        label=f"explicit: {cls}", **style)
+        if not sel:
+            continue
+        if cls == "unresolved":   # its σ is not determined: no number is drawn, only where it is
+            ax.plot([r["omega"] for r in sel], [0.0] * len(sel), ls="none", ms=7,
+                    label="explicit: unresolved (σ not determined), drawn at 0", **style)
+            continue
+        ax.errorbar([r["omega"] for r in sel], [r["sigma"] for r in sel],
+                    yerr=[r["sigma_err"] if r["sigma_err"] is not None and math.isfinite(r["sigma_err"]) else 0.0
+                          for r in sel], ls="none", capsize=3, ms=5, label=f"explicit: {cls}", **style)
     ax.axhline(0.0, color="0.5", lw=0.6)
     ax.set_ylabel("growth rate σ (1/s)")
     ax.grid(alpha=0.3)
@@ -64,7 +71,11 @@ def plot_assessment(out_stem: Path, result: dict, m, forced, formats=("png", "pd
                          label=f"ν = {h['nu']:g}, |D| = {h['amplitude_in'] * 1e6:.3g} µm")
         chk = result["forced_response"]["explicit_check"]
         if chk and chk.get("explicit") is not None and math.isfinite(chk["explicit"]):
-            axf.semilogy([chk["omega"]], [chk["explicit"] * 1e6], "ks", ms=6, label="explicit check")
+            if chk.get("fit_r2") is not None and chk["fit_r2"] >= R2_MIN:
+                axf.semilogy([chk["omega"]], [chk["explicit"] * 1e6], "ks", ms=6, label="explicit check")
+            else:
+                axf.plot([], [], " ", label=f"explicit check: the line's fit does not hold (R² {chk['fit_r2']:.3g} "
+                                            f"< {R2_MIN:g}), not drawn")
         axf.set_ylabel("forced core amplitude (µm)")
         axf.grid(alpha=0.3, which="both")
         axf.legend(fontsize=7)
