@@ -45,7 +45,7 @@ import numpy as np
 from IPython.display import Image, Markdown, display
 
 from fenics_barring import cli, config, io, plots, predict
-from fenics_barring import viscoelastic_data as vd
+from fenics_barring.cover_data import files
 from fenics_barring.material import wlf_log_shift
 
 logging.basicConfig(level=logging.WARNING, format="%(message)s", stream=sys.stdout, force=True)
@@ -68,7 +68,7 @@ print("outputs in", OUT)
 
 # +
 print("".join(DATA.read_text().splitlines(keepends=True)[:5]), "...")
-raw = vd.read_test_data(DATA)
+raw = files.read_test_data(DATA)
 plt = plots.pyplot()
 fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
 for T in np.unique(raw.T):
@@ -109,7 +109,7 @@ cover = tomllib.loads(cover_file.read_text())["material"]
 a_fit = 10 ** wlf_log_shift(T_RUN, T_REF, cover["wlf_c1"], cover["wlf_c2"])
 a_law = 10 ** wlf_log_shift(T_RUN, T_REF, STATED["C1"], STATED["C2"])
 print(f"a_T({T_RUN:g} °C): fitted {a_fit:.4f}, stated law {a_law:.4f} ({100 * (a_fit / a_law - 1):+.2f} %)")
-from fenics_barring.prony_fit import storage_loss
+from fenics_barring.cover_data.prony import storage_loss
 f = np.geomspace(1e-4, 1e4, 41)
 w = 2 * np.pi * f
 paper = storage_loss(3.5166e9, np.array(config.PAPER_PRONY_WEIGHTS), np.array(config.PAPER_PRONY_TAU), w)

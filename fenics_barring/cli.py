@@ -16,7 +16,8 @@ from pathlib import Path
 from mpi4py import MPI
 
 from fenics_barring import assess as assess_rules
-from fenics_barring import config, cover_fit
+from fenics_barring import config
+from fenics_barring.cover_data import command as cover_command
 from fenics_barring.errors import InputError, RunStopped, on_root
 
 logger = logging.getLogger("fenics_barring")
@@ -181,7 +182,7 @@ def build_parser():
     _add_line_parser(sub, verbose)
     _add_predict_parser(sub, verbose)
     _add_sweep_parser(sub, verbose)
-    cover_fit.add_parser(sub, [verbose])
+    cover_command.add_parser(sub, [verbose])
     _add_assess_parser(sub, verbose)
     return parser
 
@@ -506,7 +507,7 @@ COMMANDS = {"run": cmd_run, "mesh": cmd_mesh, "cases": cmd_cases, "info": cmd_in
             "plot": cmd_plot}
 COMMANDS["predict"] = cmd_predict
 COMMANDS["sweep"] = cmd_sweep
-COMMANDS["material"] = cover_fit.cmd_material
+COMMANDS["material"] = cover_command.cmd_material
 
 
 def _add_assess_parser(sub, verbose):

@@ -1,4 +1,4 @@
-"""Covers from measurements: ``material fit`` (fenics_barring.viscoelastic_data, prony_fit, cover_fit) and the
+"""Covers from measurements: ``material fit`` (the fenics_barring.cover_data package) and the
 cover at its temperature (material.temperature, τ_i a_T in the solver's Prony series and in the predictor).
 
 * round trip: E′, E″ of the paper's Prony series over 1e-2 … 1e6 Hz (30 points per decade) → ``material fit``
@@ -18,10 +18,12 @@ import numpy as np
 import pytest
 
 from fenics_barring import cli, config
-from fenics_barring import viscoelastic_data as vd
+from fenics_barring.cover_data import files
+from fenics_barring.cover_data import master_curve as mc
+from fenics_barring.cover_data.command import fit_cover
+from fenics_barring.cover_data.prony import fit_prony, relaxation_modulus, storage_loss
 from fenics_barring.errors import InputError
 from fenics_barring.material import Prony
-from fenics_barring.prony_fit import fit_prony, relaxation_modulus, storage_loss
 
 DATA = Path(__file__).parent / "data"
 PYVISCO = DATA / "pyvisco"
@@ -133,7 +135,7 @@ def test_pyvisco_frequency_master_curve_against_ansys():
     and the data's own E″ scatter about either series by 10 … 80 %. The terms: :func:`retained` within
     0.01 E0 at every decade of τ from 1e-13 to 1e10 s (measured 0.006, at the fast end).
     """
-    data = vd.read_test_data(PYVISCO / "freq_master" / "freq_user_master.csv")
+    data = files.read_test_data(PYVISCO / "freq_master" / "freq_user_master.csv")
     fit = fit_prony(data, per_decade=1, weighting="modulus", reduce=False, refine=False)
     g_a, tau_a = ansys_terms(PYVISCO / "freq_master" / "prony_terms.MPL")
     w = 2 * np.pi * data.x
@@ -161,7 +163,7 @@ def test_pyvisco_relaxation_master_curve_against_ansys():
       within 3 % of ANSYS's curve (2.2 %, RMS 0.3 %): ANSYS's series itself misses the data by up to
       2.2 %, so two fits of the same scattered data differ by about the scatter.
     """
-    data = vd.read_test_data(PYVISCO / "time_master" / "time_user_master.csv")
+    data = files.read_test_data(PYVISCO / "time_master" / "time_user_master.csv")
     g_a, tau_a = ansys_terms(PYVISCO / "time_master" / "prony_terms.MPL")
     E0_a = 1739.03e6
     E_a = relaxation_modulus(E0_a, g_a, tau_a, data.x)
@@ -181,8 +183,8 @@ def test_pyvisco_relaxation_master_curve_against_ansys():
 def test_pyvisco_shift_factors_and_wlf():
     """The published shift factors (-50 … 100 °C, T_ref = -5 °C) are WLF-like: the fit reproduces them within
     0.5 decade RMS (the points bend more than WLF at the cold end) with R² > 0.99."""
-    shifts = vd.read_shift_factors(PYVISCO / "freq_master" / "freq_user_master__shift_factors.csv", -5.0)
-    law = vd.fit_wlf(shifts)
+    shifts = files.read_shift_factors(PYVISCO / "freq_master" / "freq_user_master__shift_factors.csv", -5.0)
+    law = mc.fit_wlf(shifts)
     assert law.r2 > 0.99 and law.fits
     assert np.sqrt(np.mean((law.log_shift(shifts.T) - shifts.log_aT) ** 2)) < 0.5
 
@@ -200,10 +202,10 @@ def raw_sweep(path, temps, f=10.0 ** np.linspace(-1, 2, 16)):
 def test_master_curve_recovers_the_shifts_of_a_stated_series(tmp_path):
     """Exact data: shifts within 0.005 decade of the WLF law they were made with, a_T(T_ref + 10) within 0.5 %."""
     temps = np.arange(0.0, 91.0, 10.0)
-    data = vd.read_test_data(raw_sweep(tmp_path / "raw.csv", temps))
-    master, shifts = vd.master_curve(data, T_REF)
+    data = files.read_test_data(raw_sweep(tmp_path / "raw.csv", temps))
+    master, shifts = mc.master_curve(data, T_REF)
     np.testing.assert_allclose(shifts.log_aT, np.log10(a_T(temps)), atol=0.005)
-    law = vd.fit_wlf(shifts)
+    law = mc.fit_wlf(shifts)
     assert 10.0 ** law.log_shift(T_REF + 10) == pytest.approx(a_T(T_REF + 10), rel=0.005)
     assert master.T is None and np.all(np.diff(master.x) >= 0)
 
@@ -212,10 +214,10 @@ def test_sets_that_do_not_superpose_are_flagged(tmp_path, capsys):
     """pyvisco's examples/freq_user_raw.csv: E′ changes by only 5 … 15 % within the cold sets and neighbouring
     curves do not superpose, so for several neighbours the best least-squares shift is the least overlap
     allowed: those shifts are flagged (log warning, case-file comment, figure); the shipped sweep has none."""
-    data = vd.read_test_data(PYVISCO / "examples" / "freq_user_raw.csv")
-    _, shifts = vd.master_curve(data, -5.0)
+    data = files.read_test_data(PYVISCO / "examples" / "freq_user_raw.csv")
+    _, shifts = mc.master_curve(data, -5.0)
     assert shifts.undetermined.sum() > 0 and not shifts.undetermined[np.argmin(np.abs(shifts.T + 5.0))]
-    _, example = vd.master_curve(vd.read_test_data(EXAMPLE), T_REF)
+    _, example = mc.master_curve(files.read_test_data(EXAMPLE), T_REF)
     assert example.n_undetermined == 0
     out = tmp_path / "cover.toml"
     status, _, err = fit_cli(capsys, PYVISCO / "examples" / "freq_user_raw.csv", "--nu", 0.35,
@@ -232,8 +234,8 @@ def test_master_curve_of_relaxation_sets(tmp_path):
     t = 10.0 ** np.linspace(0, 3, 16)
     rows = [(ti, E / 1e6, T) for T in temps for ti, E in zip(t, relaxation_modulus(PAPER_E0, PAPER_G, PAPER_TAU,
                                                                                  t / a_T(T)))]
-    data = vd.read_test_data(write_csv(tmp_path / "relax.csv", "t,E_relax,T", "s,MPa,C", rows))
-    master, shifts = vd.master_curve(data, T_REF)
+    data = files.read_test_data(write_csv(tmp_path / "relax.csv", "t,E_relax,T", "s,MPa,C", rows))
+    master, shifts = mc.master_curve(data, T_REF)
     np.testing.assert_allclose(shifts.log_aT, np.log10(a_T(temps)), atol=0.01)
     fit = fit_prony(master)
     assert fit.max_error < 0.005
@@ -333,7 +335,7 @@ def test_bad_data_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, names,
 def test_shift_factors_in_other_units_are_refused(tmp_path, units, fragment):
     path = write_csv(tmp_path / "shifts.csv", "T,log_aT", units, [(20.0, 1.0), (30.0, 0.0), (40.0, -1.0)])
     with pytest.raises(InputError) as err:
-        vd.read_shift_factors(path, 30.0)
+        files.read_shift_factors(path, 30.0)
     assert fragment in str(err.value)
 
 
@@ -352,7 +354,6 @@ def test_shear_data_give_e0_from_nu(tmp_path):
     G0 = PAPER_E0 / 2.7
     stor, loss = storage_loss(G0, PAPER_G, PAPER_TAU, 2 * np.pi * f)
     path = write_csv(tmp_path / "shear.csv", "f,G_stor,G_loss", "Hz,GPa,GPa", zip(f, stor / 1e9, loss / 1e9))
-    from fenics_barring.cover_fit import fit_cover
     fit = fit_cover(path, nu=0.35)
     assert fit.data.modulus == "G"
     assert fit.material()["E0"] == pytest.approx(2 * 1.35 * G0, rel=1e-4)

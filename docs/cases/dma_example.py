@@ -17,7 +17,7 @@ import numpy as np
 
 from fenics_barring import config
 from fenics_barring.material import wlf_log_shift
-from fenics_barring.prony_fit import storage_loss
+from fenics_barring.cover_data.prony import storage_loss
 
 E0, T_REF, C1, C2 = 3.5166e9, 30.0, 8.86, 101.6
 TEMPERATURES = np.arange(0.0, 91.0, 10.0)

@@ -1,7 +1,7 @@
 """``material fit``: a cover's ``[material]`` section from a DMA sweep or a relaxation test.
 
-Data file → (raw sets: master curve and shift factors, :mod:`fenics_barring.viscoelastic_data`)
-→ Prony series (:mod:`fenics_barring.prony_fit`) → a TOML case file holding the ``[material]``
+Data file → (raw sets: master curve and shift factors, :mod:`fenics_barring.cover_data.master_curve`)
+→ Prony series (:mod:`fenics_barring.cover_data.prony`) → a TOML case file holding the ``[material]``
 section, and a figure of the data against the fit.
 
 What the section holds (SPEC §3.1):
@@ -26,9 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fenics_barring import viscoelastic_data as vd
+from fenics_barring.cover_data import files
+from fenics_barring.cover_data import master_curve as mc
+from fenics_barring.cover_data.prony import WEIGHTINGS, PronyFit, fit_prony, relaxation_modulus, storage_loss
 from fenics_barring.errors import InputError
-from fenics_barring.prony_fit import WEIGHTINGS, PronyFit, fit_prony, relaxation_modulus, storage_loss
 
 log = logging.getLogger(__name__)
 
@@ -37,10 +38,10 @@ log = logging.getLogger(__name__)
 class CoverFit:
     """Everything ``material fit`` found: the master curve, its shifts and WLF fit, the Prony fit."""
 
-    data: vd.ModulusData
-    master: vd.ModulusData
-    shifts: vd.ShiftFactors | None
-    wlf: vd.WLF | None
+    data: files.ModulusData
+    master: files.ModulusData
+    shifts: files.ShiftFactors | None
+    wlf: mc.WLF | None
     wlf_stated: bool
     prony: PronyFit
     nu: float
@@ -77,26 +78,26 @@ def fit_cover(path, nu: float, T_ref: float | None = None, temperature: float | 
         wlf: stated WLF constants (C1, C2) at T_ref; else fitted to the shift factors (raw sets or
             ``shift_file``).
         shift_file: shift factors (T, log_aT) of a master-curve file, relative to T_ref.
-        tolerance, per_decade, weighting: of :func:`fenics_barring.prony_fit.fit_prony`.
+        tolerance, per_decade, weighting: of :func:`fenics_barring.cover_data.prony.fit_prony`.
     """
     if not -1.0 < nu < 0.5:
         raise InputError(f"--nu = {nu:g} is outside the allowed range (-1, 0.5)")
     if not 0.0 < tolerance < 1.0:
         raise InputError(f"--tolerance = {tolerance:g} must be in (0, 1)")
-    data = vd.read_test_data(path)
+    data = files.read_test_data(path)
     shifts = None
     if data.T is not None:
         if shift_file is not None:
             raise InputError(f"--shift-factors is for a master curve; {path} holds raw sets (column T), whose shift "
                              "factors are found from the sets")
-        master, shifts = vd.master_curve(data, T_ref)
+        master, shifts = mc.master_curve(data, T_ref)
         T_ref = shifts.T_ref
     else:
         master = data
         if shift_file is not None:
             if T_ref is None:
                 raise InputError("--shift-factors needs --reference-temperature (the master curve's temperature)")
-            shifts = vd.read_shift_factors(shift_file, T_ref)
+            shifts = files.read_shift_factors(shift_file, T_ref)
     if (temperature is not None or wlf is not None) and T_ref is None:
         raise InputError("--temperature and --wlf need --reference-temperature for a master curve")
     stated = wlf is not None
@@ -104,19 +105,19 @@ def fit_cover(path, nu: float, T_ref: float | None = None, temperature: float | 
         for name, value in zip(("C1", "C2"), wlf):
             if not value > 0:
                 raise InputError(f"--wlf {name} = {value:g} must be > 0")
-        law = vd.WLF(float(wlf[0]), float(wlf[1]), float(T_ref))
+        law = mc.WLF(float(wlf[0]), float(wlf[1]), float(T_ref))
     else:
-        law = vd.fit_wlf(shifts) if shifts is not None else None
+        law = mc.fit_wlf(shifts) if shifts is not None else None
     if temperature is not None and temperature != T_ref:
         if law is None:
             raise InputError(f"--temperature {temperature:g} differs from the reference {T_ref:g} C: WLF constants "
                              "are needed (--wlf C1 C2, raw sets or --shift-factors)")
-        vd.check_temperature(temperature, law)
+        mc.check_temperature(temperature, law)
     prony = fit_prony(master, tolerance=tolerance, per_decade=per_decade, weighting=weighting)
     return CoverFit(data, master, shifts, law, stated, prony, nu, T_ref, temperature)
 
 
-def undetermined_note(shifts: vd.ShiftFactors) -> str:
+def undetermined_note(shifts: files.ShiftFactors) -> str:
     """One line on the sets whose shift the data do not determine."""
     temps = ", ".join(f"{T:.4g}" for T in shifts.T[shifts.undetermined])
     return (f"The sets at {temps} C do not superpose on their neighbours: their shift is the least overlap "
@@ -154,7 +155,7 @@ def cover_toml(fit: CoverFit, source: str) -> str:
         how = "stated" if fit.wlf_stated else f"fitted to the shift factors, R^2 = {fit.wlf.r2:.4f}"
         lines.append(f"# WLF C1 = {fit.wlf.C1:.5g}, C2 = {fit.wlf.C2:.5g} K at {fit.T_ref:g} C ({how}).")
         if not fit.wlf_stated and not fit.wlf.fits:
-            lines.append(f"# The WLF fit is poor (R^2 < {vd.WLF_R2_MIN}): a_T away from the measured temperatures "
+            lines.append(f"# The WLF fit is poor (R^2 < {mc.WLF_R2_MIN}): a_T away from the measured temperatures "
                          "is not reliable.")
     lines = [wrapped for line in lines for wrapped in textwrap.wrap(line, 118, subsequent_indent="# ")]
     lines += ["", "[material]"]
@@ -207,7 +208,7 @@ def plot_fit(fit: CoverFit, path: Path):
             label = (f"WLF C1 = {fit.wlf.C1:.4g}, C2 = {fit.wlf.C2:.4g} K"
                      + (" (stated)" if fit.wlf_stated else f", R² = {fit.wlf.r2:.4f}"))
         else:
-            label = f"WLF does not fit the shifts (R² = {fit.wlf.r2:.3f} < {vd.WLF_R2_MIN})"
+            label = f"WLF does not fit the shifts (R² = {fit.wlf.r2:.3f} < {mc.WLF_R2_MIN})"
         a_sh.plot(T, fit.wlf.log_shift(T), "-", label=label)
     if fit.temperature is not None and fit.wlf is not None:
         a_sh.axvline(fit.temperature, color="k", ls=":", label=f"operating {fit.temperature:g} °C")

@@ -186,7 +186,7 @@ def tau_grid(data, per_decade: int = 2) -> np.ndarray:
 
 def fit_prony(data, tolerance: float = 0.005, per_decade: int = 2, reduce: bool = True,
               weighting: str = "relative", refine: bool = True) -> PronyFit:
-    """Fit a Prony series to the master curve ``data`` (:class:`fenics_barring.viscoelastic_data.ModulusData`).
+    """Fit a Prony series to the master curve ``data`` (:class:`fenics_barring.cover_data.files.ModulusData`).
 
     Args:
         tolerance: largest and RMS error (in the fit's weighting) the term reduction may reach, or
