@@ -20,7 +20,7 @@ import pytest
 from fenics_barring import cli, config
 from fenics_barring.cover_data import files
 from fenics_barring.cover_data import master_curve as mc
-from fenics_barring.cover_data.command import fit_cover
+from fenics_barring.cover_data.command import cover_toml, fit_cover
 from fenics_barring.cover_data.prony import fit_prony, relaxation_modulus, storage_loss
 from fenics_barring.errors import InputError
 from fenics_barring.material import Prony
@@ -181,20 +181,74 @@ def test_pyvisco_relaxation_master_curve_against_ansys():
 
 
 def test_pyvisco_shift_factors_and_wlf():
-    """The published shift factors (-50 … 100 °C, T_ref = -5 °C) are WLF-like: the fit reproduces them within
-    0.5 decade RMS (the points bend more than WLF at the cold end) with R² > 0.99."""
+    """The published shift factors (-50 … 100 °C, T_ref = -5 °C) bend more than WLF at the cold end: the fit
+    misses them by 0.44 decade RMS (a factor 2.75 on every τ), which the default limit of 0.1 decade rejects;
+    the RMS and the largest residual reported are those of the law against the file's points."""
     shifts = files.read_shift_factors(PYVISCO / "freq_master" / "freq_user_master__shift_factors.csv", -5.0)
-    law = mc.fit_wlf(shifts)
-    assert law.r2 > 0.99 and law.fits
-    assert np.sqrt(np.mean((law.log_shift(shifts.T) - shifts.log_aT) ** 2)) < 0.5
+    law = mc.fit_shift_law(shifts)
+    resid = law.log_shift(shifts.T) - shifts.log_aT
+    assert law.rms == pytest.approx(np.sqrt(np.mean(resid**2)), rel=1e-12)
+    assert law.max_residual == pytest.approx(np.max(np.abs(resid)), rel=1e-12) and law.n_fitted == shifts.T.size
+    assert 0.3 < law.rms < 0.5 and not law.accepted
+    assert mc.fit_shift_law(shifts, rms_limit=0.5).accepted
+
+
+def arrhenius_log_shift(T, T_ref, E_a):
+    """log₁₀ a_T = E_a / (R ln 10) (1/T − 1/T_ref), T in °C turned into K here, E_a in J/mol."""
+    return E_a / (8.314462618 * np.log(10.0)) * (1.0 / (T + 273.15) - 1.0 / (T_ref + 273.15))
+
+
+def test_shift_laws_are_accepted_or_rejected_by_decades():
+    """Shifts from a known WLF law: C1, C2 recovered, accepted; the same with ±0.15 decade added alternately:
+    RMS >= 0.1, rejected by default, accepted at 0.2, the largest residual where it is; an undetermined
+    shift (2 decades off) is left out of the fit. An Arrhenius law (E_a = 250 kJ/mol) written out: its E_a
+    recovered, the WLF form (C2 = T_ref + 273.15 K) equal to it at 150 °C."""
+    T = np.arange(-20.0, 81.0, 10.0)
+    exact = -C1 * (T - T_REF) / (C2 + T - T_REF)
+    law = mc.fit_shift_law(files.ShiftFactors(T, exact, T_REF))
+    assert (law.C1, law.C2) == (pytest.approx(C1, rel=1e-6), pytest.approx(C2, rel=1e-6))
+    assert law.rms < 1e-9 and law.accepted
+    bumps = 0.15 * (-1.0) ** np.arange(T.size)
+    bumps[T == T_REF] = 0.0
+    bumps[3] = 0.4
+    rough = mc.fit_shift_law(files.ShiftFactors(T, exact + bumps, T_REF))
+    assert rough.rms >= 0.1 and not rough.accepted and rough.T_worst == T[3]
+    assert mc.fit_shift_law(files.ShiftFactors(T, exact + bumps, T_REF), rms_limit=0.2).accepted
+    outlier = exact.copy()
+    outlier[-1] += 2.0
+    flagged = np.zeros(T.size, bool)
+    flagged[-1] = True
+    law = mc.fit_shift_law(files.ShiftFactors(T, outlier, T_REF, flagged))
+    assert law.rms < 1e-9 and law.n_fitted == T.size - 1 and law.C1 == pytest.approx(C1, rel=1e-6)
+    glassy = arrhenius_log_shift(T, T_REF, 250e3)
+    law = mc.fit_shift_law(files.ShiftFactors(T, glassy, T_REF), "arrhenius")
+    assert law.activation_energy == pytest.approx(250e3, rel=1e-9) and law.C2 == T_REF + 273.15
+    assert law.log_shift(150.0) == pytest.approx(arrhenius_log_shift(150.0, T_REF, 250e3), rel=1e-9)
+    with pytest.raises(InputError, match="allowed: wlf, arrhenius"):
+        mc.fit_shift_law(files.ShiftFactors(T, glassy, T_REF), "vft")
 
 
 # --------------------------------------------------------------------------------- time-temperature superposition
-def raw_sweep(path, temps, f=10.0 ** np.linspace(-1, 2, 16)):
-    """Raw sets of the paper's series at T_REF with the WLF law above: E′, E″ (MPa) at f (Hz) per temperature."""
+#: a cover measured through its glass transition: E0 = 3 GPa, E∞ = 10 MPa, weights Gaussian in log τ
+#: (centre 1e-2 s, 1.8 decades wide) on two τ per decade over 1e-8 … 1e4 s
+TRANSITION_TAU = 10.0 ** np.arange(-8.0, 4.01, 0.5)
+TRANSITION_G = np.exp(-0.5 * ((np.log10(TRANSITION_TAU) + 2.0) / 1.8) ** 2)
+TRANSITION_G *= (1.0 - 10e6 / 3e9) / TRANSITION_G.sum()
+COVERS = {"paper": (PAPER_E0, PAPER_G, PAPER_TAU), "transition": (3e9, TRANSITION_G, TRANSITION_TAU)}
+#: the universal WLF constants (at T_g), which reach the -9 decades of the sets below
+C1_G, C2_G = 17.44, 51.6
+
+
+def raw_sweep(path, temps, f=10.0 ** np.linspace(-1, 2, 16), cover="paper", log_aT=None, scatter=0.0, seed=0):
+    """Raw sets of a cover at T_REF (E′, E″ in MPa at f in Hz, per temperature), shifted by ``log_aT`` per set
+    (default: the WLF law C1, C2 above), with a multiplicative scatter."""
+    E0, g, tau = COVERS[cover]
+    log_aT = np.log10(a_T(np.asarray(temps))) if log_aT is None else log_aT
+    rng = np.random.default_rng(seed)
     rows = []
-    for T in temps:
-        stor, loss = storage_loss(PAPER_E0, PAPER_G, PAPER_TAU, 2 * np.pi * f * a_T(T))
+    for T, shift in zip(temps, log_aT):
+        stor, loss = storage_loss(E0, g, tau, 2 * np.pi * f * 10.0**shift)
+        stor, loss = (m * (1 + scatter * rng.standard_normal(f.size)) for m in (stor, loss))
         rows += [(fi, s / 1e6, lo / 1e6, T) for fi, s, lo in zip(f, stor, loss)]
     return write_csv(path, "f,E_stor,E_loss,T", "Hz,MPa,MPa,C", rows)
 
@@ -205,25 +259,87 @@ def test_master_curve_recovers_the_shifts_of_a_stated_series(tmp_path):
     data = files.read_test_data(raw_sweep(tmp_path / "raw.csv", temps))
     master, shifts = mc.master_curve(data, T_REF)
     np.testing.assert_allclose(shifts.log_aT, np.log10(a_T(temps)), atol=0.005)
-    law = mc.fit_wlf(shifts)
+    law = mc.fit_shift_law(shifts)
     assert 10.0 ** law.log_shift(T_REF + 10) == pytest.approx(a_T(T_REF + 10), rel=0.005)
     assert master.T is None and np.all(np.diff(master.x) >= 0)
 
 
-def test_sets_that_do_not_superpose_are_flagged(tmp_path, capsys):
-    """pyvisco's examples/freq_user_raw.csv: E′ changes by only 5 … 15 % within the cold sets and neighbouring
-    curves do not superpose, so for several neighbours the best least-squares shift is the least overlap
-    allowed: those shifts are flagged (log warning, case-file comment, figure); the shipped sweep has none."""
-    data = files.read_test_data(PYVISCO / "examples" / "freq_user_raw.csv")
-    _, shifts = mc.master_curve(data, -5.0)
-    assert shifts.undetermined.sum() > 0 and not shifts.undetermined[np.argmin(np.abs(shifts.T + 5.0))]
+#: steps (decades) between neighbouring sets of 0.1 … 100 Hz (3 decades): overlapping by 2.5 decades
+#: down to a gap of 1 decade
+STEPS = np.array([0.5, 1.0, 2.0, 3.0, 4.0])
+
+
+def steps_sweep(path, cover, scatter=0.0, seed=0):
+    """Six sets whose neighbours lie STEPS apart, the third at T_g = 0 °C (a_T = 1), the temperatures those
+    of the universal WLF law for these shifts: (path, temperatures, log₁₀ a_T)."""
+    log_aT = np.concatenate([[0.0], -np.cumsum(STEPS)])
+    log_aT -= log_aT[2]
+    temps = -C2_G * log_aT / (C1_G + log_aT)
+    return raw_sweep(path, temps, cover=cover, log_aT=log_aT, scatter=scatter, seed=seed), temps, log_aT
+
+
+@pytest.mark.parametrize("cover", COVERS)
+def test_shifts_of_any_size_between_neighbours(tmp_path, cover):
+    """Noise-free sets 0.5 … 4 decades apart (the last pair with a decade between them): every shift within
+    0.01 decade (measured 1e-6), none flagged, and the fitted WLF law is the one the temperatures were made
+    with (C1, C2 within 1 %). The paper's cover changes E′ by 3 % per decade, the transition by up to 80 %."""
+    path, temps, log_aT = steps_sweep(tmp_path / "raw.csv", cover)
+    _, shifts = mc.master_curve(files.read_test_data(path), 0.0)
+    np.testing.assert_allclose(shifts.log_aT, log_aT, atol=0.01)
+    assert shifts.n_undetermined == 0
+    law = mc.fit_shift_law(shifts)
+    assert (law.C1, law.C2) == (pytest.approx(C1_G, rel=0.01), pytest.approx(C2_G, rel=0.01)) and law.accepted
+
+
+@pytest.mark.parametrize("cover", COVERS)
+def test_shifts_with_one_percent_scatter(tmp_path, cover):
+    """The same sets with 1 % scatter on E′ and E″: every shift within 0.05 decade (measured: paper 0.022,
+    transition 0.006); the sets joined to the reference without a gap are determined. The Prony fit of the
+    master curve gives E′, E″ within 3 % of the cover's over the master curve's range less half a decade at
+    each end, where the points of one set fix the curve from one side (measured: paper 0.09 % / 1.5 %,
+    transition 1.3 % / 2.3 %; over the whole range 3.8 % for the paper's E″)."""
+    path, temps, log_aT = steps_sweep(tmp_path / "raw.csv", cover, scatter=0.01, seed=1)
+    master, shifts = mc.master_curve(files.read_test_data(path), 0.0)
+    np.testing.assert_allclose(shifts.log_aT, log_aT, atol=0.05)
+    assert not shifts.undetermined[:-1].any()
+    fit = fit_prony(master)
+    E0, g, tau = COVERS[cover]
+    omega = 2 * np.pi * np.geomspace(master.x.min() * 10**0.5, master.x.max() / 10**0.5, 60)
+    for fitted, true in zip(storage_loss(fit.M0, fit.g, fit.tau, omega), storage_loss(E0, g, tau, omega)):
+        assert np.max(np.abs(fitted / true - 1)) < 0.03
+
+
+def test_shifts_are_monotone_in_temperature(tmp_path):
+    """Two sets with their temperatures swapped (the colder one measured as if it were warmer): a one-line
+    error naming the two sets."""
+    temps = np.array([0.0, 10.0, 20.0, 30.0, 40.0])
+    log_aT = np.log10(a_T(temps))
+    path = raw_sweep(tmp_path / "raw.csv", temps, log_aT=log_aT[[0, 1, 3, 2, 4]])
+    with pytest.raises(InputError, match=r"the sets at 20 and 30 C contradict a shift monotone in temperature"):
+        mc.master_curve(files.read_test_data(path), 0.0)
+
+
+@pytest.fixture(scope="module")
+def pyvisco_raw_fit():
+    """``material fit`` of pyvisco's raw example at -5 °C (10–20 s: 21 sets shifted at once)."""
+    return fit_cover(PYVISCO / "examples" / "freq_user_raw.csv", nu=0.35, T_ref=-5.0)
+
+
+@pytest.mark.slow
+def test_pyvisco_raw_sets(pyvisco_raw_fit):
+    """pyvisco's examples/freq_user_raw.csv: the shifts are monotone; E′ changes by only 5 … 15 % within the cold
+    sets and the sets scatter by 6 % about any one master curve, so several steps between neighbours are not
+    determined, and with them every shift relative to -5 °C: flagged (case-file comment, figure), no shift law
+    fitted (so a_T away from -5 °C is refused). The shipped sweep has every shift determined."""
+    fit = pyvisco_raw_fit
+    shifts = fit.shifts
+    assert np.all(np.diff(shifts.log_aT) <= 0)
+    assert shifts.rms > 0.03 and shifts.n_undetermined > 0
+    text = cover_toml(fit, "freq_user_raw.csv")
+    assert "are not determined by the data" in text and "wlf_c1" not in text
+    assert fit.law is None and "needs determined shift factors" in fit.law_note
     _, example = mc.master_curve(files.read_test_data(EXAMPLE), T_REF)
     assert example.n_undetermined == 0
-    out = tmp_path / "cover.toml"
-    status, _, err = fit_cli(capsys, PYVISCO / "examples" / "freq_user_raw.csv", "--nu", 0.35,
-                             "--reference-temperature", -5, "--out", out)
-    assert status == 0 and "do not superpose on their neighbours" in err
-    assert "do not superpose on their neighbours" in out.read_text()
 
 
 def test_master_curve_of_relaxation_sets(tmp_path):
@@ -243,10 +359,10 @@ def test_master_curve_of_relaxation_sets(tmp_path):
 
 def test_shipped_example_gives_the_cover_it_was_made_from(tmp_path, capsys):
     """docs/cases/dma-sweep-raw.csv (docs/cases/dma_example.py: the paper's series at 30 °C, WLF 8.86/101.6,
-    0.5 % / 2 % scatter): a_T at 40 °C within 5 % of the law's (measured 0.1 %); over 1e-4 … 1e4 Hz at 30 °C
-    the fitted E′ within 1 % (0.12 %) and E″ within 4 % (2.6 %) of the stated series'. Above 1e4 Hz only the
-    coldest sets lie, where E′ rises 2–3 % per decade: 0.5 % scatter shifts them by up to 0.1 decade, and the
-    steep E″ there by up to 18 %."""
+    0.5 % / 2 % scatter): a_T at 40 °C within 5 % of the law's (measured 0.007 %); over 1e-4 … 1e4 Hz at 30 °C
+    the fitted E′ within 1 % (0.13 %) and E″ within 4 % (1.3 %) of the stated series'. The shifts are within
+    0.041 decade of the law's (E′ rises only 2–3 % per decade, E″ is nearly flat); above 1e4 Hz, where only
+    the coldest sets lie, E″ is within 3.8 %."""
     out = tmp_path / "cover.toml"
     status, _, err = fit_cli(capsys, EXAMPLE, "--nu", 0.35, "--reference-temperature", 30, "--temperature", 40,
                              "--out", out)
@@ -318,6 +434,7 @@ GOOD = [(0.1 * 10**i, 100.0 + i, 5.0 + i) for i in range(6)]
     ("f,E_stor,E_loss", "Hz,MPa,MPa", GOOD, ["--reference-temperature", "30", "--wlf", "8.86", "101.6",
                                              "--temperature", "-80"], "must be > T_ref - C2 = -71.6 C"),
     ("f,E_stor,E_loss", "Hz,psi,MPa", GOOD, [], "unit 'psi'; allowed: Pa, kPa, MPa, GPa"),
+    ("f,E_stor,E_loss", "Hz,MPa,MPa", GOOD, ["--shift-rms", "0"], "--shift-rms = 0 must be > 0 (decades)"),
     ("x,E_stor,E_loss", "Hz,MPa,MPa", GOOD, [], "no column f (Hz, a DMA sweep) or t (s, a relaxation test)"),
 ])
 def test_bad_data_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, names, units, rows, extra, fragment):
@@ -346,6 +463,24 @@ def test_bad_data_through_the_command_line(run_cli, tmp_path):
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert result.stderr.splitlines() == [f"error: {data}: 2 points; at least 5 are needed"]
     assert not (tmp_path / "c.toml").exists() and not (tmp_path / "c.png").exists()
+
+
+def test_bulk_that_does_not_relax(tmp_path, capsys):
+    """``--bulk elastic``: k = 0, so the cover's K(t) is K0 = E0 / (3 (1 − 2ν)) at every time while G(t) relaxes
+    as the fitted series; the default writes k = g."""
+    f = 10.0 ** np.linspace(-2, 4, 31)
+    path = paper_sweep(tmp_path / "paper.csv", f)
+    status, _, err = fit_cli(capsys, path, "--nu", 0.35, "--bulk", "elastic", "--out", tmp_path / "elastic.toml")
+    assert status == 0, err
+    text = (tmp_path / "elastic.toml").read_text()
+    assert "--bulk elastic" in text
+    prony = Prony.from_material(config.load_case(str(tmp_path / "elastic.toml")).material)
+    K0 = prony.K0
+    assert K0 == pytest.approx(tomllib.loads(text)["material"]["E0"] / (3 * (1 - 0.7)), rel=1e-12)
+    np.testing.assert_allclose(prony.bulk_modulus([0.0, 1.0, 1e6]), K0, rtol=1e-14)
+    assert prony.shear_modulus(1e6) < 0.8 * prony.G0  # the paper weights of τ <= 100 s sum to 0.28
+    same = fit_cover(path, nu=0.35).material()
+    assert same["k"] == same["g"]
 
 
 def test_shear_data_give_e0_from_nu(tmp_path):

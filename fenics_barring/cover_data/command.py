@@ -4,15 +4,17 @@ Data file → (raw sets: master curve and shift factors, :mod:`fenics_barring.co
 → Prony series (:mod:`fenics_barring.cover_data.prony`) → a TOML case file holding the ``[material]``
 section, and a figure of the data against the fit.
 
-What the section holds (SPEC §3.1):
+What the section holds:
 
 * E0 and g from the measured modulus: uniaxial data give E0 directly; shear data give G0 and
   E0 = 2 (1 + ν) G0. ν is an input (``--nu``), not measured.
-* k = g: with one measured modulus the bulk weights are taken equal to the shear ones, as the
-  paper takes them, with the same τ (no bulk data are read).
-* tau at the reference temperature; ``reference_temperature``, ``wlf_c1``, ``wlf_c2`` (fitted to
-  the shift factors, or stated) and ``temperature`` (the operating temperature, default the
-  reference): the model then relaxes with τ_i a_T.
+* k, the bulk weights (one modulus is measured, no bulk data are read), by ``--bulk``:
+  ``same``, k = g with the same τ (ν constant in time, as the paper takes its cover), or
+  ``elastic``, k = 0 (a bulk modulus that does not relax, K∞ = K0).
+* tau at the reference temperature; ``reference_temperature``, ``wlf_c1``, ``wlf_c2`` (a WLF or
+  Arrhenius law fitted to the shift factors and accepted by its RMS in decades, or stated) and
+  ``temperature`` (the operating temperature, default the reference): the model then relaxes
+  with τ_i a_T.
 """
 
 from __future__ import annotations
@@ -33,20 +35,28 @@ from fenics_barring.errors import InputError
 
 log = logging.getLogger(__name__)
 
+#: the bulk weights written: the shear ones (k = g), or none (K∞ = K0)
+BULK_CHOICES = ("same", "elastic")
+
 
 @dataclass
 class CoverFit:
-    """Everything ``material fit`` found: the master curve, its shifts and WLF fit, the Prony fit."""
+    """Everything ``material fit`` found: the master curve, its shifts and shift law, the Prony fit.
+
+    ``law`` is None without shift factors or stated constants; a fitted law that is not accepted
+    (:attr:`fenics_barring.cover_data.master_curve.ShiftLaw.accepted`) is reported, not written.
+    """
 
     data: files.ModulusData
     master: files.ModulusData
     shifts: files.ShiftFactors | None
-    wlf: mc.WLF | None
-    wlf_stated: bool
+    law: mc.ShiftLaw | None
     prony: PronyFit
     nu: float
     T_ref: float | None
     temperature: float | None
+    bulk: str = "same"
+    law_note: str = ""
 
     @property
     def E0(self) -> float:
@@ -55,19 +65,20 @@ class CoverFit:
 
     def material(self) -> dict:
         """The ``[material]`` keys (SI units, °C)."""
-        out = {"E0": self.E0, "nu": self.nu, "g": list(self.prony.g), "k": list(self.prony.g),
-               "tau": list(self.prony.tau)}
+        k = list(self.prony.g) if self.bulk == "same" else [0.0] * self.prony.n_terms
+        out = {"E0": self.E0, "nu": self.nu, "g": list(self.prony.g), "k": k, "tau": list(self.prony.tau)}
         if self.T_ref is not None:
             out["reference_temperature"] = self.T_ref
             out["temperature"] = self.temperature if self.temperature is not None else self.T_ref
-        if self.wlf is not None:
-            out["wlf_c1"], out["wlf_c2"] = self.wlf.C1, self.wlf.C2
+        if self.law is not None and self.law.accepted:
+            out["wlf_c1"], out["wlf_c2"] = self.law.C1, self.law.C2
         return out
 
 
 def fit_cover(path, nu: float, T_ref: float | None = None, temperature: float | None = None,
               wlf: tuple[float, float] | None = None, shift_file=None, tolerance: float = 0.005,
-              per_decade: int = 2, weighting: str = "relative") -> CoverFit:
+              per_decade: int = 2, weighting: str = "relative", shift_law: str = "wlf",
+              shift_rms: float = mc.SHIFT_RMS_MAX, bulk: str = "same") -> CoverFit:
     """Read ``path``, build the master curve at ``T_ref`` (°C) if the file holds raw sets, fit the Prony series.
 
     Args:
@@ -75,15 +86,24 @@ def fit_cover(path, nu: float, T_ref: float | None = None, temperature: float | 
         T_ref: reference temperature (°C): of a master-curve file, or the set raw sets are shifted to
             (default the middle one).
         temperature: operating temperature (°C) written as ``material.temperature`` (default T_ref).
-        wlf: stated WLF constants (C1, C2) at T_ref; else fitted to the shift factors (raw sets or
-            ``shift_file``).
+        wlf: stated WLF constants (C1, C2) at T_ref; else ``shift_law`` fitted to the shift factors (raw
+            sets or ``shift_file``), accepted when its RMS is at most ``shift_rms`` (decades).
         shift_file: shift factors (T, log_aT) of a master-curve file, relative to T_ref.
         tolerance, per_decade, weighting: of :func:`fenics_barring.cover_data.prony.fit_prony`.
+        bulk: one of :data:`BULK_CHOICES`.
+
+    Raises:
+        InputError: bad data or arguments; an operating temperature other than T_ref with a shift law
+            that is not accepted.
     """
     if not -1.0 < nu < 0.5:
         raise InputError(f"--nu = {nu:g} is outside the allowed range (-1, 0.5)")
     if not 0.0 < tolerance < 1.0:
         raise InputError(f"--tolerance = {tolerance:g} must be in (0, 1)")
+    if not shift_rms > 0:
+        raise InputError(f"--shift-rms = {shift_rms:g} must be > 0 (decades)")
+    if bulk not in BULK_CHOICES:
+        raise InputError(f"--bulk {bulk!r}; allowed: {', '.join(BULK_CHOICES)}")
     data = files.read_test_data(path)
     shifts = None
     if data.T is not None:
@@ -100,28 +120,37 @@ def fit_cover(path, nu: float, T_ref: float | None = None, temperature: float | 
             shifts = files.read_shift_factors(shift_file, T_ref)
     if (temperature is not None or wlf is not None) and T_ref is None:
         raise InputError("--temperature and --wlf need --reference-temperature for a master curve")
-    stated = wlf is not None
-    if stated:
+    if wlf is not None:
         for name, value in zip(("C1", "C2"), wlf):
             if not value > 0:
                 raise InputError(f"--wlf {name} = {value:g} must be > 0")
-        law = mc.WLF(float(wlf[0]), float(wlf[1]), float(T_ref))
-    else:
-        law = mc.fit_wlf(shifts) if shifts is not None else None
+    law, law_note = None, ""
+    if wlf is not None:
+        law = mc.ShiftLaw("wlf", float(wlf[0]), float(wlf[1]), float(T_ref), stated=True)
+    elif shifts is not None:
+        try:
+            law = mc.fit_shift_law(shifts, shift_law, shift_rms)
+        except InputError as err:  # too few determined shifts: reported, an error only where a_T is needed
+            law_note = str(err)
     if temperature is not None and temperature != T_ref:
         if law is None:
+            why = f"; {law_note}" if law_note else ""
             raise InputError(f"--temperature {temperature:g} differs from the reference {T_ref:g} C: WLF constants "
-                             "are needed (--wlf C1 C2, raw sets or --shift-factors)")
+                             f"are needed (--wlf C1 C2, raw sets or --shift-factors){why}")
+        if not law.accepted:
+            raise InputError(f"--temperature {temperature:g} C needs a shift law: {law.summary()}; raise --shift-rms, "
+                             "try --shift-law, or state --wlf C1 C2")
         mc.check_temperature(temperature, law)
     prony = fit_prony(master, tolerance=tolerance, per_decade=per_decade, weighting=weighting)
-    return CoverFit(data, master, shifts, law, stated, prony, nu, T_ref, temperature)
+    return CoverFit(data, master, shifts, law, prony, nu, T_ref, temperature, bulk, law_note)
 
 
 def undetermined_note(shifts: files.ShiftFactors) -> str:
     """One line on the sets whose shift the data do not determine."""
     temps = ", ".join(f"{T:.4g}" for T in shifts.T[shifts.undetermined])
-    return (f"The sets at {temps} C do not superpose on their neighbours: their shift is the least overlap "
-            "allowed (half a set), not a match; the master curve and WLF there are not reliable.")
+    return (f"The shifts of the sets at {temps} C are not determined by the data (uncertainty > "
+            f"{mc.UNDETERMINED_SE:g} decade: a gap between sets, or curves that do not superpose); the shift "
+            "law is fitted without them, and the master curve there is not reliable.")
 
 
 # ------------------------------------------------------------------------------------ output
@@ -145,18 +174,23 @@ def cover_toml(fit: CoverFit, source: str) -> str:
              f"# Prony series: {p.n_terms} terms (from {p.n_start}); relative error of the fit over the data: "
              f"RMS {100 * p.rms:.3g} %, max {100 * p.max_error:.3g} %.",
              f"# Measured modulus {fit.data.modulus}; nu = {fit.nu:g} is an input, not measured; "
-             "k = g (one modulus measured: the bulk weights are the shear ones, as the paper takes them)."]
+             + ("k = g (--bulk same: one modulus measured, the bulk weights are the shear ones, as the paper takes "
+                "them)." if fit.bulk == "same" else "k = 0 (--bulk elastic: the bulk modulus does not relax, "
+                "K_inf = K0).")]
     if not p.plateau:
         lines.append(f"# The data do not reach a plateau at the slow end: E_inf = {fit.E0 * (1 - p.g.sum()):.4g} Pa "
                      "(the long-time stiffness) is not fixed by them.")
     if fit.shifts is not None and fit.shifts.n_undetermined:
         lines.append(f"# {undetermined_note(fit.shifts)}")
-    if fit.wlf is not None:
-        how = "stated" if fit.wlf_stated else f"fitted to the shift factors, R^2 = {fit.wlf.r2:.4f}"
-        lines.append(f"# WLF C1 = {fit.wlf.C1:.5g}, C2 = {fit.wlf.C2:.5g} K at {fit.T_ref:g} C ({how}).")
-        if not fit.wlf_stated and not fit.wlf.fits:
-            lines.append(f"# The WLF fit is poor (R^2 < {mc.WLF_R2_MIN}): a_T away from the measured temperatures "
-                         "is not reliable.")
+    if fit.shifts is not None and fit.shifts.rms is not None:
+        lines.append(f"# Master curve: the sets about it RMS {100 * fit.shifts.rms:.3g} % (E' and E'' together); "
+                     f"largest shift uncertainty {fit.shifts.std_error.max():.2g} decade.")
+    if fit.law is not None:
+        lines.append(f"# {fit.law.summary()}.")
+        if not fit.law.accepted:
+            lines.append("# The shift law is not written: a_T away from the reference is not reliable.")
+    if fit.law_note:
+        lines.append(f"# No shift law: {fit.law_note}.")
     lines = [wrapped for line in lines for wrapped in textwrap.wrap(line, 118, subsequent_indent="# ")]
     lines += ["", "[material]"]
     lines += [f"{key} = {_toml_value(value)}" for key, value in fit.material().items()]
@@ -195,24 +229,24 @@ def plot_fit(fit: CoverFit, path: Path):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     if fit.shifts is not None:
-        a_sh.plot(fit.shifts.T, fit.shifts.log_aT, "o", label="shift factors")
+        err = fit.shifts.std_error
+        a_sh.errorbar(fit.shifts.T, fit.shifts.log_aT, yerr=err, fmt="o", ms=4, capsize=2, label="shift factors")
         if fit.shifts.n_undetermined:
             bad = fit.shifts.undetermined
             a_sh.plot(fit.shifts.T[bad], fit.shifts.log_aT[bad], "x", color="C3", ms=10,
-                      label="not superposing: shift not determined")
-    if fit.wlf is not None:
-        lo_T = max(fit.wlf.T_ref - 0.9 * fit.wlf.C2, (fit.shifts.T.min() if fit.shifts is not None else fit.T_ref) - 20)
+                      label=f"not determined (> {mc.UNDETERMINED_SE:g} decade)")
+    law = fit.law
+    if law is not None:
+        lo_T = max(law.T_ref - 0.9 * law.C2, (fit.shifts.T.min() if fit.shifts is not None else fit.T_ref) - 20)
         hi_T = (fit.shifts.T.max() if fit.shifts is not None else fit.T_ref) + 20
         T = np.linspace(lo_T, hi_T, 200)
-        if fit.wlf_stated or fit.wlf.fits:
-            label = (f"WLF C1 = {fit.wlf.C1:.4g}, C2 = {fit.wlf.C2:.4g} K"
-                     + (" (stated)" if fit.wlf_stated else f", R² = {fit.wlf.r2:.4f}"))
-        else:
-            label = f"WLF does not fit the shifts (R² = {fit.wlf.r2:.3f} < {mc.WLF_R2_MIN})"
-        a_sh.plot(T, fit.wlf.log_shift(T), "-", label=label)
-    if fit.temperature is not None and fit.wlf is not None:
+        name = "Arrhenius" if law.law == "arrhenius" else "WLF"
+        label = (f"{name} C1 = {law.C1:.4g}, C2 = {law.C2:.4g} K" + (" (stated)" if law.stated else
+                 f", RMS {law.rms:.2g} decade" + ("" if law.accepted else f" > {law.rms_limit:g}: rejected")))
+        a_sh.plot(T, law.log_shift(T), "-" if law.accepted else ":", label=label)
+    if fit.temperature is not None and law is not None:
         a_sh.axvline(fit.temperature, color="k", ls=":", label=f"operating {fit.temperature:g} °C")
-    if fit.shifts is None and fit.wlf is None:
+    if fit.shifts is None and law is None:
         a_sh.text(0.5, 0.5, "master curve at one temperature:\nno shift factors", ha="center", va="center",
                   transform=a_sh.transAxes)
     a_sh.set_xlabel("temperature (°C)")
@@ -245,7 +279,16 @@ def add_parser(sub, parents):
     fit.add_argument("--temperature", type=float, metavar="C",
                      help="operating temperature written as material.temperature (default: the reference)")
     fit.add_argument("--wlf", type=float, nargs=2, metavar=("C1", "C2"),
-                     help="stated WLF constants at the reference (default: fitted to the shift factors)")
+                     help="stated WLF constants at the reference (default: --shift-law fitted to the shift factors)")
+    fit.add_argument("--shift-law", default="wlf", choices=mc.SHIFT_LAWS,
+                     help="law fitted to the determined shift factors; arrhenius for covers measured below T_g "
+                          "(default: %(default)s)")
+    fit.add_argument("--shift-rms", type=float, default=mc.SHIFT_RMS_MAX, metavar="DECADES",
+                     help="largest RMS of the law about the shift factors for it to be accepted (default: "
+                          "%(default)s)")
+    fit.add_argument("--bulk", default="same", choices=BULK_CHOICES,
+                     help="bulk weights: k = g (same) or k = 0, a bulk modulus that does not relax (elastic) "
+                          "(default: %(default)s)")
     fit.add_argument("--shift-factors", type=Path, metavar="CSV", help="shift factors T,log_aT of a master curve")
     fit.add_argument("--tolerance", type=float, default=0.005,
                      help="largest and RMS error the term reduction may reach, relative to each point (to the "
@@ -264,7 +307,7 @@ def cmd_material(args, comm):
     if comm.rank != 0:
         return 0
     fit = fit_cover(args.data, args.nu, args.reference_temperature, args.temperature, args.wlf, args.shift_factors,
-                    args.tolerance, args.per_decade, args.weighting)
+                    args.tolerance, args.per_decade, args.weighting, args.shift_law, args.shift_rms, args.bulk)
     from fenics_barring import config
     text = cover_toml(fit, args.data.name)
     config.case_from_dict(tomllib.loads(text))  # the written section passes the case checks
@@ -279,8 +322,9 @@ def cmd_material(args, comm):
         log.warning("%s", undetermined_note(fit.shifts))
     if not p.plateau:
         log.warning("the data do not reach a plateau at the slow end: the equilibrium modulus is not fixed by them")
-    if fit.wlf is not None:
-        log.info("WLF C1 = %.5g, C2 = %.5g K at %g C%s", fit.wlf.C1, fit.wlf.C2, fit.T_ref,
-                 " (stated)" if fit.wlf_stated else f", R^2 = {fit.wlf.r2:.4f}")
+    if fit.law is not None:
+        (log.info if fit.law.accepted else log.warning)("%s", fit.law.summary())
+    if fit.law_note:
+        log.warning("no shift law: %s", fit.law_note)
     log.info("wrote %s and %s", args.out, figure)
     return 0

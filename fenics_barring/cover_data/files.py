@@ -79,14 +79,17 @@ class ModulusData:
 class ShiftFactors:
     """Shift factors log₁₀ a_T (-) at the temperatures T (°C), relative to ``T_ref`` (°C).
 
-    ``undetermined`` (per T, from :func:`master_curve`): the set did not superpose on its neighbour,
-    its shift is the least overlap allowed, not a match (:func:`_pair_shift`).
+    From :func:`fenics_barring.cover_data.master_curve.master_curve` also, per T: ``std_error``, the
+    standard error of log₁₀ a_T (decades), and ``undetermined``, that error is above the limit: the data
+    do not fix the shift; and ``rms``, the RMS relative residual of the sets about the master curve.
     """
 
     T: np.ndarray
     log_aT: np.ndarray
     T_ref: float
     undetermined: np.ndarray | None = None
+    std_error: np.ndarray | None = None
+    rms: float | None = None
 
     @property
     def n_undetermined(self) -> int:
