@@ -483,6 +483,20 @@ def test_bulk_that_does_not_relax(tmp_path, capsys):
     assert same["k"] == same["g"]
 
 
+def test_bulk_relaxing_like_the_shear_is_reported_where_no_polymer_has_it():
+    """k = g with the transition cover's weights (Σ g = 1 − 10 MPa / 3 GPa) puts K∞ at 0.0033 K0: reported;
+    not with --bulk elastic, nor for the paper's series (K∞ = 0.62 K0)."""
+    from fenics_barring.cover_data.command import CoverFit
+    from fenics_barring.cover_data.prony import PronyFit
+
+    def cover(g, tau, bulk):
+        return CoverFit(None, None, None, None, PronyFit(3e9, g, tau, 0.0, 0.0, g.size), 0.35, None, None, bulk)
+
+    assert "K_inf = 0.0033 K0" in cover(TRANSITION_G, TRANSITION_TAU, "same").bulk_note()
+    assert cover(TRANSITION_G, TRANSITION_TAU, "elastic").bulk_note() == ""
+    assert cover(PAPER_G, PAPER_TAU, "same").bulk_note() == ""
+
+
 def test_shear_data_give_e0_from_nu(tmp_path):
     """G′, G″ of a series with G0 → E0 = 2 (1 + ν) G0, the same g and τ."""
     f = 10.0 ** np.linspace(-2, 4, 61)

@@ -37,6 +37,8 @@ log = logging.getLogger(__name__)
 
 #: the bulk weights written: the shear ones (k = g), or none (K∞ = K0)
 BULK_CHOICES = ("same", "elastic")
+#: K∞/K0 below which ``--bulk same`` is reported as a bulk relaxation no polymer has
+BULK_INF_MIN = 0.1
 
 
 @dataclass
@@ -73,6 +75,14 @@ class CoverFit:
         if self.law is not None and self.law.accepted:
             out["wlf_c1"], out["wlf_c2"] = self.law.C1, self.law.C2
         return out
+
+    def bulk_note(self) -> str:
+        """A line when k = g makes the bulk modulus relax below :data:`BULK_INF_MIN` K0, else ''."""
+        K_inf = 1.0 - float(self.prony.g.sum())
+        if self.bulk != "same" or K_inf >= BULK_INF_MIN:
+            return ""
+        return (f"k = g puts the long-time bulk modulus at K_inf = {K_inf:.2g} K0, a bulk relaxation no polymer "
+                "has; --bulk elastic (K_inf = K0) bounds it from the other side")
 
 
 def fit_cover(path, nu: float, T_ref: float | None = None, temperature: float | None = None,
@@ -177,6 +187,8 @@ def cover_toml(fit: CoverFit, source: str) -> str:
              + ("k = g (--bulk same: one modulus measured, the bulk weights are the shear ones, as the paper takes "
                 "them)." if fit.bulk == "same" else "k = 0 (--bulk elastic: the bulk modulus does not relax, "
                 "K_inf = K0).")]
+    if fit.bulk_note():
+        lines.append(f"# {fit.bulk_note()}.")
     if not p.plateau:
         lines.append(f"# The data do not reach a plateau at the slow end: E_inf = {fit.E0 * (1 - p.g.sum()):.4g} Pa "
                      "(the long-time stiffness) is not fixed by them.")
@@ -320,6 +332,8 @@ def cmd_material(args, comm):
              p.n_start, 100 * p.rms, 100 * p.max_error)
     if fit.shifts is not None and fit.shifts.n_undetermined:
         log.warning("%s", undetermined_note(fit.shifts))
+    if fit.bulk_note():
+        log.warning("%s", fit.bulk_note())
     if not p.plateau:
         log.warning("the data do not reach a plateau at the slow end: the equilibrium modulus is not fixed by them")
     if fit.law is not None:
