@@ -483,6 +483,19 @@ def test_bulk_that_does_not_relax(tmp_path, capsys):
     assert same["k"] == same["g"]
 
 
+def test_terms_beyond_the_data_at_the_operating_temperature(tmp_path):
+    """A master curve over 1e-2 … 1e4 Hz at 30 °C run at 40 °C (WLF stated): the data cover f / a_T(40 °C) there;
+    the terms whose corner 1/(2π τ_i a_T) lies outside are the extrapolated ones (the slow end's terms, which
+    stand in for the paper's τ = 1e3, 1e4 s), listed in the case file."""
+    path = paper_sweep(tmp_path / "paper.csv", 10.0 ** np.linspace(-2, 4, 31))
+    fit = fit_cover(path, nu=0.35, T_ref=T_REF, temperature=40.0, wlf=(C1, C2))
+    lo, hi, beyond = fit.extrapolated_terms()
+    assert (lo, hi) == (pytest.approx(1e-2 / a_T(40.0), rel=1e-9), pytest.approx(1e4 / a_T(40.0), rel=1e-9))
+    tau = fit.prony.tau
+    np.testing.assert_array_equal(beyond, (tau > 1 / (2 * np.pi * 1e-2)) | (tau < 1 / (2 * np.pi * 1e4)))
+    assert beyond.any() and "extrapolated, not measured" in cover_toml(fit, "paper.csv")
+
+
 def test_bulk_relaxing_like_the_shear_is_reported_where_no_polymer_has_it():
     """k = g with the transition cover's weights (Σ g = 1 − 10 MPa / 3 GPa) puts K∞ at 0.0033 K0: reported;
     not with --bulk elastic, nor for the paper's series (K∞ = 0.62 K0)."""

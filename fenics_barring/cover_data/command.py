@@ -76,6 +76,54 @@ class CoverFit:
             out["wlf_c1"], out["wlf_c2"] = self.law.C1, self.law.C2
         return out
 
+    @property
+    def log_shift(self) -> float:
+        """log₁₀ a_T (-) at the operating temperature: 0 at the reference or without an accepted law."""
+        if self.temperature is None or self.temperature == self.T_ref or self.law is None or not self.law.accepted:
+            return 0.0
+        return float(self.law.log_shift(self.temperature))
+
+    def extrapolated_terms(self) -> tuple[float, float, np.ndarray]:
+        """The data's span at the operating temperature and the terms of the series beyond it.
+
+        Returns (lo, hi, beyond): frequencies f (Hz, f / a_T of the master curve's) or times t (s, t a_T)
+        the data cover at the operating temperature, and a mask of the terms whose corner 1/(2π τ_i a_T)
+        (or τ_i a_T) lies outside that span: they are extrapolated, not measured.
+        """
+        a = 10.0 ** self.log_shift
+        lo, hi = self.master.x.min(), self.master.x.max()
+        if self.data.domain == "freq":
+            lo, hi = lo / a, hi / a
+            corner = 1.0 / (2 * math.pi * self.prony.tau * a)
+        else:
+            lo, hi = lo * a, hi * a
+            corner = self.prony.tau * a
+        return float(lo), float(hi), (corner < lo) | (corner > hi)
+
+    def extrapolation_note(self) -> str:
+        """One line: the data's span at the operating temperature, and the terms beyond it with their weights."""
+        lo, hi, beyond = self.extrapolated_terms()
+        a = 10.0 ** self.log_shift
+        where = (f"at the operating {self.temperature:g} C (a_T = {a:.4g})" if self.log_shift
+                 else "at the reference temperature" if self.T_ref is not None else "")
+        unit = "Hz" if self.data.domain == "freq" else "s"
+        text = f"The data cover {lo:.3g} ... {hi:.3g} {unit} {where}".rstrip()
+        if not beyond.any():
+            return text + "; every term of the series lies within them"
+        def listed(mask):
+            return ", ".join(f"{t * a:.3g} s (g = {g:.3g})" for t, g in zip(self.prony.tau[mask], self.prony.g[mask]))
+
+        if self.data.T is not None:  # raw sets: the instrument's own range, the rest is the other sets' shifted
+            f = self.prony.tau * a if self.data.domain == "time" else 1.0 / (2 * math.pi * self.prony.tau * a)
+            shifted = ~beyond & ((f < self.data.x.min()) | (f > self.data.x.max()))
+            if shifted.any():
+                text += (f"; beyond the instrument's {self.data.x.min():.3g} ... {self.data.x.max():.3g} {unit}, "
+                         f"the terms tau a_T = {listed(shifted)} rest on the shift of the other sets")
+        if not beyond.any():
+            return text + "; no term lies beyond the data"
+        return (f"{text}; the terms tau a_T = {listed(beyond)} lie beyond the data (their weights sum to "
+                f"{self.prony.g[beyond].sum():.3g}): extrapolated, not measured")
+
     def bulk_note(self) -> str:
         """A line when k = g makes the bulk modulus relax below :data:`BULK_INF_MIN` K0, else ''."""
         K_inf = 1.0 - float(self.prony.g.sum())
@@ -187,6 +235,7 @@ def cover_toml(fit: CoverFit, source: str) -> str:
              + ("k = g (--bulk same: one modulus measured, the bulk weights are the shear ones, as the paper takes "
                 "them)." if fit.bulk == "same" else "k = 0 (--bulk elastic: the bulk modulus does not relax, "
                 "K_inf = K0).")]
+    lines.append(f"# {fit.extrapolation_note()}.")
     if fit.bulk_note():
         lines.append(f"# {fit.bulk_note()}.")
     if not p.plateau:
@@ -332,6 +381,7 @@ def cmd_material(args, comm):
              p.n_start, 100 * p.rms, 100 * p.max_error)
     if fit.shifts is not None and fit.shifts.n_undetermined:
         log.warning("%s", undetermined_note(fit.shifts))
+    log.info("%s", fit.extrapolation_note())
     if fit.bulk_note():
         log.warning("%s", fit.bulk_note())
     if not p.plateau:
