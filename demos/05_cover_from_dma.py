@@ -23,8 +23,9 @@
 #    `docs/cases/dma_example.py` from a stated cover (the paper's Prony series at 30 °C, WLF
 #    C1 = 8.86, C2 = 101.6 K), 10 temperatures 0 … 90 °C, 0.1 … 100 Hz, with 0.5 % / 2 % scatter on
 #    E′ / E″, so that every fitted number can be held against the truth;
-# 2. `python -m fenics_barring material fit`: master curve at 30 °C and shift factors, WLF fit,
-#    Prony series, the `[material]` section for an operating temperature of 40 °C;
+# 2. `python -m fenics_barring material fit`: master curve at 30 °C and shift factors (all sets
+#    shifted at once, E′ and E″ together), WLF fit accepted by its RMS in decades, Prony series, the
+#    `[material]` section for an operating temperature of 40 °C;
 # 3. the predictor's map (docs/predictor.md) of the fitted cover at 30 °C and at 40 °C on the
 #    shipped default roll (round coarse mesh);
 # 4. `python -m fenics_barring assess` (docs/assess.md) on the cover at 40 °C: explicit runs at the
@@ -87,8 +88,11 @@ display(Image(filename=str(OUT / "raw_sets.png"), width=800))
 
 # ## 2 · `material fit`
 #
-# ν is an input (a DMA sweep measures one modulus); k = g (the bulk weights are the shear ones, as
-# the paper takes them). The fit: non-negative least squares on two relaxation times per decade,
+# ν is an input (a DMA sweep measures one modulus); k = g (`--bulk same`, the default: the bulk
+# weights are the shear ones, as the paper takes them; `--bulk elastic` would keep K∞ = K0). The
+# case file's header says which terms of the series the 0.1 … 100 Hz sweep at 40 °C measures, which
+# rest on the shift of the other sets, and which are extrapolated. The fit: non-negative least
+# squares on two relaxation times per decade,
 # then the terms reduced while the largest and the RMS relative error stay within 0.5 % or 1.1 × the
 # full fit's (scattered data), then a refinement of weights and times together.
 
@@ -185,9 +189,12 @@ display(Markdown((assess_dir / "report.md").read_text()))
 #
 # At 40 °C every relaxation time is 0.16 of its 30 °C value: the cover's loss moves to higher
 # frequencies, nearer the nipped vertical mode. In the measured run the predictor's core root at
-# 146.1 rad/s went from 207.76 Hz, σ = −1.458 1/s (30 °C) to 205.17 Hz, σ = −1.622 1/s (40 °C):
-# softer and better damped at f_n, and its N = 9 resonance peak ω*_9 moved from 144.78 to
-# 142.95 rad/s. Every root decays at both temperatures, and the explicit runs at 142 and 144 rad/s
+# 146.1 rad/s went from 207.72 Hz, σ = −1.470 1/s (30 °C) to 205.14 Hz, σ = −1.613 1/s (40 °C):
+# softer and better damped at f_n, and its N = 9 resonance peak ω*_9 moved from 144.93 to
+# 142.93 rad/s. Every root decays at both temperatures, and the explicit runs at 142 and 144 rad/s
 # agree: the verdict for this cover at 40 °C is "no barring" (both speeds decay, numerically
-# resolved). The verdict rests on the fitted series; the figure of step 2 is where to see whether
-# the fit can carry it (its error over the data, and whether WLF fits the shifts).
+# resolved). The verdict rests on the fitted series; the figure and the case file of step 2 are
+# where to see whether the fit can carry it (its error over the data, the shifts' uncertainty, the
+# WLF law's RMS in decades, the terms that are extrapolated). It rests on the bulk weights too,
+# which a DMA sweep does not measure: with `--bulk elastic` (K∞ = K0) the core root at 40 °C is
+# 208.55 Hz, σ = −0.538 1/s and ω*_9 145.60 rad/s (docs/materials.md).

@@ -254,7 +254,8 @@ def raw_sweep(path, temps, f=10.0 ** np.linspace(-1, 2, 16), cover="paper", log_
 
 
 def test_master_curve_recovers_the_shifts_of_a_stated_series(tmp_path):
-    """Exact data: shifts within 0.005 decade of the WLF law they were made with, a_T(T_ref + 10) within 0.5 %."""
+    """Exact data: shifts within 0.005 decade of the WLF law they were made with (measured 2e-10), a_T(T_ref + 10)
+    within 0.5 % (4e-11)."""
     temps = np.arange(0.0, 91.0, 10.0)
     data = files.read_test_data(raw_sweep(tmp_path / "raw.csv", temps))
     master, shifts = mc.master_curve(data, T_REF)
@@ -281,7 +282,7 @@ def steps_sweep(path, cover, scatter=0.0, seed=0):
 @pytest.mark.parametrize("cover", COVERS)
 def test_shifts_of_any_size_between_neighbours(tmp_path, cover):
     """Noise-free sets 0.5 … 4 decades apart (the last pair with a decade between them): every shift within
-    0.01 decade (measured 1e-6), none flagged, and the fitted WLF law is the one the temperatures were made
+    0.01 decade (measured 1e-9), none flagged, and the fitted WLF law is the one the temperatures were made
     with (C1, C2 within 1 %). The paper's cover changes E′ by 3 % per decade, the transition by up to 80 %."""
     path, temps, log_aT = steps_sweep(tmp_path / "raw.csv", cover)
     _, shifts = mc.master_curve(files.read_test_data(path), 0.0)
@@ -344,7 +345,7 @@ def test_pyvisco_raw_sets(pyvisco_raw_fit):
 
 def test_master_curve_of_relaxation_sets(tmp_path):
     """Relaxation tests (E(t), 1 … 1000 s) at 20 … 60 °C of the same cover: the sets shift to reduced time t / a_T,
-    within 0.01 decade of the law (measured 0.0005; exact data, interpolation between 16 points per set); the
+    within 0.01 decade of the law (measured 2e-10: exact data on the smoother, a Prony series as the cover is); the
     Prony fit of the master curve within 0.5 % (0.39 %)."""
     temps = np.arange(20.0, 61.0, 10.0)
     t = 10.0 ** np.linspace(0, 3, 16)
