@@ -105,6 +105,29 @@ def test_round_trip_of_the_paper_series(tmp_path, capsys, paper_nip):
     assert (tmp_path / "cover.png").stat().st_size > 0
 
 
+def test_core_root_within_the_fit_error(tmp_path, paper_nip):
+    """The paper series fitted from 1e-2 … 1e4 Hz, put in the default roll (coarse free mesh, paper nip): the
+    core root at 146.1 rad/s, and with the weights × (1 ± the fit's largest error). Each perturbed root is the
+    one of the case with those weights typed in; with the fit's own error (8e-6) σ moves by < 0.01 1/s
+    (measured 1.2e-5), with an error of 10 % by more than 0.1 1/s (0.147): reported as sensitive."""
+    from dataclasses import replace
+
+    from fenics_barring.cover_data.sensitivity import root_sensitivity
+    case, nip = paper_nip
+    fit = fit_cover(paper_sweep(tmp_path / "paper.csv", 10.0 ** np.linspace(-2, 4, 31)), nu=0.35)
+    own = root_sensitivity(fit, case, nip=nip)
+    assert own.omega == 146.1 and own.sigma < 0 and own.sigma_change < 0.01 and not own.sensitive
+    loose = root_sensitivity(replace(fit, prony=replace(fit.prony, max_error=0.1)), case, nip=nip)
+    g, k = np.array(fit.material()["g"]), np.array(fit.material()["k"])
+    typed = config.load_case("default", FREE_COARSE + material_overrides(
+        {"g": list(1.1 * g), "k": list(1.1 * k), "tau": fit.material()["tau"]}))
+    freq, sigma = core_root(nip, typed)
+    name, f_up, s_up = loose.variants[0]
+    assert name.startswith("weights x (1 + 0.1") and (f_up, s_up) == (pytest.approx(freq, rel=1e-9),
+                                                                      pytest.approx(sigma, rel=1e-9))
+    assert loose.sigma_change > 0.1 and loose.sensitive and "sigma moves by up to" in loose.summary()
+
+
 # --------------------------------------------------------------------------------- pyvisco
 def ansys_terms(path):
     """(g_i, τ_i) of an ANSYS ``TB,PRONY`` material file: TBDATA rows hold (g, τ) pairs."""

@@ -31,6 +31,7 @@ import numpy as np
 from fenics_barring.cover_data import files
 from fenics_barring.cover_data import master_curve as mc
 from fenics_barring.cover_data.prony import WEIGHTINGS, PronyFit, fit_prony, relaxation_modulus, storage_loss
+from fenics_barring.cover_data.sensitivity import SIGMA_SENSITIVITY_MAX, root_sensitivity
 from fenics_barring.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -220,8 +221,11 @@ def _toml_value(value) -> str:
     return f"{float(value):.10g}"
 
 
-def cover_toml(fit: CoverFit, source: str) -> str:
-    """The case file text: a comment block on where the cover comes from and how well it fits, then ``[material]``."""
+def cover_toml(fit: CoverFit, source: str, sensitivity=None) -> str:
+    """The case file text: a comment block on where the cover comes from and how well it fits, then ``[material]``.
+
+    ``sensitivity``: a :class:`fenics_barring.cover_data.sensitivity.RootSensitivity` to report, or None.
+    """
     p = fit.prony
     span = fit.master.x
     kind = {"freq": ("f", "Hz", "reduced frequency"), "time": ("t", "s", "reduced time")}[fit.data.domain]
@@ -252,6 +256,8 @@ def cover_toml(fit: CoverFit, source: str) -> str:
             lines.append("# The shift law is not written: a_T away from the reference is not reliable.")
     if fit.law_note:
         lines.append(f"# No shift law: {fit.law_note}.")
+    if sensitivity is not None:
+        lines.append(f"# In the case given, the {sensitivity.summary()}.")
     lines = [wrapped for line in lines for wrapped in textwrap.wrap(line, 118, subsequent_indent="# ")]
     lines += ["", "[material]"]
     lines += [f"{key} = {_toml_value(value)}" for key, value in fit.material().items()]
@@ -361,6 +367,10 @@ def add_parser(sub, parents):
                      help="residuals relative to each point, or in units of the largest modulus as pyvisco and "
                           "ANSYS (default: %(default)s)")
     fit.add_argument("--figure", type=Path, metavar="FILE", help="figure of the fit (default: COVER.png)")
+    fit.add_argument("--case", metavar="NAME|PATH",
+                     help="a case to put the cover in: the predictor's core root at its speed, and how far its "
+                          f"sigma moves within the fit's error (a warning above {SIGMA_SENSITIVITY_MAX:g} 1/s; one "
+                          "static FE nip, cached)")
 
 
 def cmd_material(args, comm):
@@ -370,7 +380,10 @@ def cmd_material(args, comm):
     fit = fit_cover(args.data, args.nu, args.reference_temperature, args.temperature, args.wlf, args.shift_factors,
                     args.tolerance, args.per_decade, args.weighting, args.shift_law, args.shift_rms, args.bulk)
     from fenics_barring import config
-    text = cover_toml(fit, args.data.name)
+    sensitivity = None
+    if args.case is not None:
+        sensitivity = root_sensitivity(fit, config.load_case(args.case))
+    text = cover_toml(fit, args.data.name, sensitivity)
     config.case_from_dict(tomllib.loads(text))  # the written section passes the case checks
     figure = args.figure if args.figure is not None else args.out.with_suffix(".png")
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -390,5 +403,9 @@ def cmd_material(args, comm):
         (log.info if fit.law.accepted else log.warning)("%s", fit.law.summary())
     if fit.law_note:
         log.warning("no shift law: %s", fit.law_note)
+    if sensitivity is not None:
+        (log.warning if sensitivity.sensitive else log.info)("%s%s", sensitivity.summary(), (
+            f": more than {SIGMA_SENSITIVITY_MAX:g} 1/s, the verdict rests on the data's error" if sensitivity.sensitive
+            else ""))
     log.info("wrote %s and %s", args.out, figure)
     return 0
