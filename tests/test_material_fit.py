@@ -128,6 +128,48 @@ def test_core_root_within_the_fit_error(tmp_path, paper_nip):
     assert loose.sigma_change > 0.1 and loose.sensitive and "sigma moves by up to" in loose.summary()
 
 
+#: the default roll as a case file: the coarse free mesh, no imperfection, 146.1 rad/s at its end
+FREE_COARSE_TOML = """end_time = 1.0
+
+[mesh]
+preset = "coarse"
+sectors = 0
+
+[imperfection]
+cover_harmonics = []
+
+[rotation]
+schedule = "table"
+times = [0.0, 0.05]
+omega = [0.0, 146.1]
+"""
+
+
+@pytest.mark.slow
+def test_material_fit_in_a_case(tmp_path, capsys, nip_cache, paper_nip):
+    """``material fit --case`` with the paper series fitted from 1e-2 … 1e4 Hz and the default roll on the coarse
+    free mesh: the case file reports the core root at the case's end speed, 146.1 rad/s, that of the paper
+    series in that roll (on the paper nip) within 1e-4 (measured 207.68 Hz, -1.439 1/s on both; the fitted E0
+    differs by 2e-7, whose FE nip the command solves), and its change within the fit's error, below 0.01 1/s."""
+    import re
+    case_file = tmp_path / "roll.toml"
+    case_file.write_text(FREE_COARSE_TOML)
+    out = tmp_path / "cover.toml"
+    status, _, err = fit_cli(capsys, paper_sweep(tmp_path / "paper.csv", 10.0 ** np.linspace(-2, 4, 31)), "--nu",
+                             0.35, "--case", case_file, "--cache-dir", nip_cache, "--out", out)
+    assert status == 0, err
+    text = " ".join(line.lstrip("# ") for line in out.read_text().splitlines())
+    found = re.search(r"In the case given, the predictor's core root at ([\d.]+) rad/s: ([\d.]+) Hz, sigma = "
+                      r"([-+\d.]+) 1/s; within the fit's error sigma moves by up to ([\d.e+-]+) 1/s", text)
+    assert found, text
+    omega, freq, sigma, change = map(float, found.groups())
+    case, nip = paper_nip
+    f_paper, s_paper = core_root(nip, case)
+    assert omega == 146.1
+    assert (freq, sigma) == (pytest.approx(f_paper, rel=1e-4), pytest.approx(s_paper, rel=1e-3))  # as printed
+    assert change < 0.01
+
+
 # --------------------------------------------------------------------------------- pyvisco
 def ansys_terms(path):
     """(g_i, τ_i) of an ANSYS ``TB,PRONY`` material file: TBDATA rows hold (g, τ) pairs."""
@@ -459,6 +501,7 @@ GOOD = [(0.1 * 10**i, 100.0 + i, 5.0 + i) for i in range(6)]
                                              "--temperature", "-80"], "must be > T_ref - C2 = -71.6 C"),
     ("f,E_stor,E_loss", "Hz,psi,MPa", GOOD, [], "unit 'psi'; allowed: Pa, kPa, MPa, GPa"),
     ("f,E_stor,E_loss", "Hz,MPa,MPa", GOOD, ["--shift-rms", "0"], "--shift-rms = 0 must be > 0 (decades)"),
+    ("f,E_stor,E_loss", "Hz,MPa,MPa", GOOD, ["--case", "nosuchcase"], "case 'nosuchcase' not found"),
     ("x,E_stor,E_loss", "Hz,MPa,MPa", GOOD, [], "no column f (Hz, a DMA sweep) or t (s, a relaxation test)"),
 ])
 def test_bad_data_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, names, units, rows, extra, fragment):
@@ -505,6 +548,22 @@ def test_bulk_that_does_not_relax(tmp_path, capsys):
     assert prony.shear_modulus(1e6) < 0.8 * prony.G0  # the paper weights of τ <= 100 s sum to 0.28
     same = fit_cover(path, nu=0.35).material()
     assert same["k"] == same["g"]
+
+
+def test_bulk_choice_moves_the_core_root(tmp_path, paper_nip):
+    """The paper series fitted from 1e-2 … 1e4 Hz with ``--bulk elastic``, in the default roll (coarse free mesh,
+    paper nip) at 146.1 rad/s: the core root is that of the paper series with k = 0 typed in, within 0.1 %
+    (measured 210.04 Hz, -0.580 1/s), and its σ lies above the paper cover's (k = g: 207.68 Hz, -1.439 1/s) by
+    more than 0.5 1/s: the bulk terms carry about 60 % of the decay (docs/materials.md)."""
+    from fenics_barring.cover_data.sensitivity import root_sensitivity
+    case, nip = paper_nip
+    fit = fit_cover(paper_sweep(tmp_path / "paper.csv", 10.0 ** np.linspace(-2, 4, 31)), nu=0.35, bulk="elastic")
+    elastic = root_sensitivity(fit, case, nip=nip)
+    typed = config.load_case("default", FREE_COARSE + material_overrides({"k": [0.0] * PAPER_G.size}))
+    f_typed, s_typed = core_root(nip, typed)
+    assert (elastic.freq, elastic.sigma) == (pytest.approx(f_typed, rel=1e-3), pytest.approx(s_typed, rel=1e-3))
+    f_same, s_same = core_root(nip, case)
+    assert s_same < 0 and elastic.sigma < 0 and elastic.sigma - s_same > 0.5
 
 
 def test_terms_beyond_the_data_at_the_operating_temperature(tmp_path):

@@ -371,18 +371,21 @@ def add_parser(sub, parents):
                      help="a case to put the cover in: the predictor's core root at its speed, and how far its "
                           f"sigma moves within the fit's error (a warning above {SIGMA_SENSITIVITY_MAX:g} 1/s; one "
                           "static FE nip, cached)")
+    fit.add_argument("--cache-dir", type=Path, metavar="DIR",
+                     help="directory of the cached static nips of --case (default: ~/.cache/fenics_barring/nip)")
 
 
 def cmd_material(args, comm):
     """Fit, then write the case file and the figure (rank 0 only); nothing is written on bad input."""
     if comm.rank != 0:
         return 0
+    from fenics_barring import config
+    case = config.load_case(args.case) if args.case is not None else None  # a bad case stops before the fit
     fit = fit_cover(args.data, args.nu, args.reference_temperature, args.temperature, args.wlf, args.shift_factors,
                     args.tolerance, args.per_decade, args.weighting, args.shift_law, args.shift_rms, args.bulk)
-    from fenics_barring import config
     sensitivity = None
-    if args.case is not None:
-        sensitivity = root_sensitivity(fit, config.load_case(args.case))
+    if case is not None:
+        sensitivity = root_sensitivity(fit, case, nip_directory=args.cache_dir)
     text = cover_toml(fit, args.data.name, sensitivity)
     config.case_from_dict(tomllib.loads(text))  # the written section passes the case checks
     figure = args.figure if args.figure is not None else args.out.with_suffix(".png")
