@@ -402,6 +402,44 @@ def test_shifts_are_monotone_in_temperature(tmp_path):
         mc.master_curve(files.read_test_data(path), 0.0)
 
 
+def test_shift_law_chosen_and_judged_on_the_command_line(tmp_path, capsys):
+    """Raw sets (the paper's cover, 0 … 60 °C) shifted by a known law, through ``material fit``:
+
+    * Arrhenius, E_a = 250 kJ/mol at 30 °C: with ``--shift-law arrhenius`` the file holds C2 = T_ref + 273.15 K
+      and a C1 that gives E_a within 0.1 %, and a_T(40 °C) within 0.5 % of the law's (measured 3e-12, 9e-12:
+      exact data);
+    * WLF 8.86 / 101.6 K with ±0.15 decade added alternately (none at the reference): the WLF fit misses the
+      shifts by more than 0.1 decade RMS (0.129, largest residual 0.197 at 50 °C), so ``--temperature 40``
+      stops with one line (exit 2, nothing written); with ``--shift-rms 0.2`` the law is accepted and written.
+    """
+    temps = np.arange(0.0, 61.0, 10.0)
+    out = tmp_path / "cover.toml"
+    path = raw_sweep(tmp_path / "arrhenius.csv", temps, log_aT=arrhenius_log_shift(temps, T_REF, 250e3))
+    status, _, err = fit_cli(capsys, path, "--nu", 0.35, "--reference-temperature", T_REF, "--temperature", 40,
+                             "--shift-law", "arrhenius", "--out", out)
+    assert status == 0, err
+    mat = config.load_case(str(out)).material
+    assert mat.wlf_c2 == pytest.approx(T_REF + 273.15, rel=1e-12)
+    E_a = mat.wlf_c1 * 8.314462618 * np.log(10.0) * (T_REF + 273.15)
+    assert E_a == pytest.approx(250e3, rel=1e-3)
+    assert mat.shift_factor == pytest.approx(10.0 ** arrhenius_log_shift(40.0, T_REF, 250e3), rel=0.005)
+    assert "Arrhenius E_a = 250" in out.read_text()
+
+    bumps = 0.15 * (-1.0) ** np.arange(temps.size)
+    bumps[temps == T_REF] = 0.0
+    path = raw_sweep(tmp_path / "rough.csv", temps, log_aT=np.log10(a_T(temps)) + bumps)
+    rough = tmp_path / "rough" / "cover.toml"
+    status, _, err = fit_cli(capsys, path, "--nu", 0.35, "--reference-temperature", T_REF, "--temperature", 40,
+                             "--out", rough)
+    assert status == 2 and len(err.splitlines()) == 1 and "rejected: RMS limit 0.1 decade" in err, err
+    assert not rough.parent.exists()
+    status, _, err = fit_cli(capsys, path, "--nu", 0.35, "--reference-temperature", T_REF, "--temperature", 40,
+                             "--shift-rms", 0.2, "--out", rough)
+    assert status == 0, err
+    assert "accepted: RMS limit 0.2 decade" in " ".join(line.lstrip("# ") for line in rough.read_text().splitlines())
+    assert "wlf_c1" in tomllib.loads(rough.read_text())["material"]
+
+
 @pytest.fixture(scope="module")
 def pyvisco_raw_fit():
     """``material fit`` of pyvisco's raw example at -5 °C (10–20 s: 21 sets shifted at once)."""
