@@ -152,7 +152,7 @@ for T, res in maps.items():
     peaks = {p["N"]: p["omega"] for p in res["resonance_peaks"]}
     rows.append({"T_C": T, "core_freq_hz": m["core_freq_hz"][i], "core_sigma": m["core_sigma"][i],
                  "peak_N9": peaks.get(9), "most_unstable": res["most_unstable"]})
-    print(f"{T:g} °C: core root at 146.1 rad/s {m['core_freq_hz'][i]:.2f} Hz, σ = {m['core_sigma'][i]:+.3f} 1/s; "
+    print(f"{T:g} °C: core root at {m['omega'][i]:g} rad/s {m['core_freq_hz'][i]:.2f} Hz, σ = {m['core_sigma'][i]:+.3f} 1/s; "
           f"most unstable root over 130–165 rad/s σ = {res['most_unstable']['sigma']:+.2e} 1/s "
           f"(N = {res['most_unstable']['N']}); resonance peaks ω*_N: "
           + ", ".join(f"N={n}: {w:.2f}" for n, w in sorted(peaks.items())))
@@ -188,13 +188,14 @@ display(Markdown((assess_dir / "report.md").read_text()))
 # ## What the temperature did
 #
 # At 40 °C every relaxation time is 0.16 of its 30 °C value: the cover's loss moves to higher
-# frequencies, nearer the nipped vertical mode. In the measured run the predictor's core root at
-# 146.1 rad/s went from 207.72 Hz, σ = −1.470 1/s (30 °C) to 205.14 Hz, σ = −1.613 1/s (40 °C):
-# softer and better damped at f_n, and its N = 9 resonance peak ω*_9 moved from 144.93 to
-# 142.93 rad/s. Every root decays at both temperatures, and the explicit runs at 142 and 144 rad/s
-# agree: the verdict for this cover at 40 °C is "no barring" (both speeds decay, numerically
-# resolved). The verdict rests on the fitted series; the figure and the case file of step 2 are
-# where to see whether the fit can carry it (its error over the data, the shifts' uncertainty, the
-# WLF law's RMS in decades, the terms that are extrapolated). It rests on the bulk weights too,
-# which a DMA sweep does not measure: with `--bulk elastic` (K∞ = K0) the core root at 40 °C is
-# 208.55 Hz, σ = −0.538 1/s and ω*_9 145.60 rad/s (docs/materials.md).
+# frequencies, nearer the nipped vertical mode. In the measured run the predictor's core root
+# at 146 rad/s (the map's speed nearest 146.1) went from 207.72 Hz, σ = −1.470 1/s (30 °C) to
+# 205.14 Hz, σ = −1.613 1/s (40 °C): softer and better damped at f_n, and its N = 9 resonance
+# peak ω*_9 moved from 144.93 to 142.93 rad/s. Every root decays at both temperatures, and the
+# explicit runs at 142 and 144 rad/s agree: the verdict for this cover at 40 °C is "no barring"
+# (both speeds decay, numerically resolved). The verdict rests on the fitted series; the figure
+# and the case file of step 2 are where to see whether the fit can carry it (its error over the
+# data, the shifts' uncertainty, the WLF law's RMS in decades, the terms that are
+# extrapolated). It rests on the bulk weights too, which a DMA sweep does not measure: with
+# `--bulk elastic` (K∞ = K0) the core root at 40 °C and 146 rad/s is 208.55 Hz, σ = −0.538 1/s
+# and ω*_9 145.60 rad/s (docs/materials.md).
