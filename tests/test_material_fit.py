@@ -167,7 +167,29 @@ def test_material_fit_in_a_case(tmp_path, capsys, nip_cache, paper_nip):
     f_paper, s_paper = core_root(nip, case)
     assert omega == 146.1
     assert (freq, sigma) == (pytest.approx(f_paper, rel=1e-4), pytest.approx(s_paper, rel=1e-3))  # as printed
-    assert change < 0.01
+    assert change < 0.01 and "the verdict rests on the data's error" not in err
+
+
+@pytest.mark.slow
+def test_material_fit_warns_when_the_verdict_rests_on_the_data(tmp_path, capsys, nip_cache):
+    """The same sweep with 5 % scatter on E′ and E″: the fit misses its data by more than 10 % (measured 11.9 %),
+    the weights times 1 ± that move σ by more than 0.1 1/s (0.18): a warning that the verdict rests on the data's
+    error, and the case file is still written with the figures."""
+    f = 10.0 ** np.linspace(-2, 4, 31)
+    stor, loss = storage_loss(PAPER_E0, PAPER_G, PAPER_TAU, 2 * np.pi * f)
+    rng = np.random.default_rng(0)
+    stor, loss = (m * (1 + 0.05 * rng.standard_normal(f.size)) for m in (stor, loss))
+    data = write_csv(tmp_path / "noisy.csv", "f,E_stor,E_loss", "Hz,MPa,MPa", zip(f, stor / 1e6, loss / 1e6))
+    case_file = tmp_path / "roll.toml"
+    case_file.write_text(FREE_COARSE_TOML)
+    out = tmp_path / "cover.toml"
+    status, _, err = fit_cli(capsys, data, "--nu", 0.35, "--case", case_file, "--cache-dir", nip_cache, "--out", out)
+    assert status == 0, err
+    assert "more than 0.1 1/s, the verdict rests on the data's error" in err
+    text = " ".join(line.lstrip("# ") for line in out.read_text().splitlines())
+    assert "within the fit's error sigma moves by up to" in text
+    fit = fit_cover(data, nu=0.35)
+    assert fit.prony.max_error > 0.1
 
 
 # --------------------------------------------------------------------------------- pyvisco
