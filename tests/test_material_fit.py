@@ -6,7 +6,11 @@ cover at its temperature (material.temperature, τ_i a_T in the solver's Prony s
   (frequency and σ) within 2 % of the paper series';
 * pyvisco's verification data (tests/data/pyvisco, BSD-3, its LICENSE kept): our fits against the ANSYS
   Prony series published there, to the tolerances stated at each test;
-* time–temperature superposition on raw sets made from a stated series and WLF law;
+* the fit in a case: the predictor's core root of the fitted cover and its change within the fit's error,
+  against the roots of the same series typed in; ``--bulk elastic`` against k = 0 typed in;
+* time–temperature superposition on raw sets made from a stated series and a WLF or Arrhenius law,
+  sets 0.5 … 4 decades apart, exact and with 1 % scatter; the shift law accepted or rejected by its RMS
+  in decades;
 * temperature: τ_i scaled by the analytic a_T, and the predictor's map moved accordingly;
 * bad data: one-line error, exit 2, nothing written.
 """
