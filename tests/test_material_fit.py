@@ -583,6 +583,7 @@ GOOD = [(0.1 * 10**i, 100.0 + i, 5.0 + i) for i in range(6)]
     ("f,E_stor,E_loss", "Hz,psi,MPa", GOOD, [], "unit 'psi'; allowed: Pa, kPa, MPa, GPa"),
     ("f,E_stor,E_loss", "Hz,MPa,MPa", GOOD, ["--shift-rms", "0"], "--shift-rms = 0 must be > 0 (decades)"),
     ("f,E_stor,E_loss", "Hz,MPa,MPa", GOOD, ["--case", "nosuchcase"], "case 'nosuchcase' not found"),
+    ("f,E_stor,E_loss", "Hz,MPa,MPa", GOOD, ["--cache-dir", "nips"], "--cache-dir is the directory of --case's"),
     ("x,E_stor,E_loss", "Hz,MPa,MPa", GOOD, [], "no column f (Hz, a DMA sweep) or t (s, a relaxation test)"),
 ])
 def test_bad_data_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, names, units, rows, extra, fragment):

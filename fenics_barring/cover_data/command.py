@@ -380,6 +380,8 @@ def cmd_material(args, comm):
     if comm.rank != 0:
         return 0
     from fenics_barring import config
+    if args.cache_dir is not None and args.case is None:
+        raise InputError("--cache-dir is the directory of --case's static nips; give --case NAME|PATH with it")
     case = config.load_case(args.case) if args.case is not None else None  # a bad case stops before the fit
     fit = fit_cover(args.data, args.nu, args.reference_temperature, args.temperature, args.wlf, args.shift_factors,
                     args.tolerance, args.per_decade, args.weighting, args.shift_law, args.shift_rms, args.bulk)
