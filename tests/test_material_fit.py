@@ -418,6 +418,24 @@ def test_shifts_with_one_percent_scatter(tmp_path, cover, seed):
         assert np.max(np.abs(fitted / true - 1)) < 0.03
 
 
+@pytest.mark.parametrize("seed", [1, 4])
+def test_where_the_storage_modulus_is_flat_the_loss_modulus_decides(tmp_path, seed):
+    """The transition cover's glassy end: sets 1.5 decades apart, the colder ones at reduced 1e2 … 1e9 Hz, where
+    E′ changes by 11 % per decade at 1e3 Hz and by 1.5 … 0.1 % at 1e5 … 1e8 Hz, while E″ falls by 45 … 85 % per
+    decade. With 1 % scatter, E′ alone would fix the shift of the set at 1e5 … 1e8 Hz (2 % of change over its
+    3 decades, 16 points) to about 0.4 decade; the shifts of E′ and E″ together are determined and within
+    0.05 decade (measured over 8 draws: 0.024). The coldest set (3e6 … 3e9 Hz) lies beyond the fastest
+    relaxation time, E″ ∝ 1/ω, where a shift is not fixed: flagged, or right within 0.05 (5.5 … 8.5 decades
+    off in 4 of 8 draws, seed 4 here, each flagged)."""
+    log_aT = np.array([7.5, 6.0, 4.5, 3.0, 1.5, 0.0])
+    temps = -C2_G * log_aT / (C1_G + log_aT)
+    path = raw_sweep(tmp_path / "glassy.csv", temps, cover="transition", log_aT=log_aT, scatter=0.01, seed=seed)
+    _, shifts = mc.master_curve(files.read_test_data(path), 0.0)
+    np.testing.assert_allclose(shifts.log_aT[1:], log_aT[1:], atol=0.05)
+    assert not shifts.undetermined[1:].any()
+    assert shifts.undetermined[0] or abs(shifts.log_aT[0] - log_aT[0]) <= 0.05
+
+
 def test_shifts_are_monotone_in_temperature(tmp_path):
     """Two sets with their temperatures swapped (the colder one measured as if it were warmer): a one-line
     error naming the two sets."""
