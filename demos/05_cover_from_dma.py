@@ -23,8 +23,9 @@
 #    `docs/cases/dma_example.py` from a stated cover (the paper's Prony series at 30 °C, WLF
 #    C1 = 8.86, C2 = 101.6 K), 10 temperatures 0 … 90 °C, 0.1 … 100 Hz, with 0.5 % / 2 % scatter on
 #    E′ / E″, so that every fitted number can be held against the truth;
-# 2. `python -m fenics_barring material fit`: master curve at 30 °C and shift factors, WLF fit,
-#    Prony series, the `[material]` section for an operating temperature of 40 °C;
+# 2. `python -m fenics_barring material fit`: master curve at 30 °C and shift factors (all sets
+#    shifted at once, E′ and E″ together), WLF fit accepted by its RMS in decades, Prony series, the
+#    `[material]` section for an operating temperature of 40 °C;
 # 3. the predictor's map (docs/predictor.md) of the fitted cover at 30 °C and at 40 °C on the
 #    shipped default roll (round coarse mesh);
 # 4. `python -m fenics_barring assess` (docs/assess.md) on the cover at 40 °C: explicit runs at the
@@ -45,7 +46,7 @@ import numpy as np
 from IPython.display import Image, Markdown, display
 
 from fenics_barring import cli, config, io, plots, predict
-from fenics_barring import viscoelastic_data as vd
+from fenics_barring.cover_data import files
 from fenics_barring.material import wlf_log_shift
 
 logging.basicConfig(level=logging.WARNING, format="%(message)s", stream=sys.stdout, force=True)
@@ -68,7 +69,7 @@ print("outputs in", OUT)
 
 # +
 print("".join(DATA.read_text().splitlines(keepends=True)[:5]), "...")
-raw = vd.read_test_data(DATA)
+raw = files.read_test_data(DATA)
 plt = plots.pyplot()
 fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
 for T in np.unique(raw.T):
@@ -87,8 +88,11 @@ display(Image(filename=str(OUT / "raw_sets.png"), width=800))
 
 # ## 2 · `material fit`
 #
-# ν is an input (a DMA sweep measures one modulus); k = g (the bulk weights are the shear ones, as
-# the paper takes them). The fit: non-negative least squares on two relaxation times per decade,
+# ν is an input (a DMA sweep measures one modulus); k = g (`--bulk same`, the default: the bulk
+# weights are the shear ones, as the paper takes them; `--bulk elastic` would keep K∞ = K0). The
+# case file's header says which terms of the series the 0.1 … 100 Hz sweep at 40 °C measures, which
+# rest on the shift of the other sets, and which are extrapolated. The fit: non-negative least
+# squares on two relaxation times per decade,
 # then the terms reduced while the largest and the RMS relative error stay within 0.5 % or 1.1 × the
 # full fit's (scattered data), then a refinement of weights and times together.
 
@@ -109,7 +113,7 @@ cover = tomllib.loads(cover_file.read_text())["material"]
 a_fit = 10 ** wlf_log_shift(T_RUN, T_REF, cover["wlf_c1"], cover["wlf_c2"])
 a_law = 10 ** wlf_log_shift(T_RUN, T_REF, STATED["C1"], STATED["C2"])
 print(f"a_T({T_RUN:g} °C): fitted {a_fit:.4f}, stated law {a_law:.4f} ({100 * (a_fit / a_law - 1):+.2f} %)")
-from fenics_barring.prony_fit import storage_loss
+from fenics_barring.cover_data.prony import storage_loss
 f = np.geomspace(1e-4, 1e4, 41)
 w = 2 * np.pi * f
 paper = storage_loss(3.5166e9, np.array(config.PAPER_PRONY_WEIGHTS), np.array(config.PAPER_PRONY_TAU), w)
@@ -148,7 +152,7 @@ for T, res in maps.items():
     peaks = {p["N"]: p["omega"] for p in res["resonance_peaks"]}
     rows.append({"T_C": T, "core_freq_hz": m["core_freq_hz"][i], "core_sigma": m["core_sigma"][i],
                  "peak_N9": peaks.get(9), "most_unstable": res["most_unstable"]})
-    print(f"{T:g} °C: core root at 146.1 rad/s {m['core_freq_hz'][i]:.2f} Hz, σ = {m['core_sigma'][i]:+.3f} 1/s; "
+    print(f"{T:g} °C: core root at {m['omega'][i]:g} rad/s {m['core_freq_hz'][i]:.2f} Hz, σ = {m['core_sigma'][i]:+.3f} 1/s; "
           f"most unstable root over 130–165 rad/s σ = {res['most_unstable']['sigma']:+.2e} 1/s "
           f"(N = {res['most_unstable']['N']}); resonance peaks ω*_N: "
           + ", ".join(f"N={n}: {w:.2f}" for n, w in sorted(peaks.items())))
@@ -184,10 +188,14 @@ display(Markdown((assess_dir / "report.md").read_text()))
 # ## What the temperature did
 #
 # At 40 °C every relaxation time is 0.16 of its 30 °C value: the cover's loss moves to higher
-# frequencies, nearer the nipped vertical mode. In the measured run the predictor's core root at
-# 146.1 rad/s went from 207.76 Hz, σ = −1.458 1/s (30 °C) to 205.17 Hz, σ = −1.622 1/s (40 °C):
-# softer and better damped at f_n, and its N = 9 resonance peak ω*_9 moved from 144.78 to
-# 142.95 rad/s. Every root decays at both temperatures, and the explicit runs at 142 and 144 rad/s
-# agree: the verdict for this cover at 40 °C is "no barring" (both speeds decay, numerically
-# resolved). The verdict rests on the fitted series; the figure of step 2 is where to see whether
-# the fit can carry it (its error over the data, and whether WLF fits the shifts).
+# frequencies, nearer the nipped vertical mode. In the measured run the predictor's core root
+# at 146 rad/s (the map's speed nearest 146.1) went from 207.72 Hz, σ = −1.470 1/s (30 °C) to
+# 205.14 Hz, σ = −1.613 1/s (40 °C): softer and better damped at f_n, and its N = 9 resonance
+# peak ω*_9 moved from 144.93 to 142.93 rad/s. Every root decays at both temperatures, and the
+# explicit runs at 142 and 144 rad/s agree: the verdict for this cover at 40 °C is "no barring"
+# (both speeds decay, numerically resolved). The verdict rests on the fitted series; the figure
+# and the case file of step 2 are where to see whether the fit can carry it (its error over the
+# data, the shifts' uncertainty, the WLF law's RMS in decades, the terms that are
+# extrapolated). It rests on the bulk weights too, which a DMA sweep does not measure: with
+# `--bulk elastic` (K∞ = K0) the core root at 40 °C and 146 rad/s is 208.55 Hz, σ = −0.538 1/s
+# and ω*_9 145.60 rad/s (docs/materials.md).
