@@ -183,18 +183,22 @@ def nominal_geometry(X_ref, imperfection: Imperfection, inner_radius: float, out
 # --- the lower cylinder -------------------------------------------------------------------------
 
 
-def lower_angle(theta, upper_radius: float, lower_radius: float):
-    """Rotation angle of the lower cylinder θ_l = -θ R_u / R_l (rad), rolling with the upper roll at angle θ."""
-    return -np.asarray(theta, dtype=float) * (upper_radius / lower_radius)
+def lower_angle(theta, upper_radius: float, lower_radius: float, speed_ratio: float = 1.0):
+    """Rotation angle of the lower cylinder θ_l = -θ s R_u / R_l (rad) when the upper roll has turned by θ.
+
+    s = ``mating_roll.speed_ratio``, the mating roll's surface speed over the upper roll's (1: no slip).
+    """
+    return -np.asarray(theta, dtype=float) * (upper_radius / lower_radius * speed_ratio)
 
 
-def lower_centre(theta, imperfection: Imperfection, upper_radius: float, lower_radius: float, drop: float = 0.0):
+def lower_centre(theta, imperfection: Imperfection, upper_radius: float, lower_radius: float, drop: float = 0.0,
+                 speed_ratio: float = 1.0):
     """Lab position (m) of the lower cylinder's (geometric) centre when the upper roll has turned by θ.
 
-    c(θ) = (0, -(R_u + R_l) - drop) + e_l (cos(φ_l + θ_l), sin(φ_l + θ_l)),  θ_l = -θ R_u / R_l:
+    c(θ) = (0, -(R_u + R_l) - drop) + e_l (cos(φ_l + θ_l), sin(φ_l + θ_l)),  θ_l = -θ s R_u / R_l:
     the lower cylinder turns about its axis, fixed at (0, -(R_u + R_l) - drop) (the nominal
     centre of :func:`fenics_barring.contact.lower_centre`, lowered by ``drop``), and its
-    eccentricity vector turns with it at ω R_u / R_l, clockwise (``lower_phase`` is its lab
+    eccentricity vector turns with it at its own speed ω s R_u / R_l, clockwise (``lower_phase`` is its lab
     angle at θ = 0). Vectorised: ``theta`` may be an array (e.g. the θ of a block of steps),
     and then cx, cy are arrays of its shape; a scalar θ gives floats. With no eccentricity
     the centre is the constant nominal one.
@@ -209,12 +213,13 @@ def lower_centre(theta, imperfection: Imperfection, upper_radius: float, lower_r
         imperfection: the case's :class:`Imperfection` (``lower_eccentricity``, ``lower_phase``).
         upper_radius, lower_radius: nominal R_u (the cover's outer radius) and R_l (m).
         drop: lowering of the lower cylinder's axis (m, >= 0), :func:`touching_drop`.
+        speed_ratio: s, the mating roll's surface speed over the upper roll's (:func:`lower_angle`).
 
     Returns:
         (cx, cy), m.
     """
     theta_arr = np.asarray(theta, dtype=float)
-    angle = imperfection.lower_phase + lower_angle(theta_arr, upper_radius, lower_radius)
+    angle = imperfection.lower_phase + lower_angle(theta_arr, upper_radius, lower_radius, speed_ratio)
     e = imperfection.lower_eccentricity
     cx = e * np.cos(angle)
     cy = -(upper_radius + lower_radius) - drop + e * np.sin(angle)

@@ -198,7 +198,7 @@ def test_a_file_takes_defaults_and_its_stem_as_name(tmp_path):
     ("[materal]\nnu = 0.3\n", "unknown key 'materal' in case file {path} (did you mean 'material'?)"),
     ("[material]\nnux = 0.3\n", "unknown key 'material.nux' in case file {path} (did you mean 'material.nu'?)"),
     ("zzz = 1\n", "unknown key 'zzz' in case file {path} (allowed: name, description, end_time, geometry, "
-                     "mesh, material, core, load, rotation, contact, solver, output, imperfection)"),
+                     "mesh, material, core, load, rotation, contact, mating_roll, solver, output, imperfection)"),
     ("material = 1\n", "material = 1 must be a table ([material])"),
 ])
 def test_unknown_keys_in_a_file(tmp_path, text, message):

@@ -9,8 +9,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fenics_barring.config.sections import SECTIONS, Contact, Core, Geometry, Imperfection, Load, Material, MeshSpec, \
-    Output, Rotation, Solver
+from fenics_barring.config.sections import SECTIONS, Contact, Core, Geometry, Imperfection, Load, Material, \
+    MatingRoll, MeshSpec, Output, Rotation, Solver
 from fenics_barring.config.values import CaseError, _coerce, _fmt, _positive
 
 #: Directory of the case files shipped with the package.
@@ -41,6 +41,7 @@ class Case:
     load: Load = field(default_factory=Load)
     rotation: Rotation = field(default_factory=Rotation)
     contact: Contact = field(default_factory=Contact)
+    mating_roll: MatingRoll = field(default_factory=MatingRoll)
     solver: Solver = field(default_factory=Solver)
     output: Output = field(default_factory=Output)
     imperfection: Imperfection = field(default_factory=Imperfection)
@@ -59,11 +60,22 @@ class Case:
             if value is not None and value > self.geometry.thickness:
                 raise CaseError(f"mesh.{size} = {_fmt(value)} must not exceed "
                                 f"geometry.thickness = {_fmt(self.geometry.thickness)}")
+        self._mating_radius()
         self.imperfection.check_geometry(self.geometry)
         cover_mass = self.material.density * self.geometry.cover_area * self.geometry.width
         if self.core.total_mass <= cover_mass:
             raise CaseError(f"core.total_mass = {_fmt(self.core.total_mass)} must exceed the cover's mass "
                             f"{cover_mass:.4g} kg (material.density x cover area x geometry.width)")
+
+    def _mating_radius(self):
+        """``mating_roll.radius`` given: it is the geometry's ``lower_radius`` (the older key), which must agree."""
+        radius = self.mating_roll.radius
+        if radius is None or radius == self.geometry.lower_radius:
+            return
+        if self.geometry.lower_radius != Geometry.lower_radius:
+            raise CaseError(f"mating_roll.radius = {_fmt(radius)} and geometry.lower_radius = "
+                            f"{_fmt(self.geometry.lower_radius)} differ: give the mating roll's radius once")
+        object.__setattr__(self, "geometry", dataclasses.replace(self.geometry, lower_radius=radius))
 
     def mesh_params(self):
         """The mesher's parameters for this case: :meth:`MeshSpec.params` with this geometry."""
@@ -81,6 +93,14 @@ class Case:
         width = self.geometry.width
         return self.core.total_mass / width, self.core.stiffness / width, self.core.damping / width
 
+    def mating_per_width(self):
+        """The mating roll's (mass kg/m, stiffness N/m², damping N s/m²) per unit axial width, as
+        :meth:`core_per_width`; ``None`` for a fixed mating roll."""
+        mr, width = self.mating_roll, self.geometry.width
+        if not mr.sprung:
+            return None
+        return mr.mass / width, mr.stiffness / width, (mr.damping or 0.0) / width
+
     def force_per_width(self, t):
         """The load at time ``t`` (s) per unit axial width, N/m (see :meth:`core_per_width`)."""
         return self.load.force_at(t) / self.geometry.width
@@ -88,12 +108,14 @@ class Case:
     def to_dict(self):
         """The case as plain TOML-like data (lists, numbers, strings); :func:`case_from_dict` reads it back.
 
-        A perfect roll (the default ``imperfection``) has no ``imperfection`` table, so that a perfect roll's
-        data compare equal to data without the table (checkpoints, output files that carry none).
+        A perfect roll (the default ``imperfection``) has no ``imperfection`` table and a fixed mating roll of
+        the geometry's radius (the default ``mating_roll``) no ``mating_roll`` table, so that their data compare
+        equal to data without the table (checkpoints, output files that carry none).
         """
         data = {name: getattr(self, name) for name in TOP_LEVEL_KEYS}
+        defaults = {"imperfection": Imperfection(), "mating_roll": MatingRoll()}
         for section in SECTIONS:
-            if section == "imperfection" and self.imperfection == Imperfection():
+            if section in defaults and getattr(self, section) == defaults[section]:
                 continue
             values = dataclasses.asdict(getattr(self, section))
             data[section] = {key: _plain(v) for key, v in values.items() if v is not None}

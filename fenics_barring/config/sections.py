@@ -29,6 +29,7 @@ STABLE_STEPS = ("power", "altitude")
 KINEMATICS = kinematics.KINDS
 IMPERFECTION_TAPERS = ("linear", "none")
 CONTACT_NORMALS = ("start", "predicted")
+MATING_SUPPORTS = ("fixed", "spring")
 #: largest order n of a cover out-of-roundness harmonic
 MAX_HARMONIC_ORDER = 1000
 #: imperfection amplitudes (run-out, each harmonic, their sum, lower eccentricity) must be below this x thickness
@@ -44,7 +45,8 @@ class Geometry(_Section):
         thickness: cover thickness, m (0 < thickness < outer_radius).
         width: axial length of the rolls, m: the plane-strain width that turns per-width
             quantities of the 2D model into forces, masses and energies.
-        lower_radius: radius of the rigid lower cylinder, m.
+        lower_radius: radius of the rigid lower cylinder (the mating roll), m; ``mating_roll.radius``
+            sets the same value under the mating roll's own name (:class:`MatingRoll`).
     """
 
     SECTION: ClassVar[str] = "geometry"
@@ -372,6 +374,66 @@ class Contact(_Section):
 
 
 @dataclass(frozen=True)
+class MatingRoll(_Section):
+    """The mating (lower) roll: a rigid roll of its own radius, turning at its own speed, on its own support.
+
+    Its mass, stiffness and damping are for the full roll width, as the core's (:class:`Core`); the
+    solver divides them by ``geometry.width`` (:meth:`fenics_barring.config.case.Case.mating_per_width`).
+    The support is vertical only: the contact is frictionless and the nip's normal at rest is
+    vertical, so a horizontal degree of freedom would be driven only by the nip's tilt (the
+    horizontal contact resultant, which changes sign about the nip centre), a second-order
+    effect the barring mode does not couple to; the upper roll's core is vertical only too.
+    Its eccentricity is ``imperfection.lower_eccentricity`` / ``lower_phase`` (an imperfection
+    among the others, checked with them against the cover thickness); it turns at the mating
+    roll's own speed ω_l = speed_ratio · ω R_u / R_l.
+
+    Attributes:
+        radius: R_l, m (> 0); default ``geometry.lower_radius`` (the key of older case files;
+            giving both with different values is an error).
+        support: ``"fixed"``: rigidly supported in the lab (massless, immobile; the default), or
+            ``"spring"``: a rigid mass on a vertical spring and dashpot.
+        mass: the mating roll's mass, kg (> 0; ``"spring"`` only, and needed there).
+        stiffness: its vertical support spring, N/m (> 0; ``"spring"`` only, and needed there:
+            without it the load would push the roll away).
+        damping: its vertical support dashpot, N s/m (>= 0; ``"spring"`` only; default 0).
+        speed_ratio: surface speed of the mating roll over the upper roll's, ω_l R_l / (ω R_u)
+            (> 0; 1: rolling without slip). The contact is frictionless, so it acts only through
+            the turning eccentricity.
+    """
+
+    SECTION: ClassVar[str] = "mating_roll"
+    radius: float | None = None
+    support: str = "fixed"
+    mass: float | None = None
+    stiffness: float | None = None
+    damping: float | None = None
+    speed_ratio: float = 1.0
+
+    def _validate(self):
+        if self.radius is not None:
+            _positive("mating_roll.radius", self.radius)
+        _one_of("mating_roll.support", self.support, MATING_SUPPORTS)
+        _positive("mating_roll.speed_ratio", self.speed_ratio)
+        if self.support == "fixed":
+            for name in ("mass", "stiffness", "damping"):
+                if getattr(self, name) is not None:
+                    raise CaseError(f"mating_roll.{name} = {_fmt(getattr(self, name))} needs "
+                                    'mating_roll.support = "spring" (a fixed mating roll has no mass or support)')
+            return
+        for name in ("mass", "stiffness"):
+            if getattr(self, name) is None:
+                raise CaseError(f'mating_roll.support = "spring" needs mating_roll.{name} (> 0)')
+            _positive(f"mating_roll.{name}", getattr(self, name))
+        if self.damping is not None:
+            _non_negative("mating_roll.damping", self.damping)
+
+    @property
+    def sprung(self):
+        """Whether the mating roll moves (``support = "spring"``)."""
+        return self.support == "spring"
+
+
+@dataclass(frozen=True)
 class Solver(_Section):
     """Explicit time integration.
 
@@ -556,4 +618,4 @@ def _phase(label, value):
 
 #: The TOML tables of a case file and their dataclasses.
 SECTIONS = {cls.SECTION: cls for cls in (Geometry, MeshSpec, Material, Core, Load, Rotation, Contact,
-                                          Solver, Output, Imperfection)}
+                                          MatingRoll, Solver, Output, Imperfection)}

@@ -51,10 +51,11 @@ def cover_frame(snapshot: dict, case) -> dict:
     inner = r < g.inner_radius * (1.0 + 1e-9)
     o = (q - Xp @ rot.T)[inner].mean(axis=0)
     ref = X @ rot.T + o
-    c0 = imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius)
+    ratio = case.mating_roll.speed_ratio
+    c0 = imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius, speed_ratio=ratio)
     drop = imperfections.touching_drop(Xp[r > g.outer_radius * (1.0 - 1e-9)], c0, g.lower_radius)
     theta_t = float(case.rotation.to_schedule().theta(snapshot["t"]))
-    lower = imperfections.lower_centre(theta_t, imp, g.outer_radius, g.lower_radius, drop)
+    lower = imperfections.lower_centre(theta_t, imp, g.outer_radius, g.lower_radius, drop, speed_ratio=ratio)
     return {"mesh_points": ref, "triangles": snapshot["triangles"], "displacement": q - ref,
             "cell_values": snapshot["von_mises"], "centre": tuple(o), "lower": (*lower, g.lower_radius),
             "t": snapshot["t"], "theta": th}

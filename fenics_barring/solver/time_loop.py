@@ -1,6 +1,6 @@
-"""The explicit time loop (:class:`Solver`): the state of the nodes and of the core, the prescribed
-rotation and the contact's schedule, one central-difference step (paper Eqs. 3-5) with the energy books,
-and the records of a run."""
+"""The explicit time loop (:class:`Solver`): the state of the nodes, of the core and of the mating roll, the
+prescribed rotation and the contact's schedule, one central-difference step (paper Eqs. 3-5) with the energy
+books, and the records of a run."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import numpy as np
 from mpi4py import MPI
 
 from fenics_barring import energy, imperfections, kernels
+from fenics_barring.roll import RigidBody
 from fenics_barring.solver.cover import Cover, MaterialState
 from fenics_barring.solver.force_paths import FastForce, ReferenceForce
 from fenics_barring.solver.records import Record
@@ -31,16 +32,20 @@ class Solver:
             from fenics_barring.errors import InputError
             raise InputError(f"core.total_mass = {case.core.total_mass} must exceed the cover's mass "
                              f"{cv.cover_mass * case.geometry.width:.4g} kg")
-        self.m_rigid = float(self.m_core + cv.tied_mass)
+        self.core = RigidBody(self.m_core, self.k, self.c, carried=cv.tied_mass)  # with the tied nodes
+        sprung = case.mating_per_width()  # the mating roll's body; None: fixed in the lab (SPEC §4)
+        self.mating = RigidBody(*sprung) if sprung is not None else None
         ct = case.contact   # contact is on at t while t < this (-inf: never; inf: to the end)
         self._contact_until = (-math.inf if not ct.enabled else math.inf if ct.removal_time is None
                                else float(ct.removal_time))
         g, imp = case.geometry, case.imperfection
         # the lower cylinder's lab centre, at t^{n+1} during a step (moves with its eccentricity),
         # lowered by `drop` where the imperfect roll would start inside it
-        c0 = imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius)
+        self._speed_ratio = case.mating_roll.speed_ratio
+        c0 = imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius, speed_ratio=self._speed_ratio)
         self.drop = comm.allreduce(imperfections.touching_drop(cv.X[cv.is_outer], c0, g.lower_radius), op=MPI.MAX)
-        self.centre = np.array(imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius, self.drop))
+        self.centre = np.array(imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius, self.drop,
+                                                          speed_ratio=self._speed_ratio))
         self.dt = cv.dt
         n = cv.spaces.n_local
         self.u = np.zeros((n, 2))
@@ -64,7 +69,7 @@ class Solver:
 
     # -- state ---------------------------------------------------------------------------------
     def reset(self) -> None:
-        """State at t = 0: u = 0, rigid rotation at ω(0), core at rest at y = 0 (touching the lower cylinder)."""
+        """State at t = 0: u = 0, rigid rotation at ω(0), core and mating roll at rest at y = 0 (touching)."""
         cv = self.cover
         w = float(self.schedule.omega(0.0))
         self.theta_prev = -w * self.dt
@@ -73,11 +78,34 @@ class Solver:
         # central differences need v^{-1/2} = (x^0 - x^{-1})/Δt of the rigid rotation, not ω J X at t = 0
         self.v = (cv.X - cv.X @ np.array([[c, -s], [s, c]]).T) / self.dt
         self.y, self.ydot = 0.0, 0.0
+        if self.mating is not None:
+            self.mating.y, self.mating.v = 0.0, 0.0
+        #: the cover's vertical contact resultant of the last step (N/m, all ranks): its reaction acts on a
+        #: sprung mating roll in the next step
+        self.reaction = 0.0
         self.n = 0
         self.material = MaterialState.zeros(cv.n_cells, cv.prony)
         self.work = energy.WorkAccumulators()
         self.E0 = None
         self.records = []
+
+    @property
+    def y(self) -> float:
+        """The core's vertical displacement y^n (m, positive up)."""
+        return self.core.y
+
+    @y.setter
+    def y(self, value: float) -> None:
+        self.core.y = value
+
+    @property
+    def ydot(self) -> float:
+        """The core's half-step velocity ẏ^{n-½} (m/s)."""
+        return self.core.v
+
+    @ydot.setter
+    def ydot(self, value: float) -> None:
+        self.core.v = value
 
     @property
     def t(self) -> float:
@@ -103,8 +131,9 @@ class Solver:
 
         The same schedule functions as :meth:`theta`, evaluated on arrays of SCHEDULE_BLOCK
         steps at a time instead of twice per step. F is the load ramp (N/m) over the step
-        [t^n, t^{n+1}), plus the kick (load.kick_impulse, N s) as a one-step force; c the lower
-        cylinder's centre (m, :func:`fenics_barring.imperfections.lower_centre`).
+        [t^n, t^{n+1}), plus the kick (load.kick_impulse, N s) as a one-step force; c the mating
+        roll's centre on its axis at rest (m, :func:`fenics_barring.imperfections.lower_centre`: its
+        eccentricity turning at its own speed; a sprung roll's displacement is added in :meth:`step`).
         """
         blk = self._sched
         if blk is None or not blk[0] <= n < blk[0] + self.SCHEDULE_BLOCK:
@@ -117,7 +146,7 @@ class Solver:
                     kick.kick_impulse / self.case.geometry.width / self.dt)
             g = self.case.geometry
             cx, cy = imperfections.lower_centre(theta, self.case.imperfection, g.outer_radius, g.lower_radius,
-                                                self.drop)
+                                                self.drop, speed_ratio=self._speed_ratio)
             blk = self._sched = (n, theta.tolist(), load.tolist(), cx.tolist(), cy.tolist())
         i = n - blk[0]
         return blk[1][i], blk[1][i + 1], blk[2][i], blk[3][i + 1], blk[4][i + 1]
@@ -149,6 +178,15 @@ class Solver:
         compiled pass over the nodes (rotation to the lab, central difference, kinematic contact;
         ``f_lab`` holds the lab force). The reference path computes the same through
         :meth:`internal_force` and a blocking reduction. No numpy array is allocated unless ``record``.
+
+        A sprung mating roll (SPEC §4.1) takes the same central-difference step as the core under its
+        spring and the reaction -F_y of the cover's vertical contact resultant F_y of the previous step
+        (the force of the kinematic correction is known only once the node pass has run against the
+        roll's position at t^{n+1}, so the reaction is applied one step later); the node pass corrects
+        against the circle at c(t^{n+1}) = (c_x, c_y + y_l^{n+1}). The reaction's work -F_y v̄_l Δt joins
+        the contact work EPW, the roll's dashpot EV, its kinetic and spring energy EKE and EE: each body's
+        books close by its own central-difference identity, whatever the lag. On several ranks F_y is
+        summed over the ranks by one more reduction per step.
         """
         cv, dt, comm = self.cover, self.dt, self.comm
         th0, th1, F, cx, cy = self._schedule_at(self.n)
@@ -165,27 +203,40 @@ class Solver:
                 buf[0] = fy_tied
                 comm.Allreduce(MPI.IN_PLACE, buf, op=MPI.SUM)
                 fy_tied = float(buf[0])
-        # rigid core + tied nodes, vertical: m_rigid ÿ + [Σ m_t R̈ X_t]_y = -F - k y - c ẏ - Σ f_t,y
+        # rigid core + tied nodes (mass core.m), vertical: m ÿ + [Σ m_t R̈ X_t]_y = -F - k y - c ẏ - Σ f_t,y
         Sx, Sy = self._tied_moment
         cm, sm = math.cos(self.theta_prev), math.sin(self.theta_prev)
         rot = ((s1 - 2 * s0 + sm) * Sx + (c1 - 2 * c0 + cm) * Sy) / dt**2
-        rhs = -F - self.k * self.y - fy_tied - rot
-        vm = self.ydot
-        vp = (vm * (self.m_rigid / dt - 0.5 * self.c) + rhs) / (self.m_rigid / dt + 0.5 * self.c)
-        y_new = self.y + dt * vp
+        core = self.core
+        rhs = -F - core.k * core.y - fy_tied - rot
+        vm = core.v
+        vp = core.velocity(rhs, dt)
+        y_new = core.y + dt * vp
+        ml = self.mating
+        if ml is not None:  # the mating roll under its spring and the reaction of the last step's contact
+            vpl = ml.velocity(-ml.k * ml.y - self.reaction, dt)
+            yl_new = ml.y + dt * vpl
+            cy = cy + yl_new
         kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, *self._node_sets,
                               cv.X, dt, c1, s1, y_new,
                               self.contact_active((self.n + 1) * dt), cx, cy,
                               self._lower_radius, self._normal_predicted, cm, sm, self.out)
-        w_load, ev, drive_core = energy.core_increments(F, self.k, self.c, self.y, vm, vp, self.m_core, dt)
+        w_load, ev, drive_core = energy.core_increments(F, core.k, core.c, core.y, vm, vp, self.m_core, dt)
         root = comm.rank == 0
         o = self.out
         w_tied, w_contact, w_rot = o.item(0), o.item(1), o.item(8)
+        mating_energy = None
+        if ml is not None:  # the reaction's work (contact work on the mating roll) and its dashpot
+            if root:
+                w_contact += -self.reaction * 0.5 * (ml.v + vpl) * dt
+                ev += ml.dashpot(ml.v, vpl, dt)
+            if record:
+                mating_energy = (ml.kinetic(vpl), ml.spring_energy(yl_new))
         # drive work: the core-to-cover forces' share, less the rotation's share of the internal-force work
         inc = (diss, w_tied - w_rot + (drive_core if root else 0.0), w_contact,
                w_load if root else 0.0, ev if root else 0.0)
         if record:
-            self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new)
+            self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new, mating_energy)
         wk = self.work
         wk.ECD += inc[0]
         wk.EW_drive += inc[1]
@@ -194,10 +245,14 @@ class Solver:
         wk.EV += inc[4]
         self.theta_prev = th0
         self.centre[0], self.centre[1] = cx, cy
-        self.y, self.ydot = y_new, vp
+        core.y, core.v = y_new, vp
+        if ml is not None:
+            ml.y, ml.v = yl_new, vpl
+            fy = o.item(2)
+            self.reaction = comm.allreduce(fy, op=MPI.SUM) if comm.size > 1 else fy
         self.n += 1
 
-    def _record(self, f_body, inc, vm, vp, th0, th1, y_new) -> None:
+    def _record(self, f_body, inc, vm, vp, th0, th1, y_new, mating_energy=None) -> None:
         """Sample the state of step n: y, forces at t^n; the energies at t^{n+½}, the step's midpoint.
 
         The energies are the ones the central-difference scheme conserves: kinetic energy of the
@@ -205,6 +260,7 @@ class Solver:
         elastic cover ½ u^n·K u^{n+1}: then the balance closes to round-off whatever vibrates,
         where Ψ(u^n) + ½(KE^{n-½} + KE^{n+½}) would carry an error growing with the energy of the
         high-frequency modes) and spring ½ k y^n y^{n+1}, the work accumulators through step n.
+        ``mating_energy``: a sprung mating roll's (kinetic, spring) energy of the step (J/m), added to EKE, EE.
         """
         cv, comm, W = self.cover, self.comm, self.case.geometry.width
         ke_plus = kernels.kinetic_energy(self.v, cv.mass, cv.spaces.n_owned)
@@ -221,8 +277,10 @@ class Solver:
         xmax = comm.allreduce(self.out[5], op=MPI.MAX)
         pen = comm.allreduce(self.out[7], op=MPI.MAX)
         vbar = 0.5 * (vm + vp)
-        ke = tot[0] + 0.5 * self.m_core * vp**2
-        ee = tot[1] + 0.5 * self.k * self.y * y_new
+        ke = tot[0] + self.core.kinetic(vp)
+        ee = tot[1] + self.core.spring_energy(y_new)
+        if mating_energy is not None:
+            ke, ee = ke + mating_energy[0], ee + mating_energy[1]
         e = energy.balance(W * ee, W * tot[2], W * tot[3], W * ke, W * tot[4], W * tot[5], W * tot[6])
         if self.E0 is None:
             self.E0 = e["ETOT"]
