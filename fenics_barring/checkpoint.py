@@ -11,7 +11,7 @@ as if it had never stopped:
 * per rank also the energy accumulators ``work`` (J/m, owned contributions) and the 8 step
   outputs ``out``; globally the core (``y`` m, ``ydot`` m/s), θ of the previous step (rad),
   the step counter and the reference energy E0 (J); with a sprung mating roll also its state
-  (``y_l`` m, ``v_l`` m/s) and the contact resultant its next step reacts to (``reaction``, N/m);
+  (``y_l`` m, ``v_l`` m/s) and the contact resultant its next step reacts to (``nip_force``, N/m);
 * per rank the partition keys: ``node_key``, the input index of each local node
   (``mesh.geometry.input_global_indices``: the node's row in the gmsh model, the same on
   any rank count), ``cell_key``, the input index of each owned cell in DG0 order
@@ -162,7 +162,7 @@ def _write(path: Path, solver, gathered: list, series: dict, extra: dict) -> Non
                             E0=np.nan if solver.E0 is None else solver.E0, case=json.dumps(solver.case.to_dict()),
                             extra=json.dumps(extra))
             if solver.mating is not None:
-                h5.attrs.update(y_l=solver.mating.y, v_l=solver.mating.v, reaction=solver.reaction)
+                h5.attrs.update(y_l=solver.mating.y, v_l=solver.mating.v, nip_force=solver.nip_force)
             for r, (arrays, (node_key, cell_key, n_owned)) in enumerate(gathered):
                 grp = h5.create_group(f"rank{r}")
                 for key, value in arrays.items():
@@ -296,7 +296,7 @@ def _restore(solver, arrays: dict, meta: dict) -> None:
     solver.y, solver.ydot = float(meta["y"]), float(meta["ydot"])
     if solver.mating is not None:
         solver.mating.y, solver.mating.v = float(meta["y_l"]), float(meta["v_l"])
-        solver.reaction = float(meta["reaction"])
+        solver.nip_force = float(meta["nip_force"])
     solver.E0 = None if np.isnan(meta["E0"]) else float(meta["E0"])
     solver.work = energy.WorkAccumulators(**dict(zip(WORK, arrays["work"].tolist())))
 

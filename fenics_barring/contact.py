@@ -1,8 +1,11 @@
-"""Kinematic node-to-rigid-circle contact with the lower cylinder (SPEC §4).
+"""Kinematic node-to-rigid-circle contact with the mating (lower) roll: the nip (SPEC §4, §4.1).
 
-The lower cylinder is a rigid, fixed, massless circle of radius R_l whose centre stays in
-the lab at c = (0, -(R_u + R_l)): the cylinders touch at one point when the core is at
-y = 0. Each step (predictor/corrector, as ABAQUS/Explicit's kinematic contact):
+The mating roll is a rigid circle of radius R_l. Fixed in the lab (``mating_roll.support =
+"fixed"``) its centre stays at c = (0, -(R_u + R_l)): the rolls touch at one point when the
+core is at y = 0. On its own support it moves vertically by y_l(t) (:mod:`fenics_barring.roll`)
+and its centre is c(t) = (0, -(R_u + R_l) + y_l(t)); the step below corrects against the circle
+where it is at the step's end, t^{n+1}. Each step (predictor/corrector, as ABAQUS/Explicit's
+kinematic contact):
 
 1. every node is predicted to x* without contact;
 2. an outer-surface (slave) node with gap g = |x* - c| - R_l < 0 penetrates;
@@ -16,9 +19,12 @@ y = 0. Each step (predictor/corrector, as ABAQUS/Explicit's kinematic contact):
    and normal, the master-surface normal of a node-to-surface method), a variation of the
    study (docs/validation.md);
 4. the velocity is made consistent with the corrected position: v⁺ += s n / Δt;
-5. the rigid master needs no correction; f_c's reaction goes to the lab support. The
+5. the rigid master needs no correction; f_c's reaction goes to the lab support, or, for a
+   mating roll on its own support, to that roll: -Σ f_c,y (:func:`reaction`), which it takes
+   in its next step (the time loop: :meth:`fenics_barring.solver.Solver.step`). The
    contact work is f_c·(v⁻ + v⁺)Δt/2, the work that the central-difference identity
-   ½m|v⁺|² - ½m|v⁻|² = Σ f·(v⁺ + v⁻)Δt/2 assigns to it.
+   ½m|v⁺|² - ½m|v⁻|² = Σ f·(v⁺ + v⁻)Δt/2 assigns to it; the reaction's work on a moving mating
+   roll, -Σ f_c,y v̄_l Δt, joins it.
 
 The compiled step (:func:`fenics_barring.kernels.advance_nodes`) implements these formulas;
 :func:`correct` is the readable version a test holds it equal to.
@@ -29,9 +35,10 @@ from __future__ import annotations
 import numpy as np
 
 
-def lower_centre(outer_radius: float, lower_radius: float) -> np.ndarray:
-    """Lab position (m) of the lower cylinder's centre: touching at the origin's bottom point at y = 0."""
-    return np.array([0.0, -(outer_radius + lower_radius)])
+def lower_centre(outer_radius: float, lower_radius: float, y_l: float = 0.0) -> np.ndarray:
+    """Lab position (m) of the mating roll's centre, (0, -(R_u + R_l) + y_l): at y_l = 0 (m, positive up; a
+    fixed roll's) touching the upper roll's bottom point when the core is at y = 0."""
+    return np.array([0.0, -(outer_radius + lower_radius) + y_l])
 
 
 def correct(x_now: np.ndarray, x_pred: np.ndarray, centre: np.ndarray, radius: float, normal: str = "start"):
@@ -58,3 +65,9 @@ def correct(x_now: np.ndarray, x_pred: np.ndarray, centre: np.ndarray, radius: f
 def contact_force(mass: np.ndarray, shift: np.ndarray, dt: float) -> np.ndarray:
     """Force (N/m per width) that would have produced the correction in one step: m s n / Δt²."""
     return mass[:, None] * shift / dt**2
+
+
+def reaction(force: np.ndarray) -> float:
+    """The vertical force on the mating roll (N/m, positive up): minus the vertical resultant of the
+    contact forces ``force`` (n, 2) on the cover."""
+    return -float(force[:, 1].sum())

@@ -2,17 +2,17 @@
 
 ETOT = EE + ECD + EV + EKE - EW - EPW, all in J for the full axial width, with
 
-* EE  stored energy: cover free energy ∫ψ dA + support spring ½ k y²;
+* EE  stored energy: cover free energy ∫ψ dA + support spring ½ k y² (and a sprung mating roll's);
 * ECD energy dissipated by the cover: its viscoelasticity (Prony terms) and, when the case has it, the
       numerical damping (bulk viscosity, stiffness damping; :mod:`fenics_barring.numerical_damping`), booked
       as the trapezoid ½(σ_vⁿ + σ_v^{n-1}):(Eⁿ - E^{n-1}) of its viscous stress, in ECD rather than a term of
       its own (an undamped run's ECD is the Prony dissipation alone);
-* EV  energy dissipated by the support dashpot;
+* EV  energy dissipated by the support dashpots (the core's, a sprung mating roll's);
 * EKE kinetic energy: all cover nodes with their rotation (lab velocities) and the core's
-      vertical translation (the core's rotational inertia is not in the model);
+      vertical translation, and a sprung mating roll's (the rolls' rotational inertia is not in the model);
 * EW  external work: the load F on the core plus the drive that keeps ω prescribed
       (EW = EW_load + EW_drive, both reported);
-* EPW work of the contact forces on the cover.
+* EPW work of the contact forces on the cover and, for a sprung mating roll, of their reaction on it.
 
 Work increments follow the central-difference identity ½m|v⁺|² - ½m|v⁻|² = f·(v⁺+v⁻)Δt/2:
 a force f^n applied at step n does the work f^n·v̄^n Δt with v̄^n = (v^{n-½} + v^{n+½})/2.

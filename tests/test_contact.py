@@ -8,17 +8,21 @@ from fenics_barring import contact, kernels
 R_UPPER, R_LOWER, DT = 0.21, 0.4, 1.5e-6
 
 
+@pytest.mark.parametrize("y_l", [0.0, -50e-6])
 @pytest.mark.parametrize("normal", ["start", "predicted"])
-def test_compiled_contact_equals_the_readable_correction(normal):
+def test_compiled_contact_equals_the_readable_correction(normal, y_l):
     """Surface nodes sliding at 30 m/s over the nip, some pushed into the lower cylinder: the
     compiled step lands them where contact.correct puts them, with v⁺ += s n/Δt, the force
     m s n/Δt², its work f·v̄Δt and no node left inside the circle; the force is along the
-    normal the option names (at x^n, or at x*: there s = -g, the gap)."""
+    normal the option names (at x^n, or at x*: there s = -g, the gap). With the mating roll
+    moved down by 50 µm (y_l) the circle is where it is and the vertical resultant is the
+    (negative of the) reaction on that roll."""
     rng = np.random.default_rng(3)
-    centre = contact.lower_centre(R_UPPER, R_LOWER)
+    centre = contact.lower_centre(R_UPPER, R_LOWER, y_l)
+    assert centre[1] == -(R_UPPER + R_LOWER) + y_l
     phi = -np.pi / 2 + np.linspace(-0.03, 0.03, 25)
     x = np.column_stack([np.cos(phi), np.sin(phi)]) * (R_UPPER + rng.uniform(-20e-6, 5e-6, phi.size))[:, None]
-    x[:, 1] -= 70e-6                                        # the roll pressed 70 µm into the nip
+    x[:, 1] -= 70e-6 - y_l                                  # the roll pressed 70 µm into the nip
     v = 30.0 * np.column_stack([-np.sin(phi), np.cos(phi)]) + rng.normal(0, 0.05, x.shape)
     f_body = rng.normal(0, 2e4, x.shape)                   # N/m: internal force, pushing in or out
     mass = rng.uniform(0.01, 0.02, phi.size)                # kg/m
@@ -39,6 +43,8 @@ def test_compiled_contact_equals_the_readable_correction(normal):
     f_c = contact.contact_force(mass, shift, DT)
     assert out[3] == active.sum()
     assert out[2] == pytest.approx(f_c[:, 1].sum(), rel=1e-12)
+    assert contact.reaction(f_c) == pytest.approx(-out[2], rel=1e-12)
+    assert contact.reaction(f_c) < 0                        # the cover pushes the mating roll down
     assert out[1] == pytest.approx(0.5 * DT * np.sum(f_c * (v + v0)), rel=1e-9, abs=1e-12)
     # the force is along the chosen normal: no tangential (frictional) part
     base = x0 if normal == "start" else x_pred

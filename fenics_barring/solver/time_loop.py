@@ -82,7 +82,7 @@ class Solver:
             self.mating.y, self.mating.v = 0.0, 0.0
         #: the cover's vertical contact resultant of the last step (N/m, all ranks): its reaction acts on a
         #: sprung mating roll in the next step
-        self.reaction = 0.0
+        self.nip_force = 0.0
         self.n = 0
         self.material = MaterialState.zeros(cv.n_cells, cv.prony)
         self.work = energy.WorkAccumulators()
@@ -214,7 +214,7 @@ class Solver:
         y_new = core.y + dt * vp
         ml = self.mating
         if ml is not None:  # the mating roll under its spring and the reaction of the last step's contact
-            vpl = ml.velocity(-ml.k * ml.y - self.reaction, dt)
+            vpl = ml.velocity(-ml.k * ml.y - self.nip_force, dt)
             yl_new = ml.y + dt * vpl
             cy = cy + yl_new
         kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass, *self._node_sets,
@@ -228,7 +228,7 @@ class Solver:
         mating_energy = None
         if ml is not None:  # the reaction's work (contact work on the mating roll) and its dashpot
             if root:
-                w_contact += -self.reaction * 0.5 * (ml.v + vpl) * dt
+                w_contact += -self.nip_force * 0.5 * (ml.v + vpl) * dt
                 ev += ml.dashpot(ml.v, vpl, dt)
             if record:
                 mating_energy = (ml.kinetic(vpl), ml.spring_energy(yl_new))
@@ -249,7 +249,7 @@ class Solver:
         if ml is not None:
             ml.y, ml.v = yl_new, vpl
             fy = o.item(2)
-            self.reaction = comm.allreduce(fy, op=MPI.SUM) if comm.size > 1 else fy
+            self.nip_force = comm.allreduce(fy, op=MPI.SUM) if comm.size > 1 else fy
         self.n += 1
 
     def _record(self, f_body, inc, vm, vp, th0, th1, y_new, mating_energy=None) -> None:

@@ -1,0 +1,216 @@
+"""The mating roll on its own support (SPEC §4.1): its case table, the paths, the checkpoint, and its limits.
+
+* ``[mating_roll]``: bad values are one-line errors naming the key; ``mating_roll.radius`` is the older
+  ``geometry.lower_radius``;
+* fast == reference with a sprung mating roll over 40 rolling steps (1e-10), on 1 and 2 ranks, and the
+  2-rank history equals the serial one (the contact resultant summed over the ranks);
+* a checkpoint written mid-run restarts bit for bit (the roll's y_l, v_l and the pending nip force);
+* a very heavy mating roll converges to the fixed one, the difference falling as 1/m;
+* the two nipped vertical modes of the pair match the closed-form two-degree-of-freedom frequencies of
+  two masses on their supports joined by the static nip stiffness k_n (elastic cover at rest).
+"""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from fenics_barring import checkpoint, config
+from fenics_barring.config import CaseError
+from fenics_barring.solver import Cover, Solver, series
+from tests import mating_roll_mpi
+from tests.conftest import MPI_ENV
+
+HERE = Path(__file__).parent
+QUIET = ["output.progress=false", "output.xdmf_interval=0", "output.profile_interval=0"]
+SPRUNG = mating_roll_mpi.SPRUNG
+
+
+# ----------------------------------------------------------------------------- the case table
+@pytest.mark.parametrize("sets, message", [
+    (["mating_roll.support=floating"], 'mating_roll.support = "floating" must be one of "fixed", "spring"'),
+    (["mating_roll.support=spring", "mating_roll.stiffness=1e8"],
+     'mating_roll.support = "spring" needs mating_roll.mass (> 0)'),
+    (["mating_roll.support=spring", "mating_roll.mass=500"],
+     'mating_roll.support = "spring" needs mating_roll.stiffness (> 0)'),
+    (["mating_roll.support=spring", "mating_roll.mass=-1", "mating_roll.stiffness=1e8"],
+     "mating_roll.mass = -1.0 must be > 0"),
+    ([*SPRUNG[:3], "mating_roll.damping=-5"], "mating_roll.damping = -5.0 must be >= 0"),
+    (["mating_roll.mass=500"], 'mating_roll.mass = 500.0 needs mating_roll.support = "spring" '
+                               "(a fixed mating roll has no mass or support)"),
+    (["mating_roll.speed_ratio=0"], "mating_roll.speed_ratio = 0.0 must be > 0"),
+    (["mating_roll.radius=-0.4"], "mating_roll.radius = -0.4 must be > 0"),
+    (["mating_roll.radius=0.3", "geometry.lower_radius=0.5"],
+     "mating_roll.radius = 0.3 and geometry.lower_radius = 0.5 differ: give the mating roll's radius once"),
+    (["mating_roll.stifness=1"], "unknown key 'mating_roll.stifness' in override 'mating_roll.stifness=1' "
+                                 "(did you mean 'mating_roll.stiffness'?)"),
+])
+def test_bad_mating_roll_values_are_one_line_errors(sets, message):
+    with pytest.raises(CaseError) as err:
+        config.load_case("default", sets)
+    assert str(err.value) == message
+
+
+def test_mating_roll_radius_is_the_older_lower_radius_key():
+    """``mating_roll.radius`` sets the radius the model reads; older files' ``geometry.lower_radius`` still
+    does; a fixed mating roll of the default radius writes no ``mating_roll`` table (older data compare equal)."""
+    assert config.load_case("default", ["mating_roll.radius=0.3"]).geometry.lower_radius == 0.3
+    assert config.load_case("default", ["geometry.lower_radius=0.3"]).geometry.lower_radius == 0.3
+    case = config.load_case("default")
+    assert "mating_roll" not in case.to_dict() and case.mating_per_width() is None
+    sprung = config.load_case("default", SPRUNG)
+    W = sprung.geometry.width
+    assert sprung.mating_per_width() == (800.0 / W, 4e8 / W, 2e3 / W)
+    assert config.case_from_dict(sprung.to_dict()) == sprung
+
+
+# ----------------------------------------------------------------------------- the two paths
+def check_paths_agree(result: dict) -> None:
+    ref, fast = result["history"]["reference"], result["history"]["fast"]
+    assert result["warm_y_l"] < -1e-8, "the mating roll must have moved into the nip"
+    assert max(np.abs(np.diff(ref["y_l"]))) > 0, "the mating roll must move during the compared steps"
+    energy = max(np.abs(ref[key]).max() for key in ("EE", "EKE"))   # the books' scale (J)
+    for key in ("y", "y_l", "contact_force", "EE", "EKE", "EV", "EPW"):
+        x, y = np.array(fast[key]), np.array(ref[key])
+        scale = energy if key.startswith("E") else np.abs(y).max()
+        assert np.abs(x - y).max() <= 1e-10 * scale, key
+    assert result["displacement_rel"] <= 1e-10
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return mating_roll_mpi.compare(MPI.COMM_SELF)
+
+
+def test_fast_equals_reference_with_a_sprung_mating_roll(serial):
+    check_paths_agree(serial)
+
+
+@pytest.mark.mpi
+def test_fast_equals_reference_with_a_sprung_mating_roll_on_two_ranks(serial):
+    """On 2 ranks the paths agree as in serial, and the mating roll's history equals the serial one: the
+    reaction on it is the contact resultant summed over the ranks."""
+    proc = subprocess.run(["mpirun", "-n", "2", sys.executable, str(HERE / "mating_roll_mpi.py")],
+                          capture_output=True, text=True, timeout=600, env={**__import__("os").environ, **MPI_ENV})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["ranks"] == 2
+    check_paths_agree(result)
+    two, one = np.array(result["history"]["fast"]["y_l"]), np.array(serial["history"]["fast"]["y_l"])
+    np.testing.assert_allclose(two, one, rtol=1e-10, atol=0)
+
+
+# ----------------------------------------------------------------------------- checkpoint
+def test_checkpoint_with_a_sprung_mating_roll_restarts_bit_for_bit(tmp_path):
+    """Run 600 steps; a checkpoint at step 300 restored into a new solver gives the same state bit for bit."""
+    case = config.load_case("default", [*QUIET, "load.ramp_time=0.0", "output.interval=1e-4", *SPRUNG])
+    cover = Cover(case, MPI.COMM_SELF)
+    a = Solver(case, MPI.COMM_SELF, cover=cover)
+    for _ in range(300):
+        a.step(record=a.n % 50 == 0)
+    path = tmp_path / "checkpoint.h5"
+    checkpoint.save(path, a, series(a.records), {})
+    for _ in range(300):
+        a.step(record=a.n % 50 == 0)
+    b = Solver(case, MPI.COMM_SELF, cover=cover)
+    b.records = []
+    checkpoint.load(path, b, checkpoint.read_meta(path))
+    assert b.mating.y != 0.0 and b.nip_force != 0.0
+    for _ in range(300):
+        b.step(record=b.n % 50 == 0)
+    assert (b.mating.y, b.mating.v, b.nip_force, b.y, b.ydot) == (a.mating.y, a.mating.v, a.nip_force, a.y, a.ydot)
+    np.testing.assert_array_equal(b.x, a.x)
+    assert b.records[-1].energies == a.records[-1].energies
+
+
+# ----------------------------------------------------------------------------- limits
+def core_history(sets, end_time=0.01):
+    """The core's displacement every 1e-4 s (m) and the mating roll's last displacement (m)."""
+    case = config.load_case("default", [*QUIET, "load.ramp_time=0.002", "output.interval=1e-4", *sets])
+    s = Solver(case, MPI.COMM_SELF)
+    s.run(end_time)
+    return np.array([r.y for r in s.records]), (s.mating.y if s.mating is not None else 0.0)
+
+
+def test_a_heavy_mating_roll_converges_to_the_fixed_one():
+    """A mating roll of 1e6 x the upper roll's mass (572 kg) on the upper roll's support moves by less than
+    F t²/(2 m) ≈ 4e-9 m in 10 ms (its spring's period is 20 s): the core's history is the fixed roll's to
+    1e-4 of its amplitude (~70 µm), and a 1e3 x lighter one is 1e3 x further away (the difference falls as 1/m)."""
+    fixed, _ = core_history([])
+    diffs = []
+    for factor in (1e3, 1e6):
+        y, y_l = core_history(["mating_roll.support=spring", f"mating_roll.mass={572.0 * factor}",
+                               "mating_roll.stiffness=51.8e6", "mating_roll.damping=84"])
+        assert 0 > y_l > -50e3 * 0.01**2 / (572.0 * factor)   # within the free-mass bound F t²/(2m)
+        diffs.append(np.abs(y - fixed).max() / np.abs(fixed).max())
+    assert diffs[1] < 1e-4
+    assert diffs[0] / diffs[1] == pytest.approx(1e3, rel=0.1)
+
+
+def two_dof_frequencies(m_u, k_u, m_l, k_l, k_n):
+    """The two vertical eigenfrequencies (Hz) of masses m_u, m_l (kg) on springs k_u, k_l (N/m) to the lab,
+    joined by the nip spring k_n (N/m): ω² of det(K - ω² M) = 0."""
+    a, b, c = m_u * m_l, -(m_u * (k_l + k_n) + m_l * (k_u + k_n)), (k_u + k_n) * (k_l + k_n) - k_n**2
+    disc = math.sqrt(b * b - 4 * a * c)
+    return tuple(math.sqrt(w2) / (2 * math.pi) for w2 in ((-b - disc) / (2 * a), (-b + disc) / (2 * a)))
+
+
+def fft_peaks(t, y, count=2, fmin=50.0):
+    """The ``count`` largest spectral peaks (Hz) of y(t): Hann window, zero-padded x64, parabolic refinement."""
+    y = (y - y.mean()) * np.hanning(y.size)
+    n = 64 * y.size
+    spec = np.abs(np.fft.rfft(y, n))
+    f = np.fft.rfftfreq(n, t[1] - t[0])
+    peaks = [i for i in range(1, spec.size - 1) if spec[i] > spec[i - 1] and spec[i] >= spec[i + 1] and f[i] > fmin]
+    peaks = sorted(sorted(peaks, key=lambda i: -spec[i])[:count])
+    out = []
+    for i in peaks:
+        a, b, c = np.log(spec[i - 1:i + 2])
+        out.append(f[i] + 0.5 * (a - c) / (a - 2 * b + c) * (f[1] - f[0]))
+    return out
+
+
+def test_two_nipped_modes_of_the_pair_match_the_two_degree_of_freedom_frequencies():
+    """Elastic cover at rest (linear strain), 50 kN in 20 ms (a slow ramp: small oscillations about the static
+    state, where the nip is linear), the core kicked at 21 ms, the mating roll (400 kg on 1.2e9 N/m): the FFT
+    peaks of the core's and the roll's free response over [22, 65] ms are the closed-form two-mass frequencies
+    within 1 %. The closed form's k_n is the static solve's (:class:`fenics_barring.nip.
+    StaticCover`, the explicit model's own nip at θ = 0) tangent at the nip force the pair carries statically,
+    F_c + k_u (δ + F_c/k_l) = F; m_u its modal mass (core and cover)."""
+    from scipy.optimize import brentq
+
+    from fenics_barring import nip
+    m_l, k_l = 400.0, 1.2e9
+    sets = [*QUIET, "material.g=[]", "material.k=[]", "material.tau=[]", "imperfection.cover_harmonics=[]",
+            "solver.kinematics=linear", "rotation.schedule=constant", "rotation.omega=0.0", "load.ramp_time=0.02",
+            "load.kick_impulse=1.5", "load.kick_time=0.021", "output.interval=2e-5", "mating_roll.support=spring",
+            f"mating_roll.mass={m_l}", f"mating_roll.stiffness={k_l}"]
+    case = config.load_case("default", sets)
+    p0 = nip.StaticCover(case).placement(0.0)
+    F, k_u = case.load.force, case.core.stiffness
+    delta = brentq(lambda d: p0.contact_force(d) + k_u * (d + p0.contact_force(d) / k_l) - F, 0.0, 1e-3, xtol=1e-14)
+    h = 0.02 * delta
+    k_n = (p0.contact_force(delta + h) - p0.contact_force(delta - h)) / (2 * h)
+    expected = two_dof_frequencies(p0.modal_mass(delta), k_u, m_l, k_l, k_n)
+    assert expected[1] - expected[0] > 100.0              # two separate peaks in a 43 ms window
+    s = Solver(case, MPI.COMM_SELF)
+    t, y_u, y_l = [], [], []
+    every = s.output_every()
+    while s.t < 0.065:
+        if s.n % every == 0:
+            t.append(s.t)
+            y_u.append(s.y)
+            y_l.append(s.mating.y)
+        s.step()
+    t, y_u, y_l = map(np.array, (t, y_u, y_l))
+    sel = t >= 0.022
+    # the static state: the mating roll carries the nip force on its spring
+    assert -y_l[sel].mean() == pytest.approx(p0.contact_force(delta) / k_l, rel=0.01)
+    for y in (y_u, y_l):
+        measured = fft_peaks(t[sel], y[sel])
+        np.testing.assert_allclose(measured, expected, rtol=0.01)
