@@ -264,10 +264,11 @@ def touching_drop(x_outer, centre, lower_radius: float) -> float:
 # --- the nip: first-order interference and the forced response of the core ------------------------
 
 
-def nip_interference(theta, imperfection: Imperfection, upper_radius: float, lower_radius: float):
+def nip_interference(theta, imperfection: Imperfection, upper_radius: float, lower_radius: float,
+                     speed_ratio: float = 1.0):
     """Geometric approach at the nip that the imperfections add, to first order in their amplitudes (m).
 
-    δ_imp(θ) = -e sin(θ + φ_e) + Σ a_n cos(nθ + nπ/2 - φ_n) + e_l sin(φ_l - θ R_u/R_l),
+    δ_imp(θ) = -e sin(θ + φ_e) + Σ a_n cos(nθ + nπ/2 - φ_n) + e_l sin(φ_l - θ s R_u/R_l),
 
     positive when the surfaces overlap more (the nip is compressed more, the core pushed up):
 
@@ -275,7 +276,8 @@ def nip_interference(theta, imperfection: Imperfection, upper_radius: float, low
       down by -e sin(θ + φ_e);
     * out-of-roundness: the outer surface at the nip, body angle -π/2 - θ, sticks out by
       Σ a_n cos(n(-π/2 - θ) + φ_n);
-    * lower eccentricity: the lower cylinder's centre is e_l sin(φ_l + θ_l) above its axis.
+    * lower eccentricity: the lower cylinder's centre is e_l sin(φ_l + θ_l) above its axis, turning at
+      the mating roll's own speed (s = ``speed_ratio``, :func:`lower_angle`).
 
     Neglected: O(e²/R, a e/R) cross terms and the change of curvature at the nip (relative
     error ≈ (n a_n)² / (2 a_n R (1 + R/R_l)), 4e-4 for n = 9, a_n = 3 µm). The nip averages
@@ -283,7 +285,7 @@ def nip_interference(theta, imperfection: Imperfection, upper_radius: float, low
     wavelengths 2πR/n ≫ 2a only (n ≪ 190 on the paper's roll). Vectorised over ``theta``.
     """
     theta = np.asarray(theta, dtype=float)
-    rho = upper_radius / lower_radius
+    rho = upper_radius / lower_radius * speed_ratio
     delta = -imperfection.runout * np.sin(theta + imperfection.runout_phase)
     for n, a, phase in imperfection.cover_harmonics:
         delta = delta + a * np.cos(n * theta + n * math.pi / 2.0 - phase)
@@ -292,11 +294,11 @@ def nip_interference(theta, imperfection: Imperfection, upper_radius: float, low
 
 
 def interference_harmonics(imperfection: Imperfection, upper_radius: float,
-                           lower_radius: float) -> list[tuple[float, complex]]:
+                           lower_radius: float, speed_ratio: float = 1.0) -> list[tuple[float, complex]]:
     """:func:`nip_interference` as harmonics of the roll angle: [(ν, D_ν), ...], δ_imp(θ) = Re Σ D_ν e^{iνθ}.
 
     Run-out: ν = 1, D = i e e^{iφ_e}; harmonic n: ν = n, D = a_n e^{i(nπ/2 - φ_n)}; lower
-    eccentricity: ν = R_u/R_l, D = i e_l e^{-iφ_l}. Zero amplitudes are left out; equal ν
+    eccentricity: ν = s R_u/R_l (s = ``speed_ratio``), D = i e_l e^{-iφ_l}. Zero amplitudes are left out; equal ν
     are not merged. At constant ω each one is a forcing at ν ω (rad/s).
     """
     out = []
@@ -306,7 +308,7 @@ def interference_harmonics(imperfection: Imperfection, upper_radius: float,
         if a != 0.0:
             out.append((float(n), a * np.exp(1j * (n * math.pi / 2.0 - phase))))
     if imperfection.lower_eccentricity != 0.0:
-        out.append((upper_radius / lower_radius,
+        out.append((upper_radius / lower_radius * speed_ratio,
                     1j * imperfection.lower_eccentricity * np.exp(-1j * imperfection.lower_phase)))
     return out
 

@@ -17,7 +17,10 @@ instead of by damped dynamics:
   symmetric positive-definite C, solved exactly as the non-negative least-squares problem
   min_λ≥0 |Lᵀλ + L⁻¹q|² (C = LLᵀ, q = g0 − a δ; :func:`scipy.optimize.nnls`).
 * The cover pushes the core up with F_c(δ) = W Σ a_i λ_i (N, W the axial width); the
-  support spring acts in parallel, so the static load is F(δ) = F_c(δ) + k δ.
+  support spring acts in parallel, so the static load is F(δ) = F_c(δ) + k δ. A mating roll on its own
+  spring k_l (``mating_roll.support = "spring"``) gives way by F_c/k_l, so the core sits at δ + F_c/k_l and
+  F(δ) = F_c(δ) + k (δ + F_c(δ)/k_l): the nip carries the load the pair shares, and the tangent nip
+  stiffness is k_n = (dF/dδ − k)/(1 + k/k_l) (δ stays the approach of the two surfaces).
 
 K_ff is factorised once (:func:`scipy.sparse.linalg.splu`); each δ costs one small NNLS,
 so a whole load–deflection curve takes milliseconds after the factorisation.
@@ -194,6 +197,8 @@ def nip_key(case, loads, placements: int, E: float | None = None, sector: float 
          "nu": mat.nu, "density": mat.density, "geometry": dataclasses.asdict(case.geometry),
          "spring": case.core.stiffness, "total_mass": case.core.total_mass, "load": case.load.force,
          "loads": [float(x) for x in loads], "placements": int(placements), "sector": float(sector)}
+    if case.mating_roll.sprung:  # (a fixed mating roll keeps the keys of the caches written before)
+        d["mating_spring"] = case.mating_roll.stiffness
     return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -323,8 +328,12 @@ class NipPlacement:
         return self.cover.width * float(self.a @ self.forces(delta))
 
     def load(self, delta: float) -> float:
-        """F(δ) = F_c(δ) + k δ: the load that holds the core at the approach δ (N)."""
-        return self.contact_force(delta) + self.cover.case.core.stiffness * delta
+        """F(δ) = F_c(δ) + k δ: the load that holds the core at the approach δ (N); with a sprung mating roll
+        F_c(δ) + k (δ + F_c(δ)/k_l) (module docstring)."""
+        case = self.cover.case
+        fc = self.contact_force(delta)
+        give = fc / case.mating_roll.stiffness if case.mating_roll.sprung else 0.0
+        return fc + case.core.stiffness * (delta + give)
 
     def deflection(self, load: float) -> float:
         """The approach δ (m) at which F(δ) = ``load`` (N): bracketing root of the monotone F."""
@@ -457,7 +466,8 @@ def compute_nip(case, loads=DEFAULT_LOADS, placements: int = 16, E: float | None
     defl_mean = [mean_curve_deflection(Fl) for Fl in loads]
     d_w = mean_curve_deflection(F)
     d_lo, d_hi = mean_curve_deflection(F * (1 - load_step)), mean_curve_deflection(F * (1 + load_step))
-    k_n = 2 * load_step * F / (d_hi - d_lo) - k_spring
+    series = 1.0 + k_spring / case.mating_roll.stiffness if case.mating_roll.sprung else 1.0
+    k_n = (2 * load_step * F / (d_hi - d_lo) - k_spring) / series
     # per placement, at its own working deflection
     d_p = [p.deflection(F) for p in pls]
     k_fixed = [p.fixed_set_stiffness(d) for p, d in zip(pls, d_p)]
@@ -465,7 +475,7 @@ def compute_nip(case, loads=DEFAULT_LOADS, placements: int = 16, E: float | None
     masses = [p.modal_mass(d) for p, d in zip(pls, d_p)]
     p0 = pls[0]
     d0_lo, d0_hi = p0.deflection(F * (1 - load_step)), p0.deflection(F * (1 + load_step))
-    k0 = 2 * load_step * F / (d0_hi - d0_lo) - k_spring
+    k0 = (2 * load_step * F / (d0_hi - d0_lo) - k_spring) / series
     RG, RK = None, None
     for p, d in zip(pls, d_p):
         g, kb, dpsi = p.kernel(d, sector)

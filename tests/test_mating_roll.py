@@ -194,6 +194,7 @@ def test_two_nipped_modes_of_the_pair_match_the_two_degree_of_freedom_frequencie
     p0 = nip.StaticCover(case).placement(0.0)
     F, k_u = case.load.force, case.core.stiffness
     delta = brentq(lambda d: p0.contact_force(d) + k_u * (d + p0.contact_force(d) / k_l) - F, 0.0, 1e-3, xtol=1e-14)
+    assert p0.deflection(F) == pytest.approx(delta, rel=1e-9)  # the static solve's own load of the pair
     h = 0.02 * delta
     k_n = (p0.contact_force(delta + h) - p0.contact_force(delta - h)) / (2 * h)
     expected = two_dof_frequencies(p0.modal_mass(delta), k_u, m_l, k_l, k_n)
@@ -214,3 +215,68 @@ def test_two_nipped_modes_of_the_pair_match_the_two_degree_of_freedom_frequencie
     for y in (y_u, y_l):
         measured = fft_peaks(t[sel], y[sel])
         np.testing.assert_allclose(measured, expected, rtol=0.01)
+
+
+# ----------------------------------------------------------------------------- the predictor for the pair
+def companion_roots(masses, dampers, springs, k_n):
+    """The rates s (1/s, Im s > 0) of two masses on dashpots and springs to the lab joined by k_n: the eigenvalues
+    of the first-order form [[0, I], [-M⁻¹K, -M⁻¹C]] (an independent linear-algebra solution)."""
+    M, C = np.diag(masses), np.diag(dampers)
+    K = np.array([[springs[0] + k_n, -k_n], [-k_n, springs[1] + k_n]])
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ K, -Mi @ C]])
+    ev = np.linalg.eigvals(A)
+    ev = ev[ev.imag > 0]
+    return ev[np.argsort(ev.imag)]
+
+
+@pytest.mark.parametrize("kind", ["fe", "sketch"])
+def test_pair_roots_of_an_elastic_nip_are_the_damped_two_mass_modes(kind):
+    """No memory (an elastic cover): the predictor's roots of the pair are the two damped modes of the two
+    masses on their supports joined by k_n, each named for the body that moves more."""
+    from fenics_barring.predict import DelayModel
+    model = DelayModel(mass=572.0, damping=84.0, spring=51.8e6, k_n=9.7e8, kind=kind, mating=(400.0, 2e3, 1.2e9),
+                       rho_fixed=0.0 if kind == "sketch" else None)
+    roots = sorted(model.roots(146.1, n_max=30), key=lambda r: r.s.imag)
+    expected = companion_roots([572.0, 400.0], [84.0, 2e3], [51.8e6, 1.2e9], 9.7e8)
+    assert len([r for r in roots if r.origin in ("core", "mating")]) == 2
+    pair = np.array([r.s for r in roots if r.origin in ("core", "mating")])
+    np.testing.assert_allclose(pair, expected, rtol=1e-9)
+    assert {r.origin for r in roots if r.origin in ("core", "mating")} == {"core", "mating"}
+    assert model.natural_frequency == pytest.approx(max(expected.imag) / (2 * math.pi), rel=1e-3)
+
+
+def test_pair_with_a_heavy_mating_roll_is_the_roll_on_a_fixed_one():
+    """With the cover's memory (a synthetic kernel), a mating roll 1e6 and 1e9 x the upper roll's mass, spring and
+    dashpot (its own mode is the upper support's, 48 Hz, far from the nipped one) leaves the roll's roots, core and
+    memory, in every band as on a fixed one, the difference falling with the mass."""
+    from tests.test_predict import synthetic_model
+    single = synthetic_model()
+    ref = {(r.origin, r.polygon): r.s for r in single.roots(146.1, n_max=12)}
+    diffs = []
+    for factor in (1e6, 1e9):
+        pair = synthetic_model()
+        pair.mating = (572.0 * factor, 84.0 * factor, 51.8e6 * factor)
+        got = {(r.origin, r.polygon): r.s for r in pair.roots(146.1, n_max=12) if r.origin != "mating"}
+        assert set(got) == set(ref)
+        diffs.append(max(abs(got[key] - ref[key]) for key in ref))
+    assert diffs[1] < 1e-5
+    assert diffs[0] / diffs[1] == pytest.approx(1e3, rel=0.01)
+
+
+def test_the_mating_rolls_eccentricity_turns_at_its_own_speed():
+    """With the speed ratio s the eccentricity vector turns at s ω R_u/R_l: the centre, the nip interference and
+    its harmonic all follow θ_l = φ_l − s θ R_u/R_l."""
+    from fenics_barring import imperfections as imp
+    R, RL, e, phase, ratio = 0.21, 0.35, 1e-6, 0.3, 1.1
+    ecc = config.Imperfection(lower_eccentricity=e, lower_phase=phase)
+    theta = np.linspace(0.0, 20.0, 50)
+    angle = phase - ratio * theta * R / RL
+    cx, cy = imp.lower_centre(theta, ecc, R, RL, speed_ratio=ratio)
+    np.testing.assert_allclose(cx, e * np.cos(angle), rtol=0, atol=1e-18)
+    np.testing.assert_allclose(cy + (R + RL), e * np.sin(angle), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(imp.nip_interference(theta, ecc, R, RL, speed_ratio=ratio), e * np.sin(angle),
+                               rtol=0, atol=1e-18)
+    [(nu, D)] = imp.interference_harmonics(ecc, R, RL, speed_ratio=ratio)
+    assert nu == pytest.approx(ratio * R / RL, rel=1e-15)
+    np.testing.assert_allclose((D * np.exp(1j * nu * theta)).real, e * np.sin(angle), rtol=0, atol=1e-18)

@@ -12,7 +12,7 @@ Command-line overrides (``material.nu=0.3``) are applied to the raw TOML data be
 validation, so they pass the same checks.
 
 * :mod:`~fenics_barring.config.sections` — the tables ([geometry], [mesh], [material], [core],
-  [load], [rotation], [contact], [solver], [output], [imperfection]): their keys, defaults,
+  [load], [rotation], [contact], [mating_roll], [solver], [output], [imperfection]): their keys, defaults,
   units and allowed ranges;
 * :mod:`~fenics_barring.config.case` — :class:`Case` (the checks across tables, the per-width
   convention) and reading: :func:`load_case`, :func:`apply_overrides`, :func:`case_from_dict`,
@@ -25,14 +25,15 @@ Every public name is importable from here (``config.load_case``).
 
 from fenics_barring.config.case import (CASES_DIR, TOP_LEVEL_KEYS, Case, apply_overrides, case_from_dict, load_case,
                                         shipped_cases)
-from fenics_barring.config.sections import (CONTACT_NORMALS, IMPERFECTION_TAPERS, KINEMATICS, MAX_HARMONIC_ORDER,
-                                            MAX_IMPERFECTION, MESH_PRESETS, PAPER_PRONY_TAU, PAPER_PRONY_WEIGHTS,
-                                            ROTATION_SCHEDULES, SECTIONS, SOLVER_PATHS, STABLE_STEPS, Contact, Core,
-                                            Geometry, Imperfection, Load, Material, MeshSpec, Output, Rotation, Solver)
+from fenics_barring.config.sections import (CONTACT_NORMALS, IMPERFECTION_TAPERS, KINEMATICS, MATING_SUPPORTS,
+                                            MAX_HARMONIC_ORDER, MAX_IMPERFECTION, MESH_PRESETS, PAPER_PRONY_TAU,
+                                            PAPER_PRONY_WEIGHTS, ROTATION_SCHEDULES, SECTIONS, SOLVER_PATHS,
+                                            STABLE_STEPS, Contact, Core, Geometry, Imperfection, Load, Material,
+                                            MatingRoll, MeshSpec, Output, Rotation, Solver)
 from fenics_barring.config.values import CaseError
 
 __all__ = ["CASES_DIR", "CONTACT_NORMALS", "Case", "CaseError", "Contact", "Core", "Geometry", "IMPERFECTION_TAPERS",
-           "Imperfection", "KINEMATICS", "Load", "MAX_HARMONIC_ORDER", "MAX_IMPERFECTION", "MESH_PRESETS", "Material",
-           "MeshSpec", "Output", "PAPER_PRONY_TAU", "PAPER_PRONY_WEIGHTS", "ROTATION_SCHEDULES", "Rotation", "SECTIONS",
+           "Imperfection", "KINEMATICS", "Load", "MATING_SUPPORTS", "MAX_HARMONIC_ORDER", "MAX_IMPERFECTION",
+           "MESH_PRESETS", "Material", "MatingRoll", "MeshSpec", "Output", "PAPER_PRONY_TAU", "PAPER_PRONY_WEIGHTS", "ROTATION_SCHEDULES", "Rotation", "SECTIONS",
            "SOLVER_PATHS", "STABLE_STEPS", "Solver", "TOP_LEVEL_KEYS", "apply_overrides", "case_from_dict", "load_case",
            "shipped_cases"]

@@ -1,6 +1,19 @@
 """The delay model of the nipped roll (:class:`DelayModel`, the module docstring of
 :mod:`fenics_barring.predict`): its kernels, its characteristic function at one speed
-(:class:`SpeedKernel`) and its roots (:class:`Root`), followed by homotopy continuation."""
+(:class:`SpeedKernel`) and its roots (:class:`Root`), followed by homotopy continuation.
+
+With a mating roll on its own support (``mating``: mass m_l, dashpot c_l, spring k_l) the nip joins two
+bodies: with Z_u = M s² + c s + k, Z_l = m_l s² + c_l s + k_l and the nip's dynamic stiffness K_n(s) =
+D(s) − Z_u (the cover's memory included, acting on the approach y_l − y_u), the pair's equations
+Z_u Y_u + K_n (Y_u − Y_l) = 0, Z_l Y_l + K_n (Y_l − Y_u) = 0 have the characteristic function
+
+    D_pair(s) = Z_u Z_l + K_n (Z_u + Z_l) = D(s) S(s) − Z_u(s)²,   S = Z_u + Z_l,
+
+entire where D is; A, B and E_λ are multiplied by S the same way (E_pair = E S − Z_u² Π_slow f). Its
+memory-free roots are the two coupled vertical modes, each followed as a root of its own: ``"core"``
+(the upper roll moves more, |Y_l/Y_u| < 1) and ``"mating"`` (the mating roll moves more). The mating
+roll's rotation enters only the forcing (its eccentricity at ω_l), not the roots: it carries no cover.
+"""
 
 from __future__ import annotations
 
@@ -61,6 +74,7 @@ class DelayModel:
         nip_width: contact width 2a (m), for the sketch model's nip time.
         radius: outer radius R (m).
         rho_fixed: a fixed ρ for the sketch model instead of ρ(ω) from the Prony series (-).
+        mating: (m_l kg, c_l N s/m, k_l N/m) of a mating roll on its own support, full width; None: fixed.
     """
 
     mass: float
@@ -75,11 +89,13 @@ class DelayModel:
     nip_width: float = 0.0
     radius: float = 0.21
     rho_fixed: float | None = None
+    mating: tuple[float, float, float] | None = None
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
     def from_nip(cls, nip, case, kind: str = "fe") -> "DelayModel":
-        """The model of ``case`` (core damping, Prony series) on the static nip ``nip`` (:class:`NipResult`)."""
+        """The model of ``case`` (core damping, Prony series, the mating roll's support) on the static nip ``nip``
+        (:class:`NipResult`)."""
         if kind not in KINDS:
             raise ValueError(f"kind = {kind!r} must be one of {KINDS}")
         from fenics_barring.material import Prony
@@ -100,14 +116,35 @@ class DelayModel:
         return cls(mass=nip.mass, damping=case.core.damping, spring=case.core.stiffness, k_n=nip.stiffness,
                    taus=np.asarray(taus, float)[keep], w=w[keep], dpsi=dpsi, kind=kind,
                    rho_weights=(gw * fG + kw * (1 - fG))[keep], nip_width=nip.nip_width,
-                   radius=case.geometry.outer_radius)
+                   radius=case.geometry.outer_radius, mating=_mating(case))
 
     @property
     def natural_frequency(self) -> float:
-        """f_n = sqrt((k + k_n)/M) / 2π (Hz) of the elastic (instantaneous) nip; NaN without mass."""
+        """f_n = sqrt((k + k_n)/M) / 2π (Hz) of the elastic (instantaneous) nip; NaN without mass.
+        With a mating roll: the higher of the pair's two (:meth:`pair_modes`)."""
         if not self.mass > 0:
             return float("nan")
+        if self.mating is not None:
+            return max(s.imag for s, _ in self.pair_modes()) / (2 * math.pi)
         return math.sqrt((self.spring + self.k_n) / self.mass) / (2 * math.pi)
+
+    def pair_modes(self) -> list[tuple[complex, str]]:
+        """The two undamped modes of the pair on the elastic nip k_n: [(i ω, "core" or "mating"), ...] (1/s),
+        the label naming the body with the larger amplitude (two masses, two supports, k_n between)."""
+        m_l, _, k_l = self.mating
+        K = np.array([[self.spring + self.k_n, -self.k_n], [-self.k_n, k_l + self.k_n]])
+        w2, vec = np.linalg.eig(np.diag([1.0 / self.mass, 1.0 / m_l]) @ K)
+        return [(1j * math.sqrt(float(w)), "core" if abs(v[1]) < abs(v[0]) else "mating")
+                for w, v in sorted(zip(w2.real, vec.T), key=lambda wv: wv[0])]
+
+    def supports(self, s) -> tuple[np.ndarray, np.ndarray | None]:
+        """(Z_u, Z_l) = (M s² + c s + k, m_l s² + c_l s + k_l) at s (1/s), N/m; Z_l None without a mating roll."""
+        s = np.atleast_1d(np.asarray(s, complex))
+        zu = self.mass * s**2 + self.damping * s + self.spring
+        if self.mating is None:
+            return zu, None
+        m_l, c_l, k_l = self.mating
+        return zu, m_l * s**2 + c_l * s + k_l
 
     def rho(self, omega: float) -> float:
         """ρ(ω) of the sketch model: the fraction of a nip indentation left after one revolution (-)."""
@@ -128,9 +165,9 @@ class DelayModel:
         return self.speed(omega).D(s)
 
     def nip_stiffness(self, s, omega: float) -> np.ndarray:
-        """Dynamic nip stiffness K_n(s) = D(s) − (M s² + c s + k) (N/m)."""
+        """Dynamic nip stiffness K_n(s) = D(s) − (M s² + c s + k) (N/m) (the nip alone, also with a mating roll)."""
         s = np.atleast_1d(np.asarray(s, complex))
-        return self.characteristic(s, omega) - (self.mass * s**2 + self.damping * s + self.spring)
+        return self.speed(omega).D(s, single=True) - self.supports(s)[0]
 
     # -- roots ---------------------------------------------------------------------------------
     #: homotopy steps λ: 0 → 1 of E_λ = A Π f − λ (memory), continuing every root from λ = 0
@@ -141,8 +178,8 @@ class DelayModel:
 
         ``"fe"``/``"rect"``: homotopy continuation in λ of D_λ = A − λ B (A without the cover's
         memory of earlier revolutions, B that memory): the core root starts at the root of A
-        near iω_n, the memory roots of every term with 1/τ < −``sigma_min`` start at its poles
-        −1/τ + i N ω. ``"sketch"``: Newton from the core root and a grid in every band. Roots
+        near iω_n (with a mating roll: one root of A near each of the pair's modes, :meth:`pair_modes`),
+        the memory roots of every term with 1/τ < −``sigma_min`` start at its poles −1/τ + i N ω. ``"sketch"``: Newton from the core root and a grid in every band. Roots
         with Re s < ``sigma_min`` are dropped. ``bands``: only these N (the core root is always sought).
         """
         wn = 2 * math.pi * self.natural_frequency
@@ -153,11 +190,15 @@ class DelayModel:
         sk = SpeedKernel(self, omega, sigma_min, s_max=(n_max + 1.5) * omega + abs(sigma_min))
         Ns = np.arange(1, n_max + 1) if bands is None else np.array(sorted(set(int(b) for b in bands)))
         cap = 0.2 * omega
+        if self.mating is None:
+            modes = [(-self.damping / (2 * self.mass) + 1j * wn, "core")] if self.mass > 0 else []
+        else:
+            modes = self.pair_modes()
         if self.kind == "sketch":
             starts, labels = [], []
-            if self.mass > 0:
-                starts += [-self.damping / (2 * self.mass) + 1j * wn]
-                labels += ["core"]
+            for s0, label in modes:
+                starts += [s0]
+                labels += [label]
             for sig in (-0.5 * abs(sigma_min), -0.1 * abs(sigma_min), -10.0, -1.0, 0.0, 5.0):
                 for frac in (-0.3, 0.0, 0.3):
                     starts += list(sig + 1j * (Ns + frac) * omega)
@@ -166,12 +207,11 @@ class DelayModel:
             taus = [np.nan] * len(labels)
         else:
             starts, labels, taus = [], [], []
-            if self.mass > 0:
-                s0 = -self.damping / (2 * self.mass) + 1j * wn
+            for s0, label in modes:
                 sc, okc = newton(lambda z: sk.A(z), np.array([s0]), max_step=cap)
                 if okc[0]:
                     starts.append(sc[0])
-                    labels.append("core")
+                    labels.append(label)
                     taus.append(np.nan)
             for tau in sk.slow_taus:
                 starts += list(-1.0 / tau + 1j * Ns * omega)
@@ -197,6 +237,9 @@ class DelayModel:
         if s.size:  # relative residual: of D for the sketch, of E (whose terms cancel at a root) otherwise
             if self.kind == "sketch":
                 scale = self.mass * np.abs(s) ** 2 + self.spring + self.k_n
+                if self.mating is not None:
+                    zu, zl = self.supports(s)
+                    scale = scale * (np.abs(zu) + np.abs(zl)) + np.abs(zu) ** 2
                 sel &= np.abs(sk.D(s)) / scale < 1e-6
             else:
                 sel &= np.abs(sk.E(s)) / sk.E(s, magnitude=True) < 1e-3  # Im s carries ~1e-16 |s|
@@ -216,7 +259,8 @@ class SpeedKernel:
     (moments of e^{−b0 θ} w_τ) are computed once per speed, so each evaluation is a polynomial.
     A = M s² + c s + k + k_n − Σ near_τ, B_τ = (near_τ (1 − f_τ) + far_τ)/f_τ, D = A − Σ B_τ,
     and E_λ = A Π_slow f − λ [Σ_slow (B_τ f_τ) Π_{slow≠τ} f + Σ_fast B_τ Π_slow f]: entire in the
-    region Re s > σ_min where "slow" terms (1/τ < −σ_min) have their poles.
+    region Re s > σ_min where "slow" terms (1/τ < −σ_min) have their poles. With a mating roll each is the
+    pair's (module docstring): A S − Z_u², D S − Z_u², E S − Z_u² Π_slow f, S = Z_u + Z_l.
     """
 
     #: terms of the power series in δ are ORDER_BASE + e |δ|_max Θ (|δ|_max = |s|_max/ω of the region)
@@ -293,26 +337,34 @@ class SpeedKernel:
         f = -np.expm1(-2 * math.pi * (self.b0[:, None] + z[None, :]))
         return P, near, far, f
 
+    def _pair(self, s, value, factor=1.0):
+        """``value`` of the roll on a fixed mating roll as the pair's: value S − Z_u² factor (unchanged without)."""
+        zu, zl = self.m.supports(s)
+        return value if zl is None else value * (zu + zl) - zu**2 * factor
+
     def A(self, s):
-        """A(s) = M s² + c s + k + k_n − Σ near_τ: the roll on its nip, without the memory of past revolutions."""
+        """A(s) = M s² + c s + k + k_n − Σ near_τ: the roll on its nip, without the memory of past revolutions
+        (the pair's with a mating roll)."""
         s = np.atleast_1d(np.asarray(s, complex))
         if self.kind == "sketch" or self.taus.size == 0:
             m = self.m
-            return m.mass * s**2 + m.damping * s + m.spring + m.k_n
+            return self._pair(s, m.mass * s**2 + m.damping * s + m.spring + m.k_n)
         P, near, _, _ = self._terms(s)
-        return P - near.sum(axis=0)
+        return self._pair(s, P - near.sum(axis=0))
 
-    def D(self, s):
-        """D(s) (N/m)."""
+    def D(self, s, single: bool = False):
+        """D(s) (N/m; the pair's, (N/m)², with a mating roll unless ``single``: the roll on a fixed one)."""
         s = np.atleast_1d(np.asarray(s, complex))
         m = self.m
         if self.kind == "sketch":
             P = m.mass * s**2 + m.damping * s + m.spring + m.k_n
-            return P - m.k_n * m.rho(self.omega) * np.exp(-s * 2 * math.pi / self.omega)
-        if self.taus.size == 0:
-            return self.A(s)
-        P, near, far, f = self._terms(s)
-        return P - near.sum(axis=0) - np.sum((near * (1 - f) + far) / f, axis=0)
+            d = P - m.k_n * m.rho(self.omega) * np.exp(-s * 2 * math.pi / self.omega)
+        elif self.taus.size == 0:
+            d = m.mass * s**2 + m.damping * s + m.spring + m.k_n
+        else:
+            P, near, far, f = self._terms(s)
+            d = P - near.sum(axis=0) - np.sum((near * (1 - f) + far) / f, axis=0)
+        return d if single else self._pair(s, d)
 
     def E(self, s, lam: float = 1.0, magnitude: bool = False):
         """E_λ(s): D_λ = A − λ Σ B_τ times Π_slow f_τ (N/m); its roots are those of D_λ.
@@ -320,10 +372,12 @@ class SpeedKernel:
         ``magnitude=True`` returns the sum of the moduli of its terms instead (the scale of its round-off).
         """
         s = np.atleast_1d(np.asarray(s, complex))
+        zu, zl = self.m.supports(s)
         if self.kind == "sketch" or self.taus.size == 0:
             if magnitude:
                 m = self.m
-                return m.mass * np.abs(s) ** 2 + m.damping * np.abs(s) + m.spring + m.k_n
+                mag = m.mass * np.abs(s) ** 2 + m.damping * np.abs(s) + m.spring + m.k_n
+                return mag if zl is None else mag * np.abs(zu + zl) + np.abs(zu) ** 2
             return self.D(s)
         P, near, far, f = self._terms(s)
         A = P - near.sum(axis=0)
@@ -338,4 +392,13 @@ class SpeedKernel:
             term = lam * Bf[j] * others
             out = out - term
             mag = mag + np.abs(term)
+        if zl is not None:  # the pair's: E S − Z_u² Π_slow f
+            out = out * (zu + zl) - zu**2 * prod
+            mag = mag * np.abs(zu + zl) + np.abs(zu) ** 2 * np.abs(prod)
         return mag if magnitude else out
+
+
+def _mating(case) -> tuple[float, float, float] | None:
+    """(m_l kg, c_l N s/m, k_l N/m) of the case's sprung mating roll, full width; None for a fixed one."""
+    mr = case.mating_roll
+    return (mr.mass, mr.damping or 0.0, mr.stiffness) if mr.sprung else None
