@@ -107,7 +107,8 @@ def test_fast_equals_reference_with_a_sprung_mating_roll_on_two_ranks(serial):
 
 # ----------------------------------------------------------------------------- checkpoint
 def test_checkpoint_with_a_sprung_mating_roll_restarts_bit_for_bit(tmp_path):
-    """Run 600 steps; a checkpoint at step 300 restored into a new solver gives the same state bit for bit."""
+    """Run 600 steps; a checkpoint at step 300 restored into a new solver gives the same state bit for bit. The
+    books close with the moving roll (its kinetic, spring and dashpot energy and the reaction's work booked)."""
     case = config.load_case("default", [*QUIET, "load.ramp_time=0.0", "output.interval=1e-4", *SPRUNG])
     cover = Cover(case, MPI.COMM_SELF)
     a = Solver(case, MPI.COMM_SELF, cover=cover)
@@ -126,6 +127,8 @@ def test_checkpoint_with_a_sprung_mating_roll_restarts_bit_for_bit(tmp_path):
     assert (b.mating.y, b.mating.v, b.nip_force, b.y, b.ydot) == (a.mating.y, a.mating.v, a.nip_force, a.y, a.ydot)
     np.testing.assert_array_equal(b.x, a.x)
     assert b.records[-1].energies == a.records[-1].energies
+    e = a.records[-1].energies
+    assert e["EV"] > 1e3 * abs(e["ETOT"]) and max(r.energies["rel_error"] for r in a.records) < 1e-8
 
 
 # ----------------------------------------------------------------------------- limits
