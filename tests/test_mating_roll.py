@@ -236,7 +236,7 @@ def companion_roots(masses, dampers, springs, k_n):
 @pytest.mark.parametrize("kind", ["fe", "sketch"])
 def test_pair_roots_of_an_elastic_nip_are_the_damped_two_mass_modes(kind):
     """No memory (an elastic cover): the predictor's roots of the pair are the two damped modes of the two
-    masses on their supports joined by k_n, each named for the body that moves more."""
+    masses on their supports joined by k_n, each named for the body that carries more of its kinetic energy."""
     from fenics_barring.predict import DelayModel
     model = DelayModel(mass=572.0, damping=84.0, spring=51.8e6, k_n=9.7e8, kind=kind, mating=(400.0, 2e3, 1.2e9),
                        rho_fixed=0.0 if kind == "sketch" else None)
@@ -283,3 +283,23 @@ def test_the_mating_rolls_eccentricity_turns_at_its_own_speed():
     [(nu, D)] = imp.interference_harmonics(ecc, R, RL, speed_ratio=ratio)
     assert nu == pytest.approx(ratio * R / RL, rel=1e-15)
     np.testing.assert_allclose((D * np.exp(1j * nu * theta)).real, e * np.sin(angle), rtol=0, atol=1e-18)
+
+
+def test_pair_modes_are_named_by_their_kinetic_energy_share():
+    """A heavy mating roll (2000 kg on 3.16e9 N/m, its own mode 200 Hz) under the 572-kg roll: the upper roll has
+    the larger amplitude in both modes (Y_l/Y_u = (k_u + k_n − ω² M)/k_n, the first row of (K − ω² M) Y = 0), so
+    the names go by kinetic-energy share M Y_u²/(M Y_u² + m_l Y_l²), which adds up to 1 over the two modes: one
+    "core", one "mating", at the closed-form two-mass frequencies."""
+    from fenics_barring.predict import DelayModel
+    M, k_u, k_n, m_l, k_l = 572.0, 51.8e6, 9.6e8, 2000.0, 3.158e9
+    model = DelayModel(mass=M, damping=84.0, spring=k_u, k_n=k_n, kind="sketch", mating=(m_l, 200.0, k_l),
+                       rho_fixed=0.0)
+    expected = two_dof_frequencies(M, k_u, m_l, k_l, k_n)
+    ratios = [(k_u + k_n - M * (2 * math.pi * f) ** 2) / k_n for f in expected]
+    assert all(abs(r) < 1 for r in ratios)                      # the upper roll moves more in both
+    shares = [M / (M + m_l * r * r) for r in ratios]
+    np.testing.assert_allclose(model.upper_share(), shares, rtol=1e-12)
+    assert sum(model.upper_share()) == pytest.approx(1.0, rel=1e-12)
+    modes = model.pair_modes()
+    np.testing.assert_allclose([s.imag / (2 * math.pi) for s, _ in modes], expected, rtol=1e-12)
+    assert [label for _, label in modes] == ["core" if x > 0.5 else "mating" for x in shares] == ["core", "mating"]

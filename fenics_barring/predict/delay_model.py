@@ -11,7 +11,8 @@ Z_u Y_u + K_n (Y_u − Y_l) = 0, Z_l Y_l + K_n (Y_l − Y_u) = 0 have the charac
 
 entire where D is; A, B and E_λ are multiplied by S the same way (E_pair = E S − Z_u² Π_slow f). Its
 memory-free roots are the two coupled vertical modes, each followed as a root of its own: ``"core"``
-(the upper roll moves more, |Y_l/Y_u| < 1) and ``"mating"`` (the mating roll moves more). The mating
+(the upper roll carries more of the mode's kinetic energy, M Y_u² > m_l Y_l²) and ``"mating"`` (the mating
+roll does; the two shares add up to 1, so the two modes get one name each). The mating
 roll's rotation enters only the forcing (its eccentricity at ω_l), not the roots: it carries no cover.
 """
 
@@ -130,12 +131,25 @@ class DelayModel:
 
     def pair_modes(self) -> list[tuple[complex, str]]:
         """The two undamped modes of the pair on the elastic nip k_n: [(i ω, "core" or "mating"), ...] (1/s),
-        the label naming the body with the larger amplitude (two masses, two supports, k_n between)."""
+        the label naming the body that carries more of the mode's kinetic energy (two masses, two supports,
+        k_n between): "core" if M Y_u² > m_l Y_l², :meth:`upper_share`."""
+        return [(1j * math.sqrt(w2), "core" if share > 0.5 else "mating") for w2, share in self._pair_shares()]
+
+    def upper_share(self) -> list[float]:
+        """The upper roll's share M Y_u² / (M Y_u² + m_l Y_l²) (-) of each pair mode's kinetic energy, lower mode
+        first. The two modes' shares add up to 1 (the modes are M-orthogonal), so one is named "core" and the
+        other "mating" unless both are exactly ½; a share between ⅓ and ⅔ is a coupled mode."""
+        return [share for _, share in self._pair_shares()]
+
+    def _pair_shares(self) -> list[tuple[float, float]]:
+        """[(ω² (1/s²), the upper roll's kinetic-energy share), ...] of the two undamped pair modes, by ω²."""
         m_l, _, k_l = self.mating
-        K = np.array([[self.spring + self.k_n, -self.k_n], [-self.k_n, k_l + self.k_n]])
-        w2, vec = np.linalg.eig(np.diag([1.0 / self.mass, 1.0 / m_l]) @ K)
-        return [(1j * math.sqrt(float(w)), "core" if abs(v[1]) < abs(v[0]) else "mating")
-                for w, v in sorted(zip(w2.real, vec.T), key=lambda wv: wv[0])]
+        # symmetric form M^-½ K M^-½: orthonormal eigenvectors q, the amplitudes Y = M^-½ q, energy share q_u²
+        ru, rl = 1.0 / math.sqrt(self.mass), 1.0 / math.sqrt(m_l)
+        K = np.array([[(self.spring + self.k_n) * ru * ru, -self.k_n * ru * rl],
+                      [-self.k_n * ru * rl, (k_l + self.k_n) * rl * rl]])
+        w2, q = np.linalg.eigh(K)
+        return [(float(w), float(q[0, i] ** 2)) for i, w in enumerate(w2)]
 
     def supports(self, s) -> tuple[np.ndarray, np.ndarray | None]:
         """(Z_u, Z_l) = (M s² + c s + k, m_l s² + c_l s + k_l) at s (1/s), N/m; Z_l None without a mating roll."""
