@@ -11,6 +11,8 @@
   resonance from a self-excited root, SPEC §6 V10), and :func:`free_vibration_fit`, which applies
   it to a run's core displacement after the load ramp or the kick (the explicit stability map's
   dots); :data:`FIT_R2_MIN`, the R² below which a fit is not shown (:func:`fits`);
+* :mod:`~fenics_barring.analysis.free_modes` — several damped modes fitted at once
+  (:func:`fit_free_modes`: a kicked pair's two coupled vertical modes in the core's record);
 * :mod:`~fenics_barring.analysis.surface` — cover surface profiles u_r(s) in the body frame:
   :func:`harmonic_content` (Fig. 8), :func:`nip_position`, :func:`nip_body_coordinate`,
   :func:`front_speed` of the nip waves (Fig. 7), :func:`profile_shift`,
@@ -23,6 +25,7 @@ Every public name is importable from here (``analysis.fit_growth``).
 
 from __future__ import annotations
 
+from fenics_barring.analysis.free_modes import FreeMode, FreeModesFit, fit_free_modes
 from fenics_barring.analysis.spectra import (dominant_frequency, polygon_number, resonance_speeds, rotation_frequency,
                                              waterfall)
 from fenics_barring.analysis.vibration import (FIT_R2_MIN, FreeForcedFit, GrowthFit, amplitude_at, amplitude_envelope,
@@ -33,8 +36,8 @@ from fenics_barring.analysis.surface import (FrontFit, Harmonics, core_translati
                                              nip_body_coordinate, nip_position, profile_shift)
 from fenics_barring.analysis.stress import von_mises_plane_strain
 
-__all__ = ["FIT_R2_MIN", "FreeForcedFit", "FrontFit", "GrowthFit", "Harmonics", "amplitude_at", "amplitude_envelope",
-           "core_translation_radial", "dominant_frequency", "fit_free_and_forced", "fit_growth", "fits",
+__all__ = ["FIT_R2_MIN", "FreeForcedFit", "FreeMode", "FreeModesFit", "FrontFit", "GrowthFit", "Harmonics", "amplitude_at", "amplitude_envelope",
+           "core_translation_radial", "dominant_frequency", "fit_free_and_forced", "fit_free_modes", "fit_growth", "fits",
            "fourier_coefficient", "free_vibration_fit", "front_distance", "front_speed", "harmonic_content",
            "local_baseline", "nip_body_coordinate", "nip_position", "polygon_number", "profile_shift",
            "resonance_speeds", "rotation_frequency", "settled_load_summary", "settled_window", "von_mises_plane_strain",
