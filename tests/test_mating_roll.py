@@ -98,8 +98,8 @@ def test_fast_equals_reference_with_a_sprung_mating_roll_on_two_ranks(serial):
     reaction on it is the contact resultant summed over the ranks."""
     # the script imports the package of this checkout (its own directory, not the repository's, is on sys.path)
     path = os.pathsep.join(p for p in (str(HERE.parent), os.environ.get("PYTHONPATH")) if p)
-    proc = subprocess.run(["mpirun", "-n", "2", sys.executable, str(HERE / "mating_roll_mpi.py")],
-                          capture_output=True, text=True, timeout=600, env={**os.environ, **MPI_ENV, "PYTHONPATH": path})
+    proc = subprocess.run(["mpirun", "-n", "2", sys.executable, str(HERE / "mating_roll_mpi.py")], capture_output=True,
+                          text=True, timeout=600, env={**os.environ, **MPI_ENV, "PYTHONPATH": path})
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["ranks"] == 2

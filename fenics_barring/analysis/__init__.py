@@ -36,9 +36,9 @@ from fenics_barring.analysis.surface import (FrontFit, Harmonics, core_translati
                                              nip_body_coordinate, nip_position, profile_shift)
 from fenics_barring.analysis.stress import von_mises_plane_strain
 
-__all__ = ["FIT_R2_MIN", "FreeForcedFit", "FreeMode", "FreeModesFit", "FrontFit", "GrowthFit", "Harmonics", "amplitude_at", "amplitude_envelope",
-           "core_translation_radial", "dominant_frequency", "fit_free_and_forced", "fit_free_modes", "fit_growth", "fits",
-           "fourier_coefficient", "free_vibration_fit", "front_distance", "front_speed", "harmonic_content",
-           "local_baseline", "nip_body_coordinate", "nip_position", "polygon_number", "profile_shift",
-           "resonance_speeds", "rotation_frequency", "settled_load_summary", "settled_window", "von_mises_plane_strain",
-           "waterfall"]
+__all__ = ["FIT_R2_MIN", "FreeForcedFit", "FreeMode", "FreeModesFit", "FrontFit", "GrowthFit", "Harmonics",
+           "amplitude_at", "amplitude_envelope", "core_translation_radial", "dominant_frequency",
+           "fit_free_and_forced", "fit_free_modes", "fit_growth", "fits", "fourier_coefficient",
+           "free_vibration_fit", "front_distance", "front_speed", "harmonic_content", "local_baseline",
+           "nip_body_coordinate", "nip_position", "polygon_number", "profile_shift", "resonance_speeds",
+           "rotation_frequency", "settled_load_summary", "settled_window", "von_mises_plane_strain", "waterfall"]

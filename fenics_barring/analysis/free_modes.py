@@ -101,7 +101,8 @@ def fit_free_modes(t, y, f_guesses, t0: float | None = None, t1: float | None = 
     r2 = 1.0 - float(np.sum((yy - fitted) ** 2)) / max(float(np.sum((yy - yy.mean()) ** 2)), 1e-300)
     modes = []
     for j in range(k):
-        c, d = coef[2 + 2 * j], coef[3 + 2 * j]   # c cos(wτ) + d sin(wτ) = hypot(c, d) cos(wτ + φ), φ = -atan2(d, c)
+        # c cos(wτ) + d sin(wτ) = hypot(c, d) cos(wτ + φ), φ = -atan2(d, c)
+        c, d = coef[2 + 2 * j], coef[3 + 2 * j]
         modes.append(FreeMode(sigma=float(best.x[2 * j]), f=float(best.x[2 * j + 1]),
                               amplitude=float(np.hypot(c, d)), phase=float(-np.arctan2(d, c))))
     return FreeModesFit(modes=tuple(sorted(modes, key=lambda m: m.f)), r2=r2, t0=t0, t1=t1,

@@ -50,7 +50,8 @@ def compare_run(run: Path, model, t0: float = 0.02, t1: float | None = None) -> 
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m fenics_barring.predict.pair_check", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m fenics_barring.predict.pair_check",
+                                     description=__doc__.split("\n")[0])
     parser.add_argument("runs", nargs="+", type=Path, help="finished run directories, one speed each")
     parser.add_argument("--t0", type=float, default=0.02, help="start of the fitted window, s (default: 0.02)")
     parser.add_argument("--t1", type=float, default=None, help="end of the fitted window, s (default: the run's end)")
