@@ -445,6 +445,7 @@ def compute_nip(case, loads=DEFAULT_LOADS, placements: int = 16, E: float | None
         load_step: the tangent is the central difference over F (1 ± load_step).
         sector: half-angle of the kernel's sampling sector (rad).
     """
+    case.require_rigid_mating_roll("the static nip")
     t0 = time.perf_counter()
     cv = StaticCover(case, E)
     F = case.load.force
@@ -502,6 +503,7 @@ def compute_nip(case, loads=DEFAULT_LOADS, placements: int = 16, E: float | None
 def nip_result(case, loads=DEFAULT_LOADS, placements: int = 16, E: float | None = None,
                use_cache: bool = True, directory: Path | None = None) -> NipResult:
     """:func:`compute_nip`, cached as JSON under ``directory`` (default :func:`cache_dir`) by its inputs' key."""
+    case.require_rigid_mating_roll("the static nip")
     key = nip_key(case, loads, placements, E)
     path = Path(directory or cache_dir()) / f"nip-{key}.json"
     if use_cache and path.is_file():

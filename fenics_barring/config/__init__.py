@@ -29,11 +29,12 @@ from fenics_barring.config.sections import (CONTACT_NORMALS, IMPERFECTION_TAPERS
                                             MAX_HARMONIC_ORDER, MAX_IMPERFECTION, MESH_PRESETS, PAPER_PRONY_TAU,
                                             PAPER_PRONY_WEIGHTS, ROTATION_SCHEDULES, SECTIONS, SOLVER_PATHS,
                                             STABLE_STEPS, Contact, Core, Geometry, Imperfection, Load, Material,
-                                            MatingRoll, MeshSpec, Output, Rotation, Solver)
+                                            MatingMaterial, MatingMesh, MatingRoll, MeshSpec, Output, Rotation, Solver,
+                                            SUBSECTIONS)
 from fenics_barring.config.values import CaseError
 
 __all__ = ["CASES_DIR", "CONTACT_NORMALS", "Case", "CaseError", "Contact", "Core", "Geometry", "IMPERFECTION_TAPERS",
            "Imperfection", "KINEMATICS", "Load", "MATING_SUPPORTS", "MAX_HARMONIC_ORDER", "MAX_IMPERFECTION",
-           "MESH_PRESETS", "Material", "MatingRoll", "MeshSpec", "Output", "PAPER_PRONY_TAU", "PAPER_PRONY_WEIGHTS", "ROTATION_SCHEDULES", "Rotation", "SECTIONS",
-           "SOLVER_PATHS", "STABLE_STEPS", "Solver", "TOP_LEVEL_KEYS", "apply_overrides", "case_from_dict", "load_case",
+           "MESH_PRESETS", "Material", "MatingMaterial", "MatingMesh", "MatingRoll", "MeshSpec", "Output", "PAPER_PRONY_TAU", "PAPER_PRONY_WEIGHTS", "ROTATION_SCHEDULES", "Rotation", "SECTIONS",
+           "SOLVER_PATHS", "STABLE_STEPS", "SUBSECTIONS", "Solver", "TOP_LEVEL_KEYS", "apply_overrides", "case_from_dict", "load_case",
            "shipped_cases"]

@@ -9,8 +9,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fenics_barring.config.sections import SECTIONS, Contact, Core, Geometry, Imperfection, Load, Material, \
-    MatingRoll, MeshSpec, Output, Rotation, Solver
+from fenics_barring.config.sections import SECTIONS, SUBSECTIONS, Contact, Core, Geometry, Imperfection, Load, \
+    Material, MatingMaterial, MatingMesh, MatingRoll, MeshSpec, Output, Rotation, Solver
 from fenics_barring.config.values import CaseError, _coerce, _fmt, _positive
 
 #: Directory of the case files shipped with the package.
@@ -29,6 +29,8 @@ class Case:
         description: one line, shown by ``python -m fenics_barring cases``.
         end_time: simulated time, s.
         source: the case file it was read from, if any (not compared, not in :meth:`to_dict`).
+        mating_material, mating_mesh: a covered mating roll's ``[mating_roll.material]`` and
+            ``[mating_roll.mesh]`` (the defaults when not given); None for a rigid mating roll.
     """
 
     name: str = "case"
@@ -45,6 +47,8 @@ class Case:
     solver: Solver = field(default_factory=Solver)
     output: Output = field(default_factory=Output)
     imperfection: Imperfection = field(default_factory=Imperfection)
+    mating_material: MatingMaterial | None = None
+    mating_mesh: MatingMesh | None = None
     source: Path | None = field(default=None, compare=False)
 
     def __post_init__(self):
@@ -61,6 +65,7 @@ class Case:
                 raise CaseError(f"mesh.{size} = {_fmt(value)} must not exceed "
                                 f"geometry.thickness = {_fmt(self.geometry.thickness)}")
         self._mating_radius()
+        self._mating_cover()
         self.imperfection.check_geometry(self.geometry)
         cover_mass = self.material.density * self.geometry.cover_area * self.geometry.width
         if self.core.total_mass <= cover_mass:
@@ -76,6 +81,48 @@ class Case:
             raise CaseError(f"mating_roll.radius = {_fmt(radius)} and geometry.lower_radius = "
                             f"{_fmt(self.geometry.lower_radius)} differ: give the mating roll's radius once")
         object.__setattr__(self, "geometry", dataclasses.replace(self.geometry, lower_radius=radius))
+
+    def _mating_cover(self):
+        """A covered mating roll: its inner radius below its radius, its mesh sizes within its thickness, its
+        tables filled with the defaults; a rigid one has neither table."""
+        mr = self.mating_roll
+        if not mr.covered:
+            for name, table in (("mating_material", "material"), ("mating_mesh", "mesh")):
+                if getattr(self, name) is not None:
+                    raise CaseError(f"[mating_roll.{table}] needs mating_roll.inner_radius "
+                                    "(a rigid mating roll has no cover)")
+            return
+        radius = self.geometry.lower_radius
+        if not mr.inner_radius < radius:
+            raise CaseError(f"mating_roll.inner_radius = {_fmt(mr.inner_radius)} must be < the mating roll's "
+                            f"radius {_fmt(radius)}")
+        if self.mating_material is None:
+            object.__setattr__(self, "mating_material", MatingMaterial())
+        if self.mating_mesh is None:
+            object.__setattr__(self, "mating_mesh", MatingMesh())
+        thickness = radius - mr.inner_radius
+        for size in ("size_outer", "size_inner"):
+            value = getattr(self.mating_mesh, size)
+            if value is not None and value > thickness:
+                raise CaseError(f"mating_roll.mesh.{size} = {_fmt(value)} must not exceed the mating roll's cover "
+                                f"thickness {thickness:.6g} (radius - inner_radius)")
+
+    def require_rigid_mating_roll(self, what: str) -> None:
+        """Raise a one-line :class:`CaseError` if the mating roll has a cover: ``what`` (the explicit model, the
+        static nip) runs one cover against a rigid mating roll."""
+        if self.mating_roll.covered:
+            raise CaseError(f"mating_roll.inner_radius = {_fmt(self.mating_roll.inner_radius)}: {what} runs a rigid "
+                            "mating roll only (leave mating_roll.inner_radius unset)")
+
+    def mating_mesh_params(self):
+        """The mesher's parameters of a covered mating roll's cover (its radius and thickness, its preset and
+        overrides: :meth:`MeshSpec.params`); None for a rigid mating roll."""
+        if not self.mating_roll.covered:
+            return None
+        radius = self.geometry.lower_radius
+        ring = dataclasses.replace(self.geometry, outer_radius=radius,
+                                   thickness=radius - self.mating_roll.inner_radius)
+        return self.mating_mesh.params(ring)
 
     def mesh_params(self):
         """The mesher's parameters for this case: :meth:`MeshSpec.params` with this geometry."""
@@ -119,6 +166,10 @@ class Case:
                 continue
             values = dataclasses.asdict(getattr(self, section))
             data[section] = {key: _plain(v) for key, v in values.items() if v is not None}
+        if self.mating_roll.covered:
+            for name, table in (("mating_material", "material"), ("mating_mesh", "mesh")):
+                values = dataclasses.asdict(getattr(self, name))
+                data["mating_roll"][table] = {key: _plain(v) for key, v in values.items() if v is not None}
         return data
 
 
@@ -146,9 +197,17 @@ def _check_keys(data, where):
             if not isinstance(value, dict):
                 raise CaseError(f"{key} = {_fmt(value)} must be a table ([{key}])")
             allowed = [f.name for f in dataclasses.fields(SECTIONS[key])]
+            inner = SUBSECTIONS.get(key, {})
             for sub in value:
-                if sub not in allowed:
-                    raise _unknown_key(sub, allowed, where, prefix=f"{key}.")
+                if sub in inner:
+                    if not isinstance(value[sub], dict):
+                        raise CaseError(f"{key}.{sub} = {_fmt(value[sub])} must be a table ([{key}.{sub}])")
+                    fields = [f.name for f in dataclasses.fields(inner[sub])]
+                    for name in value[sub]:
+                        if name not in fields:
+                            raise _unknown_key(name, fields, where, prefix=f"{key}.{sub}.")
+                elif sub not in allowed:
+                    raise _unknown_key(sub, [*allowed, *inner], where, prefix=f"{key}.")
 
 
 def case_from_dict(data, source=None):
@@ -166,8 +225,11 @@ def case_from_dict(data, source=None):
     values = {key: data[key] for key in TOP_LEVEL_KEYS if key in data}
     if source is not None:
         values.setdefault("name", Path(source).stem)
-    sections = {name: cls(**data.get(name, {})) for name, cls in SECTIONS.items()}
-    return Case(**values, **sections, source=source)
+    tables = {name: dict(data.get(name, {})) for name in SECTIONS}
+    inner = {f"mating_{sub}": cls(**tables["mating_roll"].pop(sub))
+             for sub, cls in SUBSECTIONS["mating_roll"].items() if sub in tables["mating_roll"]}
+    sections = {name: cls(**tables[name]) for name, cls in SECTIONS.items()}
+    return Case(**values, **sections, **inner, source=source)
 
 
 def shipped_cases():
@@ -235,13 +297,18 @@ def apply_overrides(data, overrides):
         key = key.strip()
         where = f"in override '{item}'"
         parts = key.split(".")
-        if not sep or not key or len(parts) > 2:
+        nested = len(parts) == 3 and parts[1] in SUBSECTIONS.get(parts[0], {})
+        if not sep or not key or (len(parts) > 2 and not nested):
             raise CaseError(f"override '{item}' must have the form section.key=value or key=value")
         if len(parts) == 1:
             if key not in TOP_LEVEL_KEYS:
                 if key in SECTIONS:
                     raise CaseError(f"override '{item}': '{key}' is a table; set its keys as {key}.KEY=VALUE")
                 raise _unknown_key(key, (*TOP_LEVEL_KEYS, *SECTIONS), where)
+        elif nested:
+            fields = [f.name for f in dataclasses.fields(SUBSECTIONS[parts[0]][parts[1]])]
+            if parts[2] not in fields:
+                raise _unknown_key(parts[2], fields, where, prefix=f"{parts[0]}.{parts[1]}.")
         else:
             section, sub = parts
             if section not in SECTIONS:
@@ -260,7 +327,12 @@ def apply_overrides(data, overrides):
             table = data.setdefault(parts[0], {})
             if not isinstance(table, dict):
                 raise CaseError(f"{parts[0]} = {_fmt(table)} must be a table ([{parts[0]}])")
-            table[parts[1]] = value
+            if len(parts) == 3:
+                table = table.setdefault(parts[1], {})
+                if not isinstance(table, dict):
+                    raise CaseError(f"{'.'.join(parts[:2])} = {_fmt(table)} must be a table "
+                                    f"([{'.'.join(parts[:2])}])")
+            table[parts[-1]] = value
     return data
 
 

@@ -97,14 +97,15 @@ class MeshSpec(_Section):
     sectors: int | None = None
 
     def _validate(self):
-        _one_of("mesh.preset", self.preset, MESH_PRESETS)
+        _one_of(f"{self.SECTION}.preset", self.preset, MESH_PRESETS)
         if self.sectors is not None and not (self.sectors == 0 or self.sectors >= 8):  # 8 = mesh.MIN_SECTORS
-            raise CaseError(f"mesh.sectors = {_fmt(self.sectors)} must be 0 (a free mesh) or an integer >= 8")
+            raise CaseError(f"{self.SECTION}.sectors = {_fmt(self.sectors)} must be 0 (a free mesh) "
+                            "or an integer >= 8")
         for name in ("size_outer", "size_inner"):
             if getattr(self, name) is not None:
                 _positive(f"{self.SECTION}.{name}", getattr(self, name))
         if self.layers is not None:
-            _non_negative("mesh.layers", self.layers)
+            _non_negative(f"{self.SECTION}.layers", self.layers)
 
     def overrides(self):
         """The values given explicitly, replacing the preset's: {name: value}."""
@@ -165,41 +166,41 @@ class Material(_Section):
         if self.tau_bulk is None:
             object.__setattr__(self, "tau_bulk", self.tau)
         self._validate_temperature()
-        _positive("material.E0", self.E0)
+        _positive(f"{self.SECTION}.E0", self.E0)
         if not -1.0 < self.nu < 0.5:
-            raise CaseError(f"material.nu = {_fmt(self.nu)} is outside the allowed range (-1, 0.5)")
-        _positive("material.density", self.density)
+            raise CaseError(f"{self.SECTION}.nu = {_fmt(self.nu)} is outside the allowed range (-1, 0.5)")
+        _positive(f"{self.SECTION}.density", self.density)
         for weights, times in (("g", "tau"), ("k", "tau_bulk")):
             w, t = getattr(self, weights), getattr(self, times)
             if len(w) != len(t):
-                raise CaseError(f"material.{weights} has {len(w)} entries but material.{times} has {len(t)}: "
-                                f"they must have the same length")
+                raise CaseError(f"{self.SECTION}.{weights} has {len(w)} entries but {self.SECTION}.{times} has "
+                                f"{len(t)}: they must have the same length")
             for i, value in enumerate(w):
-                _non_negative(f"material.{weights}[{i}]", value)
+                _non_negative(f"{self.SECTION}.{weights}[{i}]", value)
             for i, value in enumerate(t):
-                _positive(f"material.{times}[{i}]", value)
+                _positive(f"{self.SECTION}.{times}[{i}]", value)
             if sum(w) >= 1.0:
-                raise CaseError(f"material.prony: sum of {weights} = {sum(w):.6g} must be < 1")
+                raise CaseError(f"{self.SECTION}.prony: sum of {weights} = {sum(w):.6g} must be < 1")
 
     def _validate_temperature(self):
         for name in ("wlf_c1", "wlf_c2"):
             if getattr(self, name) is not None:
-                _positive(f"material.{name}", getattr(self, name))
+                _positive(f"{self.SECTION}.{name}", getattr(self, name))
         if self.temperature is None:
             return
         if self.reference_temperature is None:
-            raise CaseError("material.temperature is set but material.reference_temperature (the temperature of "
-                            "the Prony series, °C) is not")
+            raise CaseError(f"{self.SECTION}.temperature is set but {self.SECTION}.reference_temperature (the "
+                            "temperature of the Prony series, °C) is not")
         if self.temperature == self.reference_temperature:
             return
         if self.wlf_c1 is None or self.wlf_c2 is None:
-            raise CaseError(f"material.temperature = {_fmt(self.temperature)} differs from "
-                            f"material.reference_temperature = {_fmt(self.reference_temperature)}: "
-                            "material.wlf_c1 and material.wlf_c2 are needed")
+            raise CaseError(f"{self.SECTION}.temperature = {_fmt(self.temperature)} differs from "
+                            f"{self.SECTION}.reference_temperature = {_fmt(self.reference_temperature)}: "
+                            f"{self.SECTION}.wlf_c1 and {self.SECTION}.wlf_c2 are needed")
         lowest = self.reference_temperature - self.wlf_c2
         if self.temperature <= lowest:
-            raise CaseError(f"material.temperature = {_fmt(self.temperature)} must be > reference_temperature - "
-                            f"wlf_c2 = {_fmt(lowest)} °C (where the WLF shift is defined)")
+            raise CaseError(f"{self.SECTION}.temperature = {_fmt(self.temperature)} must be > "
+                            f"reference_temperature - wlf_c2 = {_fmt(lowest)} °C (where the WLF shift is defined)")
 
     @property
     def shift_factor(self):
@@ -399,6 +400,11 @@ class MatingRoll(_Section):
         speed_ratio: surface speed of the mating roll over the upper roll's, ω_l R_l / (ω R_u)
             (> 0; 1: rolling without slip). The contact is frictionless, so it acts only through
             the turning eccentricity.
+        inner_radius: a cover on the mating roll: the radius of its inner edge, bonded to the roll's
+            rigid core, m (0 < inner_radius < radius); its outer radius is ``radius``. Unset: a rigid
+            roll without a cover (the default). The cover's material is the ``[mating_roll.material]``
+            table (:class:`MatingMaterial`, the paper's cover unless given) and its mesh the
+            ``[mating_roll.mesh]`` table (:class:`MatingMesh`).
     """
 
     SECTION: ClassVar[str] = "mating_roll"
@@ -408,10 +414,13 @@ class MatingRoll(_Section):
     stiffness: float | None = None
     damping: float | None = None
     speed_ratio: float = 1.0
+    inner_radius: float | None = None
 
     def _validate(self):
         if self.radius is not None:
             _positive("mating_roll.radius", self.radius)
+        if self.inner_radius is not None:
+            _positive("mating_roll.inner_radius", self.inner_radius)
         _one_of("mating_roll.support", self.support, MATING_SUPPORTS)
         _positive("mating_roll.speed_ratio", self.speed_ratio)
         if self.support == "fixed":
@@ -431,6 +440,27 @@ class MatingRoll(_Section):
     def sprung(self):
         """Whether the mating roll moves (``support = "spring"``)."""
         return self.support == "spring"
+
+    @property
+    def covered(self):
+        """Whether the mating roll carries a cover (``inner_radius`` set)."""
+        return self.inner_radius is not None
+
+
+@dataclass(frozen=True)
+class MatingMaterial(Material):
+    """The mating roll's cover material, ``[mating_roll.material]``: the keys, defaults and rules of
+    :class:`Material` (a Prony series as ``material fit`` writes it), for the second cover."""
+
+    SECTION: ClassVar[str] = "mating_roll.material"
+
+
+@dataclass(frozen=True)
+class MatingMesh(MeshSpec):
+    """The mating roll's cover mesh, ``[mating_roll.mesh]``: the keys, defaults and rules of :class:`MeshSpec`
+    (a preset, sizes, a round mesh of identical sectors), on the mating roll's radius and cover thickness."""
+
+    SECTION: ClassVar[str] = "mating_roll.mesh"
 
 
 @dataclass(frozen=True)
@@ -615,6 +645,9 @@ def _phase(label, value):
         raise CaseError(f"{label} = {_fmt(value)} is outside the allowed range [-2π, 2π] (rad)")
     return value
 
+
+#: Tables inside a table ([mating_roll.material]): {table: {sub-table: dataclass}}, allowed only with a cover.
+SUBSECTIONS = {"mating_roll": {"material": MatingMaterial, "mesh": MatingMesh}}
 
 #: The TOML tables of a case file and their dataclasses.
 SECTIONS = {cls.SECTION: cls for cls in (Geometry, MeshSpec, Material, Core, Load, Rotation, Contact,

@@ -20,6 +20,7 @@ class Solver:
     """State and time loop. ``step()`` advances one Δt; ``run(until)`` loops with output."""
 
     def __init__(self, case, comm: MPI.Comm = MPI.COMM_WORLD, path: str | None = None, cover: Cover | None = None):
+        case.require_rigid_mating_roll("the explicit model")
         self.case, self.comm = case, comm
         self.cover = cv = cover if cover is not None else Cover(case, comm)
         self.path = path or case.solver.path
