@@ -35,6 +35,7 @@ from fenics_barring.config.values import CaseError
 
 __all__ = ["CASES_DIR", "CONTACT_NORMALS", "Case", "CaseError", "Contact", "Core", "Geometry", "IMPERFECTION_TAPERS",
            "Imperfection", "KINEMATICS", "Load", "MATING_SUPPORTS", "MAX_HARMONIC_ORDER", "MAX_IMPERFECTION",
-           "MESH_PRESETS", "Material", "MatingMaterial", "MatingMesh", "MatingRoll", "MeshSpec", "Output", "PAPER_PRONY_TAU", "PAPER_PRONY_WEIGHTS", "ROTATION_SCHEDULES", "Rotation", "SECTIONS",
-           "SOLVER_PATHS", "STABLE_STEPS", "SUBSECTIONS", "Solver", "TOP_LEVEL_KEYS", "apply_overrides", "case_from_dict", "load_case",
-           "shipped_cases"]
+           "MESH_PRESETS", "Material", "MatingMaterial", "MatingMesh", "MatingRoll", "MeshSpec", "Output",
+           "PAPER_PRONY_TAU", "PAPER_PRONY_WEIGHTS", "ROTATION_SCHEDULES", "Rotation", "SECTIONS", "SOLVER_PATHS",
+           "STABLE_STEPS", "SUBSECTIONS", "Solver", "TOP_LEVEL_KEYS", "apply_overrides", "case_from_dict",
+           "load_case", "shipped_cases"]
