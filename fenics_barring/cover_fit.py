@@ -132,8 +132,13 @@ def _toml_value(value) -> str:
     return f"{float(value):.10g}"
 
 
-def cover_toml(fit: CoverFit, source: str) -> str:
-    """The case file text: a comment block on where the cover comes from and how well it fits, then ``[material]``."""
+#: the tables ``material fit`` writes a cover into: the upper roll's, or a covered mating roll's
+SECTIONS = ("material", "mating_roll.material")
+
+
+def cover_toml(fit: CoverFit, source: str, section: str = "material") -> str:
+    """The case file text: a comment block on where the cover comes from and how well it fits, then the cover's
+    table, ``[material]`` or ``[mating_roll.material]`` (``section``, one of :data:`SECTIONS`)."""
     p = fit.prony
     span = fit.master.x
     kind = {"freq": ("f", "Hz", "reduced frequency"), "time": ("t", "s", "reduced time")}[fit.data.domain]
@@ -157,7 +162,7 @@ def cover_toml(fit: CoverFit, source: str) -> str:
             lines.append(f"# The WLF fit is poor (R^2 < {vd.WLF_R2_MIN}): a_T away from the measured temperatures "
                          "is not reliable.")
     lines = [wrapped for line in lines for wrapped in textwrap.wrap(line, 118, subsequent_indent="# ")]
-    lines += ["", "[material]"]
+    lines += ["", f"[{section}]"]
     lines += [f"{key} = {_toml_value(value)}" for key, value in fit.material().items()]
     return "\n".join(lines) + "\n"
 
@@ -238,6 +243,9 @@ def add_parser(sub, parents):
                      help="CSV: a row of names (f,E_stor,E_loss | t,E_relax; G_ for shear; T for raw sets), a row "
                           "of units (Hz|s, Pa|kPa|MPa|GPa, C)")
     fit.add_argument("--out", type=Path, required=True, metavar="COVER.toml", help="case file with [material]")
+    fit.add_argument("--section", default="material", choices=SECTIONS,
+                     help="the table the cover is written into: the upper roll's, or a covered mating roll's "
+                          "(default: %(default)s)")
     fit.add_argument("--nu", type=float, required=True, help="Poisson's ratio of the cover (an input, not measured)")
     fit.add_argument("--reference-temperature", type=float, metavar="C",
                      help="temperature of a master curve, or the set raw sets are shifted to (default: the middle)")
@@ -265,8 +273,13 @@ def cmd_material(args, comm):
     fit = fit_cover(args.data, args.nu, args.reference_temperature, args.temperature, args.wlf, args.shift_factors,
                     args.tolerance, args.per_decade, args.weighting)
     from fenics_barring import config
-    text = cover_toml(fit, args.data.name)
-    config.case_from_dict(tomllib.loads(text))  # the written section passes the case checks
+    section = getattr(args, "section", "material")
+    text = cover_toml(fit, args.data.name, section)
+    data = tomllib.loads(text)  # the written section passes the case checks
+    if section == "material":
+        config.case_from_dict(data)
+    else:
+        config.MatingMaterial(**data["mating_roll"]["material"])
     figure = args.figure if args.figure is not None else args.out.with_suffix(".png")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     plot_fit(fit, figure)

@@ -140,3 +140,26 @@ def test_the_mating_cover_mesh_is_a_round_ring_of_identical_sectors(tmp_path):
     turned = x @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
     key = lambda p: np.round(p / 1e-9).astype(np.int64)  # noqa: E731  (1 nm grid)
     assert set(map(tuple, key(turned))) == set(map(tuple, key(x)))
+
+
+def test_material_fit_writes_the_mating_rolls_cover(tmp_path, capsys):
+    """``material fit --section mating_roll.material`` writes the same Prony series as ``[material]`` into the
+    mating roll's table: a case file that adds ``inner_radius`` reads it as the mating cover's, the upper cover
+    keeping the paper's."""
+    from fenics_barring import cli
+    from tests.test_material_fit import EXAMPLE
+    files = {}
+    for section in ("material", "mating_roll.material"):
+        files[section] = tmp_path / f"{section}.toml"
+        status = cli.main(["material", "fit", str(EXAMPLE), "--nu", "0.35", "--reference-temperature", "30",
+                           "--section", section, "--out", str(files[section])])
+        assert status == 0, capsys.readouterr().err
+    text = files["mating_roll.material"].read_text()
+    assert "[mating_roll.material]" in text and "\n[material]" not in text
+    path = tmp_path / "two-covers.toml"
+    path.write_text(text + "\n[mating_roll]\ninner_radius = 0.39\n")
+    case = config.load_case(path)
+    upper = config.load_case(files["material"]).material
+    assert case.material == config.Material()
+    for key in ("E0", "nu", "g", "k", "tau", "tau_bulk", "reference_temperature", "temperature", "wlf_c1", "wlf_c2"):
+        assert getattr(case.mating_material, key) == getattr(upper, key), key
