@@ -183,18 +183,22 @@ def nominal_geometry(X_ref, imperfection: Imperfection, inner_radius: float, out
 # --- the lower cylinder -------------------------------------------------------------------------
 
 
-def lower_angle(theta, upper_radius: float, lower_radius: float):
-    """Rotation angle of the lower cylinder θ_l = -θ R_u / R_l (rad), rolling with the upper roll at angle θ."""
-    return -np.asarray(theta, dtype=float) * (upper_radius / lower_radius)
+def lower_angle(theta, upper_radius: float, lower_radius: float, speed_ratio: float = 1.0):
+    """Rotation angle of the lower cylinder θ_l = -θ s R_u / R_l (rad) when the upper roll has turned by θ.
+
+    s = ``mating_roll.speed_ratio``, the mating roll's surface speed over the upper roll's (1: no slip).
+    """
+    return -np.asarray(theta, dtype=float) * (upper_radius / lower_radius * speed_ratio)
 
 
-def lower_centre(theta, imperfection: Imperfection, upper_radius: float, lower_radius: float, drop: float = 0.0):
+def lower_centre(theta, imperfection: Imperfection, upper_radius: float, lower_radius: float, drop: float = 0.0,
+                 speed_ratio: float = 1.0):
     """Lab position (m) of the lower cylinder's (geometric) centre when the upper roll has turned by θ.
 
-    c(θ) = (0, -(R_u + R_l) - drop) + e_l (cos(φ_l + θ_l), sin(φ_l + θ_l)),  θ_l = -θ R_u / R_l:
+    c(θ) = (0, -(R_u + R_l) - drop) + e_l (cos(φ_l + θ_l), sin(φ_l + θ_l)),  θ_l = -θ s R_u / R_l:
     the lower cylinder turns about its axis, fixed at (0, -(R_u + R_l) - drop) (the nominal
     centre of :func:`fenics_barring.contact.lower_centre`, lowered by ``drop``), and its
-    eccentricity vector turns with it at ω R_u / R_l, clockwise (``lower_phase`` is its lab
+    eccentricity vector turns with it at its own speed ω s R_u / R_l, clockwise (``lower_phase`` is its lab
     angle at θ = 0). Vectorised: ``theta`` may be an array (e.g. the θ of a block of steps),
     and then cx, cy are arrays of its shape; a scalar θ gives floats. With no eccentricity
     the centre is the constant nominal one.
@@ -209,12 +213,13 @@ def lower_centre(theta, imperfection: Imperfection, upper_radius: float, lower_r
         imperfection: the case's :class:`Imperfection` (``lower_eccentricity``, ``lower_phase``).
         upper_radius, lower_radius: nominal R_u (the cover's outer radius) and R_l (m).
         drop: lowering of the lower cylinder's axis (m, >= 0), :func:`touching_drop`.
+        speed_ratio: s, the mating roll's surface speed over the upper roll's (:func:`lower_angle`).
 
     Returns:
         (cx, cy), m.
     """
     theta_arr = np.asarray(theta, dtype=float)
-    angle = imperfection.lower_phase + lower_angle(theta_arr, upper_radius, lower_radius)
+    angle = imperfection.lower_phase + lower_angle(theta_arr, upper_radius, lower_radius, speed_ratio)
     e = imperfection.lower_eccentricity
     cx = e * np.cos(angle)
     cy = -(upper_radius + lower_radius) - drop + e * np.sin(angle)
@@ -259,10 +264,11 @@ def touching_drop(x_outer, centre, lower_radius: float) -> float:
 # --- the nip: first-order interference and the forced response of the core ------------------------
 
 
-def nip_interference(theta, imperfection: Imperfection, upper_radius: float, lower_radius: float):
+def nip_interference(theta, imperfection: Imperfection, upper_radius: float, lower_radius: float,
+                     speed_ratio: float = 1.0):
     """Geometric approach at the nip that the imperfections add, to first order in their amplitudes (m).
 
-    δ_imp(θ) = -e sin(θ + φ_e) + Σ a_n cos(nθ + nπ/2 - φ_n) + e_l sin(φ_l - θ R_u/R_l),
+    δ_imp(θ) = -e sin(θ + φ_e) + Σ a_n cos(nθ + nπ/2 - φ_n) + e_l sin(φ_l - θ s R_u/R_l),
 
     positive when the surfaces overlap more (the nip is compressed more, the core pushed up):
 
@@ -270,7 +276,8 @@ def nip_interference(theta, imperfection: Imperfection, upper_radius: float, low
       down by -e sin(θ + φ_e);
     * out-of-roundness: the outer surface at the nip, body angle -π/2 - θ, sticks out by
       Σ a_n cos(n(-π/2 - θ) + φ_n);
-    * lower eccentricity: the lower cylinder's centre is e_l sin(φ_l + θ_l) above its axis.
+    * lower eccentricity: the lower cylinder's centre is e_l sin(φ_l + θ_l) above its axis, turning at
+      the mating roll's own speed (s = ``speed_ratio``, :func:`lower_angle`).
 
     Neglected: O(e²/R, a e/R) cross terms and the change of curvature at the nip (relative
     error ≈ (n a_n)² / (2 a_n R (1 + R/R_l)), 4e-4 for n = 9, a_n = 3 µm). The nip averages
@@ -278,7 +285,7 @@ def nip_interference(theta, imperfection: Imperfection, upper_radius: float, low
     wavelengths 2πR/n ≫ 2a only (n ≪ 190 on the paper's roll). Vectorised over ``theta``.
     """
     theta = np.asarray(theta, dtype=float)
-    rho = upper_radius / lower_radius
+    rho = upper_radius / lower_radius * speed_ratio
     delta = -imperfection.runout * np.sin(theta + imperfection.runout_phase)
     for n, a, phase in imperfection.cover_harmonics:
         delta = delta + a * np.cos(n * theta + n * math.pi / 2.0 - phase)
@@ -287,11 +294,11 @@ def nip_interference(theta, imperfection: Imperfection, upper_radius: float, low
 
 
 def interference_harmonics(imperfection: Imperfection, upper_radius: float,
-                           lower_radius: float) -> list[tuple[float, complex]]:
+                           lower_radius: float, speed_ratio: float = 1.0) -> list[tuple[float, complex]]:
     """:func:`nip_interference` as harmonics of the roll angle: [(ν, D_ν), ...], δ_imp(θ) = Re Σ D_ν e^{iνθ}.
 
     Run-out: ν = 1, D = i e e^{iφ_e}; harmonic n: ν = n, D = a_n e^{i(nπ/2 - φ_n)}; lower
-    eccentricity: ν = R_u/R_l, D = i e_l e^{-iφ_l}. Zero amplitudes are left out; equal ν
+    eccentricity: ν = s R_u/R_l (s = ``speed_ratio``), D = i e_l e^{-iφ_l}. Zero amplitudes are left out; equal ν
     are not merged. At constant ω each one is a forcing at ν ω (rad/s).
     """
     out = []
@@ -301,7 +308,7 @@ def interference_harmonics(imperfection: Imperfection, upper_radius: float,
         if a != 0.0:
             out.append((float(n), a * np.exp(1j * (n * math.pi / 2.0 - phase))))
     if imperfection.lower_eccentricity != 0.0:
-        out.append((upper_radius / lower_radius,
+        out.append((upper_radius / lower_radius * speed_ratio,
                     1j * imperfection.lower_eccentricity * np.exp(-1j * imperfection.lower_phase)))
     return out
 

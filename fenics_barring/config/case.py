@@ -9,8 +9,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fenics_barring.config.sections import SECTIONS, Contact, Core, Geometry, Imperfection, Load, Material, MeshSpec, \
-    Output, Rotation, Solver
+from fenics_barring.config.sections import SECTIONS, SUBSECTIONS, Contact, Core, Geometry, Imperfection, Load, \
+    Material, MatingMaterial, MatingMesh, MatingRoll, MeshSpec, Output, Rotation, Solver
 from fenics_barring.config.values import CaseError, _coerce, _fmt, _positive
 
 #: Directory of the case files shipped with the package.
@@ -29,6 +29,8 @@ class Case:
         description: one line, shown by ``python -m fenics_barring cases``.
         end_time: simulated time, s.
         source: the case file it was read from, if any (not compared, not in :meth:`to_dict`).
+        mating_material, mating_mesh: a covered mating roll's ``[mating_roll.material]`` and
+            ``[mating_roll.mesh]`` (the defaults when not given); None for a rigid mating roll.
     """
 
     name: str = "case"
@@ -41,9 +43,12 @@ class Case:
     load: Load = field(default_factory=Load)
     rotation: Rotation = field(default_factory=Rotation)
     contact: Contact = field(default_factory=Contact)
+    mating_roll: MatingRoll = field(default_factory=MatingRoll)
     solver: Solver = field(default_factory=Solver)
     output: Output = field(default_factory=Output)
     imperfection: Imperfection = field(default_factory=Imperfection)
+    mating_material: MatingMaterial | None = None
+    mating_mesh: MatingMesh | None = None
     source: Path | None = field(default=None, compare=False)
 
     def __post_init__(self):
@@ -59,11 +64,65 @@ class Case:
             if value is not None and value > self.geometry.thickness:
                 raise CaseError(f"mesh.{size} = {_fmt(value)} must not exceed "
                                 f"geometry.thickness = {_fmt(self.geometry.thickness)}")
+        self._mating_radius()
+        self._mating_cover()
         self.imperfection.check_geometry(self.geometry)
         cover_mass = self.material.density * self.geometry.cover_area * self.geometry.width
         if self.core.total_mass <= cover_mass:
             raise CaseError(f"core.total_mass = {_fmt(self.core.total_mass)} must exceed the cover's mass "
                             f"{cover_mass:.4g} kg (material.density x cover area x geometry.width)")
+
+    def _mating_radius(self):
+        """``mating_roll.radius`` given: it is the geometry's ``lower_radius`` (the older key), which must agree."""
+        radius = self.mating_roll.radius
+        if radius is None or radius == self.geometry.lower_radius:
+            return
+        if self.geometry.lower_radius != Geometry.lower_radius:
+            raise CaseError(f"mating_roll.radius = {_fmt(radius)} and geometry.lower_radius = "
+                            f"{_fmt(self.geometry.lower_radius)} differ: give the mating roll's radius once")
+        object.__setattr__(self, "geometry", dataclasses.replace(self.geometry, lower_radius=radius))
+
+    def _mating_cover(self):
+        """A covered mating roll: its inner radius below its radius, its mesh sizes within its thickness, its
+        tables filled with the defaults; a rigid one has neither table."""
+        mr = self.mating_roll
+        if not mr.covered:
+            for name, table in (("mating_material", "material"), ("mating_mesh", "mesh")):
+                if getattr(self, name) is not None:
+                    raise CaseError(f"[mating_roll.{table}] needs mating_roll.inner_radius "
+                                    "(a rigid mating roll has no cover)")
+            return
+        radius = self.geometry.lower_radius
+        if not mr.inner_radius < radius:
+            raise CaseError(f"mating_roll.inner_radius = {_fmt(mr.inner_radius)} must be < the mating roll's "
+                            f"radius {_fmt(radius)}")
+        if self.mating_material is None:
+            object.__setattr__(self, "mating_material", MatingMaterial())
+        if self.mating_mesh is None:
+            object.__setattr__(self, "mating_mesh", MatingMesh())
+        thickness = radius - mr.inner_radius
+        for size in ("size_outer", "size_inner"):
+            value = getattr(self.mating_mesh, size)
+            if value is not None and value > thickness:
+                raise CaseError(f"mating_roll.mesh.{size} = {_fmt(value)} must not exceed the mating roll's cover "
+                                f"thickness {thickness:.6g} (radius - inner_radius)")
+
+    def require_rigid_mating_roll(self, what: str) -> None:
+        """Raise a one-line :class:`CaseError` if the mating roll has a cover: ``what`` (the explicit model, the
+        static nip) runs one cover against a rigid mating roll."""
+        if self.mating_roll.covered:
+            raise CaseError(f"mating_roll.inner_radius = {_fmt(self.mating_roll.inner_radius)}: {what} runs a rigid "
+                            "mating roll only (leave mating_roll.inner_radius unset)")
+
+    def mating_mesh_params(self):
+        """The mesher's parameters of a covered mating roll's cover (its radius and thickness, its preset and
+        overrides: :meth:`MeshSpec.params`); None for a rigid mating roll."""
+        if not self.mating_roll.covered:
+            return None
+        radius = self.geometry.lower_radius
+        ring = dataclasses.replace(self.geometry, outer_radius=radius,
+                                   thickness=radius - self.mating_roll.inner_radius)
+        return self.mating_mesh.params(ring)
 
     def mesh_params(self):
         """The mesher's parameters for this case: :meth:`MeshSpec.params` with this geometry."""
@@ -81,6 +140,14 @@ class Case:
         width = self.geometry.width
         return self.core.total_mass / width, self.core.stiffness / width, self.core.damping / width
 
+    def mating_per_width(self):
+        """The mating roll's (mass kg/m, stiffness N/m², damping N s/m²) per unit axial width, as
+        :meth:`core_per_width`; ``None`` for a fixed mating roll."""
+        mr, width = self.mating_roll, self.geometry.width
+        if not mr.sprung:
+            return None
+        return mr.mass / width, mr.stiffness / width, (mr.damping or 0.0) / width
+
     def force_per_width(self, t):
         """The load at time ``t`` (s) per unit axial width, N/m (see :meth:`core_per_width`)."""
         return self.load.force_at(t) / self.geometry.width
@@ -88,15 +155,21 @@ class Case:
     def to_dict(self):
         """The case as plain TOML-like data (lists, numbers, strings); :func:`case_from_dict` reads it back.
 
-        A perfect roll (the default ``imperfection``) has no ``imperfection`` table, so that a perfect roll's
-        data compare equal to data without the table (checkpoints, output files that carry none).
+        A perfect roll (the default ``imperfection``) has no ``imperfection`` table and a fixed mating roll of
+        the geometry's radius (the default ``mating_roll``) no ``mating_roll`` table, so that their data compare
+        equal to data without the table (checkpoints, output files that carry none).
         """
         data = {name: getattr(self, name) for name in TOP_LEVEL_KEYS}
+        defaults = {"imperfection": Imperfection(), "mating_roll": MatingRoll()}
         for section in SECTIONS:
-            if section == "imperfection" and self.imperfection == Imperfection():
+            if section in defaults and getattr(self, section) == defaults[section]:
                 continue
             values = dataclasses.asdict(getattr(self, section))
             data[section] = {key: _plain(v) for key, v in values.items() if v is not None}
+        if self.mating_roll.covered:
+            for name, table in (("mating_material", "material"), ("mating_mesh", "mesh")):
+                values = dataclasses.asdict(getattr(self, name))
+                data["mating_roll"][table] = {key: _plain(v) for key, v in values.items() if v is not None}
         return data
 
 
@@ -124,9 +197,17 @@ def _check_keys(data, where):
             if not isinstance(value, dict):
                 raise CaseError(f"{key} = {_fmt(value)} must be a table ([{key}])")
             allowed = [f.name for f in dataclasses.fields(SECTIONS[key])]
+            inner = SUBSECTIONS.get(key, {})
             for sub in value:
-                if sub not in allowed:
-                    raise _unknown_key(sub, allowed, where, prefix=f"{key}.")
+                if sub in inner:
+                    if not isinstance(value[sub], dict):
+                        raise CaseError(f"{key}.{sub} = {_fmt(value[sub])} must be a table ([{key}.{sub}])")
+                    fields = [f.name for f in dataclasses.fields(inner[sub])]
+                    for name in value[sub]:
+                        if name not in fields:
+                            raise _unknown_key(name, fields, where, prefix=f"{key}.{sub}.")
+                elif sub not in allowed:
+                    raise _unknown_key(sub, [*allowed, *inner], where, prefix=f"{key}.")
 
 
 def case_from_dict(data, source=None):
@@ -144,8 +225,11 @@ def case_from_dict(data, source=None):
     values = {key: data[key] for key in TOP_LEVEL_KEYS if key in data}
     if source is not None:
         values.setdefault("name", Path(source).stem)
-    sections = {name: cls(**data.get(name, {})) for name, cls in SECTIONS.items()}
-    return Case(**values, **sections, source=source)
+    tables = {name: dict(data.get(name, {})) for name in SECTIONS}
+    inner = {f"mating_{sub}": cls(**tables["mating_roll"].pop(sub))
+             for sub, cls in SUBSECTIONS["mating_roll"].items() if sub in tables["mating_roll"]}
+    sections = {name: cls(**tables[name]) for name, cls in SECTIONS.items()}
+    return Case(**values, **sections, **inner, source=source)
 
 
 def shipped_cases():
@@ -213,13 +297,18 @@ def apply_overrides(data, overrides):
         key = key.strip()
         where = f"in override '{item}'"
         parts = key.split(".")
-        if not sep or not key or len(parts) > 2:
+        nested = len(parts) == 3 and parts[1] in SUBSECTIONS.get(parts[0], {})
+        if not sep or not key or (len(parts) > 2 and not nested):
             raise CaseError(f"override '{item}' must have the form section.key=value or key=value")
         if len(parts) == 1:
             if key not in TOP_LEVEL_KEYS:
                 if key in SECTIONS:
                     raise CaseError(f"override '{item}': '{key}' is a table; set its keys as {key}.KEY=VALUE")
                 raise _unknown_key(key, (*TOP_LEVEL_KEYS, *SECTIONS), where)
+        elif nested:
+            fields = [f.name for f in dataclasses.fields(SUBSECTIONS[parts[0]][parts[1]])]
+            if parts[2] not in fields:
+                raise _unknown_key(parts[2], fields, where, prefix=f"{parts[0]}.{parts[1]}.")
         else:
             section, sub = parts
             if section not in SECTIONS:
@@ -238,7 +327,12 @@ def apply_overrides(data, overrides):
             table = data.setdefault(parts[0], {})
             if not isinstance(table, dict):
                 raise CaseError(f"{parts[0]} = {_fmt(table)} must be a table ([{parts[0]}])")
-            table[parts[1]] = value
+            if len(parts) == 3:
+                table = table.setdefault(parts[1], {})
+                if not isinstance(table, dict):
+                    raise CaseError(f"{'.'.join(parts[:2])} = {_fmt(table)} must be a table "
+                                    f"([{'.'.join(parts[:2])}])")
+            table[parts[-1]] = value
     return data
 
 

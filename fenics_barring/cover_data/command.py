@@ -221,8 +221,13 @@ def _toml_value(value) -> str:
     return f"{float(value):.10g}"
 
 
-def cover_toml(fit: CoverFit, source: str, sensitivity=None) -> str:
-    """The case file text: a comment block on where the cover comes from and how well it fits, then ``[material]``.
+#: the tables ``material fit`` writes a cover into: the upper roll's, or a covered mating roll's
+SECTIONS = ("material", "mating_roll.material")
+
+
+def cover_toml(fit: CoverFit, source: str, sensitivity=None, section: str = "material") -> str:
+    """The case file text: a comment block on where the cover comes from and how well it fits, then the cover's
+    table, ``[material]`` or ``[mating_roll.material]`` (``section``, one of :data:`SECTIONS`).
 
     ``sensitivity``: a :class:`fenics_barring.cover_data.sensitivity.RootSensitivity` to report, or None.
     """
@@ -259,7 +264,7 @@ def cover_toml(fit: CoverFit, source: str, sensitivity=None) -> str:
     if sensitivity is not None:
         lines.append(f"# In the case given, the {sensitivity.summary()}.")
     lines = [wrapped for line in lines for wrapped in textwrap.wrap(line, 118, subsequent_indent="# ")]
-    lines += ["", "[material]"]
+    lines += ["", f"[{section}]"]
     lines += [f"{key} = {_toml_value(value)}" for key, value in fit.material().items()]
     return "\n".join(lines) + "\n"
 
@@ -340,6 +345,9 @@ def add_parser(sub, parents):
                      help="CSV: a row of names (f,E_stor,E_loss | t,E_relax; G_ for shear; T for raw sets), a row "
                           "of units (Hz|s, Pa|kPa|MPa|GPa, C)")
     fit.add_argument("--out", type=Path, required=True, metavar="COVER.toml", help="case file with [material]")
+    fit.add_argument("--section", default="material", choices=SECTIONS,
+                     help="the table the cover is written into: the upper roll's, or a covered mating roll's "
+                          "(default: %(default)s)")
     fit.add_argument("--nu", type=float, required=True, help="Poisson's ratio of the cover (an input, not measured)")
     fit.add_argument("--reference-temperature", type=float, metavar="C",
                      help="temperature of a master curve, or the set raw sets are shifted to (default: the middle)")
@@ -388,8 +396,12 @@ def cmd_material(args, comm):
     sensitivity = None
     if case is not None:
         sensitivity = root_sensitivity(fit, case, nip_directory=args.cache_dir)
-    text = cover_toml(fit, args.data.name, sensitivity)
-    config.case_from_dict(tomllib.loads(text))  # the written section passes the case checks
+    text = cover_toml(fit, args.data.name, sensitivity, args.section)
+    data = tomllib.loads(text)  # the written section passes the case checks
+    if args.section == "material":
+        config.case_from_dict(data)
+    else:
+        config.MatingMaterial(**data["mating_roll"]["material"])
     figure = args.figure if args.figure is not None else args.out.with_suffix(".png")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     plot_fit(fit, figure)
