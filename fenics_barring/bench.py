@@ -1,4 +1,4 @@
-"""Benchmark of the explicit step: the fast path against the naive dolfinx loop (SPEC §7).
+"""Benchmark of the explicit step: the fast path against the naive dolfinx loop (docs/performance.md).
 
 ``python -m fenics_barring bench [--preset paper] [--steps N] [--json FILE]`` builds the
 mesh, then runs the full rolling-contact model — all Prony terms, rotation at the barring

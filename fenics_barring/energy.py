@@ -1,4 +1,4 @@
-"""Energy balance in the lab frame (paper Eq. 8, SPEC §5).
+"""Energy balance in the lab frame (paper Eq. 8, docs/model.md, "Time integration and energy").
 
 ETOT = EE + ECD + EV + EKE - EW - EPW, all in J for the full axial width, with
 
@@ -21,7 +21,7 @@ nodes minus the part that moves the core vertically, i.e. what the drive must su
 keep θ(t) prescribed; it is computed from the rigid core + tied nodes alone
 (:func:`drive_work_increment`), independently of the rest of the cover's energy.
 ETOT is reported relative to its value at t = 0 and divided by the largest of
-|EE|, |ECD|, |EV|, |EKE|, |EW|, |EPW| (SPEC §5).
+|EE|, |ECD|, |EV|, |EKE|, |EW|, |EPW| (docs/model.md, "Time integration and energy").
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def core_increments(F: float, k: float, c: float, y: float, vm: float, vp: float
     The load pushes down (-F); the dashpot force is c ẏ̄ with ẏ̄ = (vm + vp)/2.
     The drive share is ½ m_core (vp² - vm²) + (F + k y + c ẏ̄) ẏ̄ Δt: with the tied-node sum of
     :func:`fenics_barring.kernels.advance_nodes` it is the work of the core-to-cover forces
-    minus the work of their vertical resultant on the core (SPEC §2).
+    minus the work of their vertical resultant on the core (docs/model.md, "Kinematics").
     """
     vbar = 0.5 * (vm + vp)
     w_load = -F * vbar * dt

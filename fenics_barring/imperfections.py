@@ -1,4 +1,5 @@
-"""Imperfections of the rolls as inputs (SPEC §2.2): geometry, lower-cylinder motion, forced response.
+"""Imperfections of the rolls as inputs: geometry, lower-cylinder motion, forced response (docs/model.md,
+"Roundness and imperfections").
 
 A mesh of identical sectors is round: it forces only the harmonics k M of the rotation
 frequency. Physical forcing is then stated in the case's ``[imperfection]`` table
@@ -25,7 +26,7 @@ speed matched at the nip). SI units: m, rad, s, kg, N.
 First-order nip picture (:func:`nip_interference`, :func:`forced_response`): each imperfection
 adds a geometric approach δ_imp(θ) at the nip, the core on its spring and the nip stiffness
 responds to k_nip δ_imp. These are the analytic references for the forced response of the
-validation (SPEC §6, V10: a stated imperfection gives a response linear in its amplitude).
+validation (docs/model.md, "Checks" V10: a stated imperfection gives a response linear in its amplitude).
 """
 
 from __future__ import annotations
@@ -54,7 +55,8 @@ def harmonic_sum(phi, harmonics) -> np.ndarray:
 
 
 def outer_radius_profile(phi, imperfection: Imperfection, outer_radius: float) -> np.ndarray:
-    """Stress-free outer radius r(φ) = R + Σ a_n cos(nφ + φ_n) (m) about the cover's own axis (SPEC §2.2)."""
+    """Stress-free outer radius r(φ) = R + Σ a_n cos(nφ + φ_n) (m) about the cover's own axis (docs/model.md,
+    "Roundness and imperfections")."""
     return outer_radius + harmonic_sum(phi, imperfection.cover_harmonics)
 
 
@@ -92,7 +94,8 @@ def _positions_copy(X, name: str) -> np.ndarray:
 
 
 def reference_geometry(X, imperfection: Imperfection, inner_radius: float, outer_radius: float) -> np.ndarray:
-    """Stress-free body-frame reference positions X' of the imperfect cover (SPEC §2.2).
+    """Stress-free body-frame reference positions X' of the imperfect cover (docs/model.md, "Roundness and
+    imperfections").
 
     Two steps, in this order:
 
@@ -227,7 +230,7 @@ def touching_drop(x_outer, centre, lower_radius: float) -> float:
     """How far (m, >= 0) to lower the lower cylinder so that no point of ``x_outer`` is inside it.
 
     With imperfections the nominal centre (0, -(R_u + R_l)), where a round roll touches the
-    lower cylinder in one point at t = 0 (SPEC §4), can put the imperfect outer surface
+    lower cylinder in one point at t = 0 (docs/model.md, "Contact"), can put the imperfect outer surface
     inside it (run-out or a harmonic pointing down, the eccentricity pointing up), and the
     kinematic contact would kick those nodes out in one step (≈ 10 m/s for 5 µm). Lowering
     the lower cylinder's axis by d = max_i (sqrt(R_l² - q_x,i²) - q_y,i), q_i = x_i - c, the
@@ -274,7 +277,7 @@ def nip_interference(theta, imperfection: Imperfection, upper_radius: float, low
 
     Neglected: O(e²/R, a e/R) cross terms and the change of curvature at the nip (relative
     error ≈ (n a_n)² / (2 a_n R (1 + R/R_l)), 4e-4 for n = 9, a_n = 3 µm). The nip averages
-    the surface over its width 2a (6-7.5 mm, SPEC §6), so the harmonics' term holds for
+    the surface over its width 2a (6-7.5 mm, docs/model.md, "Reference values"), so the harmonics' term holds for
     wavelengths 2πR/n ≫ 2a only (n ≪ 190 on the paper's roll). Vectorised over ``theta``.
     """
     theta = np.asarray(theta, dtype=float)
@@ -344,7 +347,7 @@ def runout_response(e: float, omega: float, m: float, k_spring: float, c: float,
       ``fenics_barring.nip.nip_result(case).stiffness`` (N/m, full width, at the working
       load ``case.load.force``, spring excluded, placement-averaged, elastic at E0). At
       f_r the Prony terms with τ ≲ 1/ω are relaxed and the cover is softer:
-      ``nip_result(case, E=...)`` with a relaxed modulus bounds that effect (SPEC §6: 0.84 E0
+      ``nip_result(case, E=...)`` with a relaxed modulus bounds that effect (docs/model.md, "Reference values": 0.84 E0
       gives 76.0 µm instead of 67.4 µm at 50 kN).
     * m: ``nip_result(case).mass`` (the vertical mode's modal mass, core plus the cover's
       participating mass, kg) or ``case.core.total_mass``; k = ``case.core.stiffness``;

@@ -1,10 +1,11 @@
 """Kinematics of the cover in the body frame: the strain measure and the stress it is paired with.
 
-The strain is measured in the frame rotating with the core (SPEC §2): H = ∂u/∂X is the
+The strain is measured in the frame rotating with the core (docs/model.md, "Kinematics"): H = ∂u/∂X is the
 gradient of the body-frame displacement u = R(θ)ᵀx - X, which stays small while θ grows
-to 10⁴ rad, so no round-off is lost to the rigid rotation. F = I + H. Two total forms (SPEC §2.1):
+to 10⁴ rad, so no round-off is lost to the rigid rotation. F = I + H. Two total forms (docs/model.md,
+"Objective strain"):
 
-* ``"green-lagrange"``: E = ½(H + Hᵀ + HᵀH), the Prony law (SPEC §3) acting on E gives the
+* ``"green-lagrange"``: E = ½(H + Hᵀ + HᵀH), the Prony law (docs/model.md, "Material") acting on E gives the
   second Piola-Kirchhoff stress S, nodal forces from the first Piola-Kirchhoff stress
   P = (I + H) S: f_a = A P ∇N_a (total Lagrangian). E is exactly invariant under any
   rigid rotation of the deformed cover, so the free energy is, and the internal forces

@@ -1,6 +1,6 @@
 """Generalized Maxwell (Prony series) cover material, plane strain, exact exponential update.
 
-Conventions (SPEC §3)
+Conventions (docs/model.md, "Material")
 ---------------------
 * Strains and stresses are stored per cell as 4-vectors of *tensor* components
   ``(xx, yy, zz, xy)``; plane strain means ε_zz = 0, but the deviatoric strain
@@ -31,7 +31,8 @@ TENSOR_NORM_WEIGHTS = np.array([1.0, 1.0, 1.0, 2.0])
 
 
 def wlf_log_shift(T, T_ref, C1, C2):
-    """log₁₀ a_T of the WLF equation, −C1 (T − T_ref) / (C2 + T − T_ref) (SPEC §3.1).
+    """log₁₀ a_T of the WLF equation, −C1 (T − T_ref) / (C2 + T − T_ref) (docs/model.md, "Covers from test
+    data").
 
     τ_i(T) = a_T τ_i(T_ref): a cover warmer than its reference has a_T < 1 (faster relaxation).
     Temperatures in °C (or K, the difference is what counts), C1 (-) and C2 (K) > 0; valid for
@@ -125,7 +126,8 @@ def norm2(dev3: np.ndarray) -> np.ndarray:
 
 
 def exponential_weights(dt: float, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """a = e^{-Δ/τ} and β = τ(1 - a)/Δ of the exact update for strain linear over Δ (SPEC §3)."""
+    """a = e^{-Δ/τ} and β = τ(1 - a)/Δ of the exact update for strain linear over Δ (docs/model.md,
+    "Material")."""
     a = np.exp(-dt / tau)
     beta = -np.expm1(-dt / tau) * tau / dt
     return a, beta
@@ -171,7 +173,7 @@ def dissipation_increment(dev_old, phi_old, h_old, v_old, dev_new, phi_new, h_ne
     """Energy (J/m³) dissipated per cell by one update of the internal variables, booked exactly.
 
     The stress work of the step in trapezoidal form, ½(σ^n + σ^{n+1}):(ε^{n+1} - ε^n), equals
-    Δψ plus this, to round-off, whatever update took h^n to h^{n+1} (SPEC §3):
+    Δψ plus this, to round-off, whatever update took h^n to h^{n+1} (docs/model.md, "Material"):
 
         D = Σ G_i (a_i^n + a_i^{n+1}):(h_i^{n+1} - h_i^n) + Σ ½K_i (b_i^n + b_i^{n+1})(v_i^{n+1} - v_i^n)
 

@@ -1,4 +1,4 @@
-"""Numerical damping of the cover's highest modes, as explicit codes have it (SPEC §5.1).
+"""Numerical damping of the cover's highest modes, as explicit codes have it (docs/model.md, "Numerical damping").
 
 Two viscous stresses, added to the cover's stress on both force paths (:class:`fenics_barring.solver.ReferenceForce`,
 :func:`fenics_barring.kernels.cover_forces`), with no stored energy: their work is dissipation, booked in ECD.

@@ -32,7 +32,7 @@ import scipy.sparse.linalg as spla
 
 from .errors import InputError
 
-#: Half-width of the nip-like load, m (the paper's nip at 50 kN is 6–7.5 mm wide: SPEC §6).
+#: Half-width of the nip-like load, m (the paper's nip at 50 kN is 6–7.5 mm wide: docs/model.md, "Reference values").
 NIP_HALF_WIDTH = 3.0e-3
 #: Highest harmonic reported.
 N_MAX = 40

@@ -1,4 +1,5 @@
-"""Critical time step of the explicit scheme: power iteration for ω_max of M⁻¹K (SPEC §5).
+"""Critical time step of the explicit scheme: power iteration for ω_max of M⁻¹K (docs/model.md, "Time integration
+and energy").
 
 The central-difference scheme is stable for Δt < 2/ω_max, with ω_max² the largest
 eigenvalue of M⁻¹K: M the lumped mass, K the stiffness of the instantaneous (elastic)

@@ -9,7 +9,7 @@ from fenics_barring.forms import Spaces, StrainOperator
 from tests.test_material import PAPER_G, PAPER_TAU
 
 E0, NU = 3.5166e9, 0.35
-#: the paper's scaled cover density, kg/m³ (SPEC §1)
+#: the paper's scaled cover density, kg/m³ (docs/model.md, "The system")
 DENSITY = 9000.0
 
 

@@ -108,9 +108,9 @@ class DefaultRuns:
     """Runs of the shipped ``default`` case with overrides, each once per test run, serial (one rank each)
     and ``workers`` at a time, cached by name: :meth:`start` queues a run, calling the object waits for it.
 
-    Every run's energy error must stay below 1e-3 (SPEC §6 V8). The runs go on in the background while the
-    one-process tests run (:meth:`pump`, started by :func:`pytest_runtest_setup`), so that the machine's two cores
-    stay busy.
+    Every run's energy error must stay below 1e-3 (docs/model.md, "Checks" V8). The runs go on in the background
+    while the one-process tests run (:meth:`pump`, started by :func:`pytest_runtest_setup`), so that the machine's
+    two cores stay busy.
     """
 
     QUIET = ["output.xdmf_interval=0", "output.profile_interval=0", "output.progress=false",

@@ -1,4 +1,5 @@
-"""Numerical damping (SPEC §5.1, :mod:`fenics_barring.numerical_damping`): bulk viscosity and stiffness damping.
+"""Numerical damping (docs/model.md, "Numerical damping", :mod:`fenics_barring.numerical_damping`): bulk viscosity
+and stiffness damping.
 
 * the fast kernel equals the reference path with both on (a rolling start with contact, Prony terms, two
   kinematics), to round-off;

@@ -35,7 +35,7 @@ def test_shipped_case_loads_and_round_trips(name):
     assert case.source == shipped_cases()[name]
     assert case.description and "\n" not in case.description
     assert case_from_dict(case.to_dict(), source=case.source) == case
-    # The paper's values (SPEC §1) everywhere except where the case changes them.
+    # The paper's values (docs/model.md, "The system") everywhere except where the case changes them.
     assert case.geometry == config.Geometry(0.21, 0.007, 0.15, 0.4)
     assert case.material == config.Material()
     assert case.core == config.Core(572.0, 51.8e6, 84.0)
@@ -75,7 +75,7 @@ def test_material_moduli():
     assert m.G0 == pytest.approx(3.5166e9 / 2.7)
     assert m.K0 == pytest.approx(3.5166e9 / 0.9)
     assert m.lam + 2.0 * m.G0 / 3.0 == pytest.approx(m.K0)
-    assert m.c_d == pytest.approx(792.0, abs=0.5)  # SPEC §5
+    assert m.c_d == pytest.approx(792.0, abs=0.5)  # docs/model.md, "Time integration and energy"
     assert m.tau_bulk == m.tau
 
 

@@ -1,4 +1,4 @@
-"""Kinematic contact (SPEC §4): the compiled node step against the readable formulas of contact.py."""
+"""Kinematic contact (docs/model.md, "Contact"): the compiled node step against the readable formulas of contact.py."""
 
 import numpy as np
 import pytest
@@ -48,6 +48,6 @@ def test_compiled_contact_equals_the_readable_correction(normal):
     gap = np.linalg.norm(x_pred - centre, axis=1) - R_LOWER
     s_len = np.linalg.norm(shift, axis=1)[active]
     if normal == "predicted":
-        np.testing.assert_allclose(s_len, -gap[active], rtol=0, atol=1e-15)   # SPEC §4: s = -g
+        np.testing.assert_allclose(s_len, -gap[active], rtol=0, atol=1e-15)   # docs/model.md, "Contact": s = -g
     else:
         assert np.abs(s_len + gap[active]).max() > 1e-14                      # s = -g only to first order

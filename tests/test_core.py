@@ -1,4 +1,5 @@
-"""The rigid core on its spring-damper (SPEC §2): a kicked free response against the analytic one."""
+"""The rigid core on its spring-damper (docs/model.md, "Kinematics"): a kicked free response against the analytic
+one."""
 
 import math
 

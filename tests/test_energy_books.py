@@ -1,5 +1,5 @@
-"""Energy books that close (SPEC §5, paper Eq. 8): every term of ETOT is booked by an identity the
-discrete scheme satisfies, so ETOT does not drift in a rolling run.
+"""Energy books that close (paper Eq. 8, docs/model.md, "Time integration and energy"): every term of ETOT is
+booked by an identity the discrete scheme satisfies, so ETOT does not drift in a rolling run.
 
 * the rotation's share of the internal-force work (kernels.advance_nodes, out[8]) is the
   difference between the scheme's lab-frame work and the stored energy's body-frame work,

@@ -1,4 +1,5 @@
-"""The fast step against the reference path, its stable step, and its hot loop (SPEC §5, §7).
+"""The fast step against the reference path, its stable step, and its hot loop (docs/model.md, "Time integration
+and energy"; docs/performance.md).
 
 * the packed strain operator is the UFL one (same strains, same Bᵀσ);
 * in a rolling state with rotation, contact and Prony history the fast and the reference

@@ -1,4 +1,5 @@
-"""Imperfections (SPEC §2.2): stress-free reference geometry, the lower cylinder's motion, the forced response."""
+"""Imperfections (docs/model.md, "Roundness and imperfections"): stress-free reference geometry, the lower
+cylinder's motion, the forced response."""
 
 import math
 
@@ -202,7 +203,8 @@ def test_interference_harmonics_sum_to_the_interference():
     assert imp.interference_harmonics(Imperfection(cover_harmonics=((4, 0.0, 1.0),)), R, RL) == []
 
 
-# paper values (full width): core on its spring, nip stiffness from SPEC §6 (k + k_nip ≈ 9.85e8 N/m)
+# paper values (full width): core on its spring, nip stiffness from docs/model.md, "Reference values"
+# (k + k_nip ≈ 9.85e8 N/m)
 M, K, C, KN = 572.0, 51.8e6, 84.0, 9.85e8 - 51.8e6
 
 

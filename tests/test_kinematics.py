@@ -1,4 +1,4 @@
-"""Objectivity of the Green-Lagrange kinematics (SPEC §2.1) and its small-strain limit (the rate
+"""Objectivity of the Green-Lagrange kinematics (docs/model.md, "Objective strain") and its small-strain limit (the rate
 forms: test_rate_kinematics.py).
 
 * a deformed state turned rigidly by θ = 10⁴ rad has the same E, S and free energy to 1e-12;

@@ -1,4 +1,4 @@
-"""V2: the Prony update against the analytic generalized-Maxwell response (SPEC §3, §6)."""
+"""V2: the Prony update against the analytic generalized-Maxwell response (docs/model.md, "Material", "Checks")."""
 
 import numpy as np
 import pytest

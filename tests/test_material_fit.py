@@ -52,7 +52,8 @@ def fit_cli(capsys, *args):
 
 
 def a_T(T):
-    """log₁₀ a_T = −C1 (T − T_ref)/(C2 + T − T_ref), written out here (SPEC §3.1)."""
+    """log₁₀ a_T = −C1 (T − T_ref)/(C2 + T − T_ref), written out here (docs/model.md, "Covers from test
+    data")."""
     return 10.0 ** (-C1 * (T - T_REF) / (C2 + T - T_REF))
 
 

@@ -1,4 +1,4 @@
-"""V9: partition invariance on 1, 2 and 8 ranks, and the paper-fig6 case under mpirun (SPEC §6)."""
+"""V9: partition invariance on 1, 2 and 8 ranks, and the paper-fig6 case under mpirun (docs/model.md, "Checks")."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""Multi-rate Prony update (SPEC §3, §6 V2): the slow terms updated every m_i steps.
+"""Multi-rate Prony update (docs/model.md, "Material", "Checks" V2): the slow terms updated every m_i steps.
 
 Stated tolerances (measured values in docs/performance.md), against the every-step update (on the homogeneous
 block: the reference path, an independent implementation; rolling: the fast path's every-step update):

@@ -1,6 +1,6 @@
 """V6/V7: the static nip at 50 kN and the nipped vertical eigenfrequency against independent values.
 
-Independent reference (SPEC §7, damped relaxation of an elastic cover with E0 on a 29k-cell
+Independent reference (docs/model.md, "Reference values"; damped relaxation of an elastic cover with E0 on a 29k-cell
 graded mesh, no rotation): 67.4 µm at 50 kN, tangent stiffness 9.85e8 N/m with the support
 spring, so f_n = sqrt(9.85e8 / 572) / 2π ≈ 209 Hz. The coarse mesh is within a few per cent
 of both (docs/validation.md has the values per mesh).

@@ -57,7 +57,7 @@ def test_spun_up_cover_matches_lame_without_drift():
 
 def test_elastic_cover_at_constant_omega_conserves_lab_energy():
     """Rigid rotation at t = 0, elastic cover, ω constant: the drive work balances the exchange between
-    kinetic and strain energy, |ETOT| < 1e-6 of the largest term (SPEC §6 V4)."""
+    kinetic and strain energy, |ETOT| < 1e-6 of the largest term (docs/model.md, "Checks" V4)."""
     case = load_case("default", FREE_ELASTIC + ["rotation.schedule=constant", f"rotation.omega={OMEGA}",
                                                 "output.interval=2e-5"])
     solver = Solver(case)

@@ -1,5 +1,5 @@
 """Round meshes and stated imperfections: forcing is an input, not an accident of the mesh
-(SPEC §2.2, §6 V10).
+(docs/model.md, "Roundness and imperfections", "Checks" V10).
 
 The paper's cover at 146.1 rad/s (the N = 9 speed), coarse mesh, a 50 ms ramp, runs to 0.6 s (the perfect
 rolls) or 0.4 s (the forced ones):

@@ -37,7 +37,7 @@ def sector_arrays(cache_dir):
 
 def perturbed(x, inner_radius, thickness, amplitude, n):
     """Nodes moved radially by amplitude cos(nφ) (ρ - r)/t: the outer radius becomes R + amplitude cos(nφ),
-    the inner edge stays (the taper of SPEC §2.2)."""
+    the inner edge stays (the taper of docs/model.md, "Roundness and imperfections")."""
     rho = np.linalg.norm(x, axis=1)
     phi = np.arctan2(x[:, 1], x[:, 0])
     shift = amplitude * np.cos(n * phi) * (rho - inner_radius) / thickness

@@ -1,4 +1,4 @@
-"""V5: a dilatational pulse travels at c_d = sqrt((λ + 2μ)/ρ) (SPEC §6)."""
+"""V5: a dilatational pulse travels at c_d = sqrt((λ + 2μ)/ρ) (docs/model.md, "Checks")."""
 
 import numpy as np
 import pytest
@@ -48,4 +48,5 @@ def test_pulse_travels_at_dilatational_speed():
             fronts.append(X[right, 0][k])
     speed = np.polyfit(times, fronts, 1)[0]
     assert speed == pytest.approx(c_d, rel=0.03)
-    assert c_d == pytest.approx(792.0, rel=2e-3)   # SPEC §5: ≈ 792 m/s for the scaled density
+    # ≈ 792 m/s for the scaled density: docs/model.md, "Time integration and energy"
+    assert c_d == pytest.approx(792.0, rel=2e-3)

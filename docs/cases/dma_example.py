@@ -1,7 +1,7 @@
 """The shipped DMA example, docs/cases/dma-sweep-raw.csv: what it is and how it was made (run to regenerate it).
 
 A synthetic temperature–frequency sweep of a cover whose behaviour is stated exactly: the paper's
-Prony series (E0 = 3.5166 GPa, g_i and τ_i of SPEC §1) taken as the cover at T_ref = 30 °C, with
+Prony series (E0 = 3.5166 GPa, g_i and τ_i of docs/model.md, "The system") taken as the cover at T_ref = 30 °C, with
 the WLF shift of C1 = 8.86, C2 = 101.6 K (Williams, Landel and Ferry's constants, here referred to
 30 °C). "Measured" like a DMA instrument sweeps: 10 temperatures 0 … 90 °C, 16 frequencies
 0.1 … 100 Hz (5 per decade) at each, E′ and E″ in MPa with a seeded multiplicative scatter of

@@ -8,7 +8,7 @@
   (:func:`amplitude_envelope`, :func:`amplitude_at`, Fig. 9), the growth fit :func:`fit_growth`
   (exponential rate 1/s and linear rate m/s, Figs. 3, 6), :func:`fit_free_and_forced`, which
   separates a damped (or growing) free vibration from a steady forced harmonic (a forced
-  resonance from a self-excited root, SPEC §6 V10), and :func:`free_vibration_fit`, which applies
+  resonance from a self-excited root, docs/model.md, "Checks" V10), and :func:`free_vibration_fit`, which applies
   it to a run's core displacement after the load ramp or the kick (the explicit stability map's
   dots); :data:`FIT_R2_MIN`, the R² below which a fit is not shown (:func:`fits`);
 * :mod:`~fenics_barring.analysis.surface` — cover surface profiles u_r(s) in the body frame:

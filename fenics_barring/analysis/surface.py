@@ -124,7 +124,7 @@ def _circumference(s: np.ndarray) -> float:
 def core_translation_radial(s: np.ndarray, theta, y, outer_radius: float) -> np.ndarray:
     """Radial component (m) at the surface points s (m) of the core's vertical translation y (m).
 
-    The body-frame displacement of the core is R(θ)ᵀ(0, y) (SPEC §2), whose radial component
+    The body-frame displacement of the core is R(θ)ᵀ(0, y) (docs/model.md, "Kinematics"), whose radial component
     at the body-frame angle φ = s/R is y sin(φ + θ) (-y at the nip φ = -π/2 - θ). A
     profile u_r(s) of body-frame displacements contains it as an n = 1 harmonic (a core
     15 µm down shows as ±15 µm around the roll); subtract it to see the cover's own

@@ -1,7 +1,7 @@
 """Case files: TOML → frozen, validated dataclasses.
 
 A case file holds every parameter of a run in SI units (m, s, kg, N, Pa, rad/s); a key
-left out takes the paper's value (SPEC §1). The sections and keys are the dataclasses of
+left out takes the paper's value (docs/model.md, "The system"). The sections and keys are the dataclasses of
 :mod:`~fenics_barring.config.sections`, one per TOML table, one field per key. Everything is
 checked when a dataclass is built, so a bad value fails at load time with one line that names
 the dotted field, the value and what is allowed::
