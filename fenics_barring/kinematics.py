@@ -14,8 +14,8 @@ to 10⁴ rad, so no round-off is lost to the rigid rotation. F = I + H. Two tota
   the internal forces carry a second-order torque Σ u × f_int, whose power under the
   prescribed rotation the solver books in the drive work (docs/formulation.md).
 
-and two hypoelastic rate forms (issue #15), on a step of the strain path from Hⁿ (the previous
-call's gradient) to H^{n+1} (:func:`rate_increment`):
+and two hypoelastic rate forms (the stress updated in a corotational frame), on a step of the strain path from Hⁿ
+(the previous call's gradient) to H^{n+1} (:func:`rate_increment`):
 
 * ``"green-naghdi"``: the frame is the polar rotation R of F (the Green-Naghdi rate; the
   corotational frame of ABAQUS/Explicit);

@@ -1,5 +1,5 @@
-"""Long runs that survive (issue #6): checkpoint/restart, kill -9, the instability guard, bad input;
-a run moved to another rank count (issue #14). The decisions of a restart (which case, which
+"""Long runs that survive: checkpoint/restart, kill -9, the instability guard, bad input;
+a run moved to another rank count. The decisions of a restart (which case, which
 directory, what is refused) are fenics_barring.restart's and are checked in-process; the command
 line's one-line error and exit status once.
 

@@ -1,4 +1,4 @@
-"""The rate forms (Jaumann, Green-Naghdi; issue #15) against analytic and independent solutions.
+"""The rate forms (Jaumann, Green-Naghdi) against analytic and independent solutions.
 
 * simple shear F = [[1, γ], [0, 1]] to γ = 2 in N steps, elastic: Jaumann τ_xy = μ sin γ,
   τ_xx = -τ_yy = μ(1 - cos γ); Green-Naghdi Dienes' (1979) solution (β = atan(γ/2)); both also

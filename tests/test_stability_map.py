@@ -1,4 +1,4 @@
-"""The explicit stability map against the delay-model predictor (issue #15).
+"""The explicit stability map against the delay-model predictor.
 
 Round coarse mesh (64 sectors), constant speed, 50 kN ramped in 5 ms, the cover **seeded** with a
 stated 0.1 µm nine-lobed out-of-roundness (the shipped default's): the seed forces a steady

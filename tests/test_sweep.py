@@ -1,4 +1,4 @@
-"""Speed sweeps (issue #6, Fig. 9): 3 speeds with 2 workers, interrupted and resumed."""
+"""Speed sweeps (Fig. 9): 3 speeds with 2 workers, interrupted and resumed."""
 
 import json
 import os
