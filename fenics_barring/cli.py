@@ -36,6 +36,25 @@ class RankZeroFilter(logging.Filter):
         return self.rank == 0
 
 
+class ForeignDetailFilter(logging.Filter):
+    """Demote another library's record below WARNING to DEBUG, and let it through only with ``verbose``.
+
+    Such records reach the handlers although the root logger's level is WARNING: cffi, compiling FFCx's
+    forms on a first run, lowers it for the compile and logs the compiler's commands through distutils on the
+    root logger. They are the log's debug detail (``-v``), not the run's output.
+    """
+
+    def __init__(self, verbose: bool):
+        super().__init__()
+        self.verbose = bool(verbose)
+
+    def filter(self, record):
+        if record.levelno >= logging.WARNING or record.name.split(".")[0] == logger.name:
+            return True
+        record.levelno, record.levelname = logging.DEBUG, logging.getLevelName(logging.DEBUG)
+        return self.verbose
+
+
 class _LevelPrefixFormatter(logging.Formatter):
     """``error: message``, ``warning: message``."""
 
@@ -46,10 +65,12 @@ class _LevelPrefixFormatter(logging.Formatter):
 def setup_logging(comm, verbose=False):
     """Log to stdout (below WARNING) and stderr (WARNING and above), on rank 0 of ``comm`` only.
 
-    The package's loggers log at INFO, or DEBUG with ``verbose``; other libraries at WARNING.
+    The package's loggers log at INFO, or DEBUG with ``verbose``; other libraries at WARNING, and what they log
+    below it (FFCx's compiler commands on a first run) only with ``verbose``, as DEBUG (:class:`ForeignDetailFilter`).
     """
     rank_filter = RankZeroFilter(comm.rank)
     out = logging.StreamHandler(sys.stdout)
+    out.addFilter(ForeignDetailFilter(verbose))
     out.addFilter(lambda record: record.levelno < logging.WARNING)
     err = logging.StreamHandler(sys.stderr)
     err.setLevel(logging.WARNING)

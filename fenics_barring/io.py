@@ -84,7 +84,8 @@ class Progress:
     than 0, and ``enabled=False``, do nothing.
 
     The counts start at the first :meth:`update` (the solver's n and t then), so a run
-    restarted from a checkpoint shows its own steps/s and ETA. :meth:`close` draws the
+    restarted from a checkpoint shows its own steps/s and ETA; a line drawn before any step has
+    been timed says "starting" instead of a rate and an ETA. :meth:`close` draws the
     solver's final state (the bar at 100 % after a complete run, or a last log line) and
     closes the bar; it may be called more than once, also after an exception.
     """
@@ -111,6 +112,7 @@ class Progress:
         now = time.perf_counter()
         if self.n0 is None:
             self.n0, self.t_first, self.wall_first, self.solver = solver.n, solver.t, now, solver
+            self.last = now  # the first line or redraw once steps have been timed (not the start-up's time)
             if self.tty:
                 self._open_bar(solver.t)
         final = solver.t >= self.end - solver.dt
@@ -141,13 +143,17 @@ class Progress:
         rate = steps / (now - self.wall_first) if steps > 0 and now > self.wall_first else 0.0
         err = solver.records[-1].energies["rel_error"] if solver.records else 0.0
         if self.bar is not None:
-            self.bar.set_postfix_str(f"{rate:.0f} steps/s, energy error {err:.1e}", refresh=False)
+            speed = f"{rate:.0f} steps/s, " if rate > 0 else ""
+            self.bar.set_postfix_str(f"{speed}energy error {err:.1e}", refresh=False)
             self.bar.update(max(min(solver.t, self.end) - self.bar.n, 0.0))
             return
         left = max(self.end - solver.t, 0.0)
-        eta = 0.0 if left < self.dt else left / self.dt / rate if rate > 0 else float("nan")
-        log.info("t = %.4f / %.4f s  %.0f steps/s  ETA %.0f s  energy error %.2e", solver.t, self.end, rate,
-                 eta, err)
+        if rate > 0 or left < self.dt:
+            eta = 0.0 if left < self.dt else left / self.dt / rate
+            log.info("t = %.4f / %.4f s  %.0f steps/s  ETA %.0f s  energy error %.2e", solver.t, self.end, rate,
+                     eta, err)
+        else:  # no step timed yet: no rate, no ETA
+            log.info("t = %.4f / %.4f s  starting  energy error %.2e", solver.t, self.end, err)
 
     def _open_bar(self, t: float) -> None:
         try:

@@ -161,6 +161,23 @@ def test_input_error_from_the_solver_removes_a_new_output_dir(fake_solver, tmp_p
     assert (tmp_path / "old").is_dir()
 
 
+@pytest.mark.parametrize("verbose", [False, True])
+def test_compiler_commands_are_debug_detail(fake_solver, capsys, verbose):
+    """cffi lowers the root logger's level while it compiles FFCx's forms and logs the compiler's commands on it
+    (distutils): they show only with -v, as debug lines; the package's own lines and other warnings always."""
+    cli.setup_logging(types.SimpleNamespace(rank=0), verbose=verbose)
+    root = logging.getLogger()
+    level = root.level
+    root.setLevel(logging.NOTSET)                     # as cffi's compile does
+    root.info("x86_64-linux-gnu-gcc -shared libffcx_forms_0.o")
+    root.setLevel(level)
+    logging.getLogger("fenics_barring").info("mesh: 4736 elements")
+    logging.getLogger("py.warnings").warning("a library's warning")
+    out, err = capsys.readouterr()
+    assert ("x86_64-linux-gnu-gcc" in out) == verbose
+    assert "mesh: 4736 elements" in out and "warning: a library's warning" in err
+
+
 def test_closing_summary_prints_each_entry_once_and_no_long_list():
     """The roundness spectrum (40 lines per kind) is summarised by its largest line and that line's order."""
     import re

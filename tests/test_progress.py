@@ -90,6 +90,31 @@ def test_steps_per_second_count_from_the_first_update(caplog, monkeypatch):
     assert "ETA 18 s" in lines[-1]                                   # (20 - 11) s / 1 ms / 500 steps/s
 
 
+def test_no_rate_and_no_eta_before_a_step_is_timed(caplog, monkeypatch):
+    """The line at t = 0 says "starting", never "0 steps/s" or "ETA nan"; a start-up longer than every_s (the
+    kernels' compilation) does not draw that line at once."""
+    monkeypatch.setattr(sys, "stderr", stdio.StringIO())
+    caplog.set_level(logging.INFO, logger="fenics_barring")
+    clock = iter([0.0, 30.0, 31.0, 45.0])                          # init, 1st update after 30 s of start-up, ...
+    monkeypatch.setattr(io.time, "perf_counter", lambda: next(clock))
+    solver = FakeSolver(dt=1e-3)
+    p = io.Progress(1.0, solver.dt, RANK0, every_s=10.0)
+    p.update(solver)                                                 # t = 0: nothing yet
+    solver.advance(100)
+    p.update(solver)                                                 # 1 s later: within every_s
+    assert progress_lines(caplog) == []
+    solver.advance(100)
+    p.update(solver)                                                 # 15 s after the first update: a line
+    lines = progress_lines(caplog)
+    assert len(lines) == 1 and "  13 steps/s" in lines[0] and "ETA 60 s" in lines[0]
+    caplog.clear()
+    monkeypatch.setattr(io.time, "perf_counter", lambda: 50.0)
+    zero = io.Progress(1.0, 1e-3, RANK0, every_s=0.0)
+    zero.update(FakeSolver(dt=1e-3))                                 # a line at every update, the first at t = 0
+    (line,) = progress_lines(caplog)
+    assert line.startswith("t = 0.0000 / 1.0000 s  starting") and "nan" not in line and "steps/s" not in line
+
+
 def test_tqdm_bar_on_a_terminal(caplog, monkeypatch):
     tty = FakeTTY()
     monkeypatch.setattr(sys, "stderr", tty)
