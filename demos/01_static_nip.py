@@ -20,10 +20,12 @@
 # vertical spring k = 51.8 MN/m with a small dashpot. Pressed into the cover, the roll rests
 # on the *nip*, a stiff contact spring k_n ≈ 1e9 N/m in parallel with k: the nipped roll
 # vibrates vertically at f_n = √((k + k_n)/M) / 2π ≈ 210 Hz (Karttunen & von Hertzen:
-# 70 µm static displacement, f_n ≈ 210 Hz). Barring starts when a multiple N of the rotation
-# frequency f_r = ω/2π meets f_n: N = 9 at ω = 146.1 rad/s.
+# 70 µm static displacement, f_n ≈ 210 Hz). A multiple N of the rotation frequency f_r = ω/2π
+# meets f_n at the speeds ω_N = 2π f_n/N: N = 9 at ω = 146.1 rad/s, where the paper finds barring,
+# a vibration the cover's memory makes grow (docs/model.md).
 #
-# This notebook measures both numbers two ways on the **coarse mesh** (4748 elements):
+# This notebook measures both numbers two ways on the `default` case's mesh, the **round coarse
+# mesh** (64 identical sectors, 4736 elements):
 #
 # 1. the explicit FE model at rest (ω = 0) with an *elastic* cover (instantaneous modulus
 #    E0 = 3.52 GPa, no Prony terms): the load is ramped to 50 kN in 5 ms, the core is
@@ -85,15 +87,15 @@ for key in ("elements", "nodes", "static_displacement_um", "vertical_frequency_h
 
 # `static_displacement_um` is the mean core displacement over the free response
 # (15–100 ms) and `vertical_frequency_hz` the FFT peak of that response
-# (`analysis.dominant_frequency`: Hann window, zero-padded, parabolic peak). On this mesh
-# expect ≈ 67 µm and ≈ 200 Hz (`docs/validation.md`: 67.15 µm, 200.7 Hz; the paper mesh
-# gives 67.3 µm and 209.9 Hz).
+# (`analysis.dominant_frequency`: Hann window, zero-padded, parabolic peak). On this mesh the
+# run gives 67.17 µm and 202.4 Hz (`docs/validation.md`: the free coarse mesh, 4748 elements,
+# 67.15 µm and 200.7 Hz; the paper mesh 67.32 µm and 209.9 Hz).
 #
 # ## The static nip solve
 #
 # `nip.compute_nip` solves the same discrete contact problem at rest as a linear
 # complementarity problem for 16 positions of the nip spread over one surface-node spacing
-# (2.2 mm on this mesh). *Placement 0* is the explicit run above (lower cylinder straight
+# (2.29 mm on this mesh). *Placement 0* is the explicit run above (lower cylinder straight
 # below the roll at θ = 0); the *placement average* is what a rolling cover sees, as its
 # nodes pass through the nip.
 
@@ -130,9 +132,9 @@ print(f"k_n = {res.stiffness:.4g} N/m, k + k_n = {res.spring + res.stiffness:.4g
 
 # At rest the explicit model and the exact static solve of the same nip agree to a few
 # hundredths of a per cent. The rolling (placement-averaged) nip is stiffer on this coarse
-# mesh (≈ 213 Hz): at rest only 2–3 surface nodes carry the load and their position
-# matters; rolling averages it out, which is why the barring runs of the next notebooks
-# vibrate at ≈ 209 Hz.
+# mesh (≈ 213 Hz): at rest only 3–4 surface nodes carry the load and their position
+# matters; rolling averages it out. With the paper's viscoelastic cover and the default
+# Green–Lagrange strain the rolling roll's nipped mode is 206.3 Hz (notebook 2).
 #
 # ## Core displacement
 #

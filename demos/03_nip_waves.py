@@ -27,7 +27,7 @@
 # the cover at 146.1 rad/s. A wave front needs only 0.8 ms at c_d to cover half the
 # circumference (0.66 m), so the surface profiles have to be 0.1 ms apart to follow one.
 #
-# The run: the `default` case (coarse mesh, load and speed ramped to 50 kN and 146.1 rad/s
+# The run: the `default` case (round coarse mesh, load and speed ramped to 50 kN and 146.1 rad/s
 # in 50 ms) to 79.5 ms, with 15 surface profiles 0.1 ms apart at the end. At 78.55 ms the
 # lower cylinder is withdrawn (`contact.removal_time`): the first 6 profiles show the
 # steadily rolling nip, the last 9 the waves sent out when the 50 kN nip force is
@@ -196,4 +196,4 @@ display(Image(filename=str(OUT / "release_fronts.png"), width=1000))
 # and shear waves, and in a 7 mm layer bonded to a rigid core the guided waves are
 # dispersive (the packet spreads between the orange and the red marks). A dilatational
 # front at c_d carries too little radial surface displacement to stand out of the
-# profiles' noise on this coarse mesh (2.2 mm surface elements).
+# profiles' noise on this coarse mesh (2.3 mm surface elements).

@@ -27,7 +27,7 @@ def test_cases(run_cli):
     lines = result.stdout.splitlines()
     assert [line.split()[0] for line in lines] == ["default", "paper-fig3", "paper-fig3-sectors", "paper-fig6",
                                                  "paper-fig6-sectors"]
-    assert "end_time=1 " in lines[0] and "mesh=coarse" in lines[0] and "forced N = 9 barring" in lines[0]
+    assert "end_time=1 " in lines[0] and "mesh=coarse" in lines[0] and "forced N = 9 resonance" in lines[0]
     assert "end_time=60.5" in lines[1] and "mesh=paper" in lines[1]
 
 

@@ -2,6 +2,8 @@
 
 import dataclasses
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +24,7 @@ def write_case(tmp_path, text, name="case.toml"):
 
 
 PAPER_CASES = ["paper-fig3", "paper-fig3-sectors", "paper-fig6", "paper-fig6-sectors"]
+DOCS_CASES = Path(__file__).resolve().parents[1] / "docs" / "cases"
 
 
 def test_shipped_cases_are_the_documented_ones():
@@ -42,6 +45,37 @@ def test_shipped_case_loads_and_round_trips(name):
     assert case.load.force == 50e3
 
 
+#: the cases whose ``description`` test_description_states_what_the_case_runs reads
+DESCRIBED = ["default", *PAPER_CASES, *sorted(str(p) for p in DOCS_CASES.glob("*.toml"))]
+
+
+@pytest.mark.parametrize("name", DESCRIBED)
+def test_description_states_what_the_case_runs(name):
+    """The one line `cases` prints says the case's mesh, speed, imperfection and contact removal, and a polygon
+    number it names is the one of its speed: N = f_n/f_r with the reference nip's f_n = √((k + k_n)/M)/2π
+    (docs/model.md, "Reference values": k + k_n ≈ 9.85e8 N/m) for the case's mass M."""
+    case = load_case(name)
+    text = case.description
+    assert ("round" in text) == bool(case.mesh.sectors), text   # None: the preset's, a free mesh
+    assert f"{case.mesh.preset} mesh" in text or "mesh" not in text, text
+    omega = case.rotation.to_schedule()
+    top = max(omega.omega(t) for t in np.linspace(0.0, case.end_time, 2001))
+    for value in re.findall(r"([\d.]+) rad/s", text):
+        assert float(value) == pytest.approx(top), text
+    f_n = math.sqrt(9.85e8 / case.core.total_mass) / (2 * math.pi)
+    for n in re.findall(r"N = (\d+)", text):
+        assert int(n) == round(f_n / (top / (2 * math.pi))), text
+    lobes = re.findall(r"([\d.]+) um 9-lobe", text)
+    if lobes or "9-lobe" in text:
+        (order, amplitude, _), = case.imperfection.cover_harmonics
+        assert order == 9 and all(float(a) * 1e-6 == pytest.approx(amplitude) for a in lobes), text
+    else:
+        assert not case.imperfection.cover_harmonics, text
+    for value in re.findall(r"contact removed at ([\d.]+) s", text):
+        assert float(value) == case.contact.removal_time, text
+    assert "barring" not in text or "the paper's" in text, text   # barring: the self-excited vibration only
+
+
 def test_default_case():
     case = load_case("default")
     assert case.mesh.preset == "coarse"
@@ -50,7 +84,7 @@ def test_default_case():
     omega = case.rotation.to_schedule()
     assert omega.omega(0.05) == omega.omega(case.end_time) == 146.1
     assert case.output.xdmf_interval > 0 and case.output.profile_interval > 0
-    # round by construction, forced by a stated imperfection (issue: round meshes)
+    # round by construction, forced by a stated imperfection (docs/roundness.md)
     assert case.mesh.sectors == 64 and case.imperfection.cover_harmonics == ((9, 1e-7, 0.0),)
 
 
