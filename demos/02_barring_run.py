@@ -13,31 +13,35 @@
 #     name: fenics-barring
 # ---
 
-# # 2 · A barring run at the N = 9 speed
+# # 2 · The default run: a forced N = 9 resonance
 #
 # Barring is the self-excited vertical vibration of a polymer-covered roll: each time a
 # point of the cover passes the nip it is compressed, and the viscoelastic cover
 # remembers it, so the nip force carries an imprint of earlier revolutions. When a
 # multiple N of the rotation frequency f_r = ω/2π meets the nipped vertical
-# eigenfrequency f_n ≈ 209 Hz, the imprint and the vibration reinforce each other and an
+# eigenfrequency f_n ≈ 209 Hz, the imprint and the vibration can reinforce each other and an
 # N-sided *polygon* pattern grows on the cover. Karttunen & von Hertzen find N = 9 at
-# ω = 146.1 rad/s (f_r = 23.25 Hz, 9 f_r = 209 Hz ≈ f_n ≈ 210 Hz).
+# ω = 146.1 rad/s (f_r = 23.25 Hz, 9 f_r = 209 Hz ≈ f_n ≈ 210 Hz). In this model the
+# paper's cover does not bar (`docs/validation.md`, "Does the paper's cover bar?").
 #
-# This notebook runs the shipped `default` case — coarse mesh, 10-term Prony cover, the
-# load (50 kN) and the speed (146.1 rad/s) both ramped in 50 ms — shortened to 0.6 s of
-# simulated time (about a minute on one core), and looks at
+# The shipped `default` case is a *forced* resonance instead: a stated 0.1 µm nine-lobed
+# out-of-roundness of the cover passes the nip at 9 f_r = 209.3 Hz, 3 Hz above the nipped
+# vertical mode (206.3 Hz on this mesh), and forces a steady N = 9 vibration. This notebook
+# runs it — round coarse mesh (64 identical sectors, 4736 elements), 10-term Prony cover, the
+# load (50 kN, 333 kN/m) and the speed (146.1 rad/s, 1841 m/min at the surface) both ramped
+# in 50 ms — shortened to 0.6 s of simulated time, and looks at
 #
 # * the core displacement and the waterfall of its short-time spectra (paper Figs. 4, 6),
 # * the dominant frequency and the polygon number N = f / f_r,
 # * the cover's outer surface u_r(s) (`profiles.h5`) and its harmonic content,
 # * an off-screen render of the deformed cover at the nip.
 #
-# In 0.6 s the vibration excited by the ramps first decays, then the 9 f_r component grows
-# (`docs/validation.md`: linearly, ≈ 4 µm/s, in the 1 s default run — on the coarse mesh a
-# response to its small out-of-roundness, amplified at the resonance); the paper's fully
-# grown pattern takes tens of seconds.
+# The core's vibration is two lines that beat: the steady 9 f_r line the out-of-roundness
+# forces (3.14 µm in the 1-s default run, `docs/validation.md`, "Round meshes and forcing")
+# and the free vibration the load ramp leaves at the nipped mode, which decays at
+# σ ≈ −1.7 1/s. Neither grows.
 #
-# Run time: about 1 minute on one core.
+# Run time: about 1 minute on an idle core (591 s measured beside three other jobs on 2 cores).
 
 # +
 import json
@@ -63,11 +67,12 @@ print("outputs in", OUT)
 # ## The run
 #
 # `end_time = 0.6 s`; the cover fields (XDMF, for ParaView and the render below) only at
-# t = 0 and at the end (`output.xdmf_interval = 0.6`); surface profiles every 10 ms
+# t = 0 and at 0.59 s, the last surface profile's time (`output.xdmf_interval = 0.59`: the last
+# record of a run comes up to one output interval before its end); surface profiles every 10 ms
 # (the default case's `output.profile_interval`).
 
 END = 0.6
-case = config.load_case("default", overrides=[f"end_time={END}", f"output.xdmf_interval={END}"])
+case = config.load_case("default", overrides=[f"end_time={END}", "output.xdmf_interval=0.59"])
 OMEGA = case.rotation.omega[-1]
 run_dir = OUT / "run"
 t0 = time.perf_counter()
@@ -94,9 +99,11 @@ print(json.dumps(info.get("waterfall", {}), indent=1))
 
 # ## Dominant frequency and polygon number
 #
-# Over the second half of the run (0.3–0.6 s: the ramp transients have decayed) the
-# dominant frequency f of the core vibration (FFT peak, `analysis.dominant_frequency`) and
-# N = f / f_r (`analysis.polygon_number`).
+# Over the second half of the run (0.3–0.6 s) the dominant frequency f of the core vibration
+# (FFT peak, `analysis.dominant_frequency`) and N = f / f_r (`analysis.polygon_number`). A
+# 0.3 s record resolves 3.3 Hz, so the peak lies between the forced line (209.3 Hz) and the
+# free vibration (206.3 Hz) it beats with, nearer the stronger line (this run: 209.85 Hz,
+# N = 9.02); `python -m fenics_barring line RUN_DIR --free` fits the two apart.
 
 t, y = cols["t"], cols["y"]
 sel = t >= 0.3
@@ -116,8 +123,9 @@ print("vibration semi-amplitude at 0.35 / 0.45 / 0.55 s:", ", ".join(f"{1e6 * a:
 # While the roll is nipped the indentation (≈ 67 µm deep, ≈ 5 mm wide) dominates every
 # harmonic of the profile (it is narrow, so its spectrum is flat), so the harmonic content
 # below is taken with ±20 mm around the nip left out: what remains is the ripple field
-# around the nip (notebook 3), the recovery behind it and any polygonal pattern. Its
-# order-9 harmonic is the imprint that drives barring.
+# around the nip (notebook 3), the recovery behind it and any polygonal pattern. u_r is a
+# displacement: the stated out-of-roundness of the reference geometry is not in it, and its
+# order-9 harmonic is where a pattern the cover keeps would show.
 
 # +
 prof = plots.read_profiles(run_dir / "profiles.h5")
@@ -205,11 +213,13 @@ print(f"snapshot t = {snap['t']:.4f} s, θ = {frame['theta']:.1f} rad; von Mises
 display(Image(filename=str(png), width=700))
 # -
 
-# The core vibrates at N = 9 (f ≈ 209 Hz = 9 f_r), and its amplitude grows after the ramp
-# transient has decayed. The cover surface, away from the nip, holds tens of nanometres
-# of ripples spread over n ≈ 5–15 with no 9-lobed pattern standing out, and its order-9
-# content does not grow in 0.6 s: the polygonal wear pattern of the paper (Fig. 8, after
-# 60 s of barring) builds up over tens of seconds.
+# The core vibrates at N = 9 (f ≈ 209 Hz = 9 f_r), and its amplitude beats (this run:
+# 3.14, 2.46 and 4.19 µm at 0.35, 0.45 and 0.55 s) without growing: the forced line beside
+# the decaying free vibration. The cover surface, away from the nip, holds tens of nanometres
+# of ripples over every order n = 1–30 with no 9-lobed pattern standing out, and its order-9
+# content scatters between 5 and 70 nm without a trend: the forced vibration leaves no
+# nine-lobed pattern in 0.6 s (`docs/validation.md`, "Regeneration, measured directly": a
+# nanometre-size pattern after 10 s, not the paper's 3.5 µm after 60 s).
 
 results = {"dominant_frequency_hz": f_dom, "rotation_frequency_hz": f_r, "polygon_number": N,
            "amplitude_um": (1e6 * amp).tolist(), "surface_A9_nm": 1e9 * float(h.amplitudes[8]),
