@@ -248,6 +248,21 @@ class _Run:
                 signal.signal(sig, handler)
 
 
+def operating_point(case) -> dict:
+    """The speed and load of ``case`` in SI and in the units of the trade, for the log and summary.json.
+
+    ``omega_rad_s`` is the largest speed of the rotation schedule up to ``end_time``; ``surface_speed_m_min``
+    the roll's surface speed there, ω R (m/min); ``load_kn`` the load on the core (kN) and
+    ``line_load_kn_per_m`` that load over the roll's width (kN/m).
+    """
+    sched = case.rotation.to_schedule()
+    inside = sched.times[sched.times <= case.end_time]
+    omega = float(max(sched.omega(np.append(inside, case.end_time))))
+    geo = case.geometry
+    return {"omega_rad_s": omega, "surface_speed_m_min": 60.0 * omega * geo.outer_radius,
+            "load_kn": case.load.force / 1e3, "line_load_kn_per_m": case.load.force / geo.width / 1e3}
+
+
 def run(start: restart.Start, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
     """Run as ``start`` says (a new run, a restart or a branch: :mod:`fenics_barring.restart`); returns the summary.
 
@@ -264,6 +279,9 @@ def run(start: restart.Start, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
     cv = solver.cover
     log.info("mesh: %d elements, %d nodes, %d ranks", cv.stats["elements"], cv.stats["nodes"], comm.size)
     log.info("%s", case.material.temperature_summary())
+    point = operating_point(case)
+    log.info("speed up to %.4g rad/s (surface speed %.0f m/min), load %.4g kN (line load %.4g kN/m)",
+             point["omega_rad_s"], point["surface_speed_m_min"], point["load_kn"], point["line_load_kn_per_m"])
     log.info("stable step L_min/c_d = %.4g s (L_min = %.4g m, c_d = %.1f m/s); dt = %.4g s (safety %.2f)",
              cv.dt_estimate, cv.stats["min_altitude"], case.material.c_d, solver.dt, case.solver.safety_factor)
     cols, extra = restart.restore(start, solver)
@@ -283,6 +301,7 @@ def run(start: restart.Start, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
     summary["roundness"] = on_root(comm, lambda: roundness.spectrum(case.mesh_params(), case.material.E0,
                                                                      case.material.nu))
     summary["imperfection"] = case.to_dict().get("imperfection", {})
+    summary.update(point)
     try:
         on_root(comm, lambda: io.write_json(out_dir / "summary.json", summary), catch=OSError)
     except OSError as err:

@@ -33,6 +33,18 @@ def short_run(tmp_path_factory):
     return out
 
 
+@pytest.mark.parametrize("end_time, omega", [(1.0, 146.1), (0.02, 146.1 * 0.02 / 0.05)])
+def test_operating_point_in_the_units_of_the_trade(end_time, omega):
+    """The speed is the schedule's largest up to end_time (the default ramps to 146.1 rad/s in 50 ms); surface
+    speed ω R in m/min and the line load F/width in kN/m, as a roll engineer reads them."""
+    from fenics_barring import config, runner
+    case = config.load_case("default", overrides=[f"end_time={end_time}"])
+    point = runner.operating_point(case)
+    assert point["omega_rad_s"] == pytest.approx(omega)
+    assert point["surface_speed_m_min"] == pytest.approx(omega * 0.21 * 60.0)      # 146.1 rad/s: 1841 m/min
+    assert point["load_kn"] == 50.0 and point["line_load_kn_per_m"] == pytest.approx(50.0 / 0.15)
+
+
 def test_run_draws_its_figures(short_run):
     for name in ("displacement", "energy"):
         for ext in ("png", "pdf"):
@@ -42,6 +54,7 @@ def test_run_draws_its_figures(short_run):
 def test_summary_and_time_series(short_run):
     summary = json.loads((short_run / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
+    assert {"omega_rad_s", "surface_speed_m_min", "load_kn", "line_load_kn_per_m"} <= set(summary)
     assert summary["final_time"] >= 0.006 and summary["steps"] * summary["dt"] == pytest.approx(summary["final_time"])
     ts = read_time_series(short_run / "timeseries.h5")
     assert SERIES <= set(ts)
