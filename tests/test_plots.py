@@ -433,6 +433,23 @@ def test_the_rising_stretch_of_a_beat_is_not_drawn_as_growth(tmp_path, monkeypat
     assert float(free.split("σ =")[1].split()[0]) == pytest.approx(-1.0, rel=0.02)
 
 
+def test_the_pattern_names_the_largest_order_from_2_beside_the_core_offset_and_node_noise(tmp_path):
+    """The paper-mesh lift: 0.4 nm of nine humps under a 3.7 nm n = 1 offset (the core's swing) and ±10 nm of
+    node-to-node scatter. The figure names n = 9 (in nm), not the n = 1 of the largest coefficient."""
+    n = 2000
+    s = np.arange(n) * L / n
+    ur = 0.19e-6 + 0.4e-9 * np.cos(9 * s / R) + 3.7e-9 * np.cos(s / R) + 10e-9 * (-1.0) ** np.arange(n)
+    times = np.array([REMOVAL + 0.02, REMOVAL + 0.05])
+    prof = {"t": times, "s": s, "ur": np.array([ur, ur]), "circumference": L, "outer_radius": R,
+            "theta": None, "omega": None, "core_removed": True}
+    info = {}
+    (path,) = plots.plot_pattern(prof, None, make_case(), tmp_path, formats=("png",), info=info)
+    assert path.stat().st_size > 1000
+    for p in info["pattern"]:
+        assert p["dominant"] == 1 and p["largest_from_2"] == 9
+        assert p["amplitudes_um"][8] == pytest.approx(0.4e-3, rel=0.02)
+
+
 def test_the_pattern_after_unloading_leaves_out_the_release(tmp_path):
     """A profile 1 ms after the contact removal still holds the released nip dent (a 40 µm spike over every
     harmonic); the Fig. 8 pattern is taken from the profiles after it, whose 9 lobes it shows."""

@@ -34,6 +34,27 @@ def synthetic_model(g=(0.03, 0.04, 0.04, 0.04), taus=(1e-4, 0.1, 1.0, 100.0), ki
                       dpsi=dpsi, kind=kind)
 
 
+def test_the_map_marks_the_resonance_of_the_explicit_runs(tmp_path, monkeypatch):
+    """ω_9 is labelled at 2π f/9 of the explicit runs' median frequency when they are drawn (206.3 Hz:
+    144.03 rad/s), at the core root's without them; never at the elastic nip's f_n, which is stiffer."""
+    import matplotlib.pyplot as plt
+
+    from fenics_barring.predict import report
+    model = synthetic_model()
+    m = stability_map(model, np.arange(138.0, 156.0, 2.0))
+    figures = []
+    monkeypatch.setattr(plt, "close", lambda fig=None: figures.append(fig) if hasattr(fig, "axes") else None)
+    explicit = [{"label": "round medium", "omega": [146.0, 150.0], "sigma": [-1.5, -1.4], "freq_hz": [206.2, 206.4],
+                 "r2": [0.9999, 0.9999]}]
+    report.plot_map(m, model, tmp_path / "with", ("png",), explicit=explicit)
+    report.plot_map(m, model, tmp_path / "without", ("png",))
+    fc = float(np.nanmedian(m.core_freq))
+    for fig, f in zip(figures, (206.3, fc)):
+        (w9,) = [t.xy[0] for t in fig.axes[0].texts if t.get_text() == "ω_9"]
+        assert w9 == pytest.approx(2 * np.pi * f / 9)
+        assert abs(w9 - 2 * np.pi * model.natural_frequency / 9) > 0.1
+
+
 #: the free coarse mesh and a perfect roll, where these figures were measured (the shipped default is round
 #: and states an imperfection)
 FREE_COARSE = ["mesh.preset=coarse", "mesh.sectors=0", "imperfection.cover_harmonics=[]"]

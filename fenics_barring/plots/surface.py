@@ -235,10 +235,14 @@ def _unloaded_profiles(prof, cols, case) -> np.ndarray:
 
 
 def plot_pattern(prof, cols, case, out_dir, formats=FORMATS, nmax=30, info=None) -> list[Path]:
-    """Polygonal pattern after unloading: u_r(s) (µm), a polar plot and its harmonics (Fig. 8).
+    """Polygonal pattern after unloading: u_r(s), a polar plot of its orders 2…nmax and its harmonics (Fig. 8).
 
     Draws the first and the last profile after contact removal (paper: 60 s and 61 s), the first
-    :data:`RELEASE_SETTLE` s after it left out.
+    :data:`RELEASE_SETTLE` s after it left out. The legend names the largest harmonic of the orders 2…nmax:
+    n = 1 is not a pattern on the cover but an offset of the surface against the core centre (the core's
+    swing on its spring once the nip no longer holds it). Beside the profile, and in the polar plot, the
+    sum of the orders 2…nmax about the mean: the pattern without the node-scale scatter above nmax, which can
+    be larger than a nanometre-size pattern. Amplitudes are drawn in nm when they are all below 10 nm.
     """
     idx = _unloaded_profiles(prof, cols, case)
     if idx.size == 0:
@@ -247,41 +251,56 @@ def plot_pattern(prof, cols, case, out_dir, formats=FORMATS, nmax=30, info=None)
     plt = pyplot()
     s, L, R = prof["s"], prof["circumference"], prof["outer_radius"]
     picks = sorted({int(idx[0]), int(idx[-1])})
+    harmonics = [analysis.harmonic_content(s, prof["ur"][k], nmax=nmax, circumference=L) for k in picks]
+    nano = max(float(h.amplitudes[1:].max()) for h in harmonics) < 1e-8
+    scale, unit = (1e9, "nm") if nano else (1e6, "µm")
     fig = plt.figure(figsize=(13, 8))
     ax = fig.add_subplot(2, 2, 1)
+    axs = ax.twinx()
     axp = fig.add_subplot(2, 2, 2, projection="polar")
     axh = fig.add_subplot(2, 1, 2)
     out = []
     lo = np.inf
     hi = -np.inf
-    for j, k in enumerate(picks):
+    phi = 2.0 * np.pi * s / L
+    for j, (k, h) in enumerate(zip(picks, harmonics)):
         u = 1e6 * prof["ur"][k]
-        h = analysis.harmonic_content(s, prof["ur"][k], nmax=nmax, circumference=L)
-        label = f"t = {prof['t'][k]:.4g} s (mean {1e6 * h.mean:.3g} µm)"
-        ax.plot(s, u, lw=0.9, label=label, color=f"C{j}")
-        axp.plot(np.append(s, s[0] + L) / R, np.append(u, u[0]), lw=0.9, color=f"C{j}")
-        lo, hi = min(lo, u.min()), max(hi, u.max())
+        low = np.zeros_like(phi)
+        for n, amp, phase in zip(h.orders[1:], h.amplitudes[1:], h.phases[1:]):
+            low += amp * np.cos(n * phi - phase)
+        largest = int(h.orders[1 + np.argmax(h.amplitudes[1:])])
+        a_largest = scale * float(h.amplitudes[largest - 1])
+        ax.plot(s, u, lw=0.5, alpha=0.5, label=f"t = {prof['t'][k]:.4g} s (mean {1e6 * h.mean:.3g} µm)",
+                color=f"C{j}")
+        axs.plot(s, scale * low, lw=1.6, color=f"C{j + 2}", label=f"t = {prof['t'][k]:.4g} s: orders 2–{nmax}")
+        axp.plot(np.append(s, s[0] + L) / R, scale * np.append(low, low[0]), lw=1.2, color=f"C{j}")
+        lo, hi = min(lo, scale * low.min()), max(hi, scale * low.max())
         width = 0.8 / len(picks)
-        axh.bar(h.orders + (j - 0.5 * (len(picks) - 1)) * width, 1e6 * h.amplitudes, width=width,
-                color=f"C{j}", label=f"t = {prof['t'][k]:.4g} s: dominant n = {h.dominant}")
-        out.append({"time_s": float(prof["t"][k]), "dominant": h.dominant, "mean_um": 1e6 * h.mean,
-                    "rms_um": 1e6 * h.rms, "amplitudes_um": (1e6 * h.amplitudes).tolist()})
+        axh.bar(h.orders + (j - 0.5 * (len(picks) - 1)) * width, scale * h.amplitudes, width=width,
+                color=f"C{j}", label=f"t = {prof['t'][k]:.4g} s: largest of n = 2–{nmax}: n = {largest} "
+                                     f"({a_largest:.3g} {unit})")
+        out.append({"time_s": float(prof["t"][k]), "dominant": h.dominant, "largest_from_2": largest,
+                    "mean_um": 1e6 * h.mean, "rms_um": 1e6 * h.rms, "amplitudes_um": (1e6 * h.amplitudes).tolist()})
     ax.set_xlabel("body-frame circumferential coordinate s (m)")
     ax.set_ylabel(_ur_label(prof).replace(" of cover surface", ""))
+    axs.set_ylabel(f"orders 2–{nmax} about the mean ({unit})")
     ax.set_xlim(0, L)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    lines, labels = ax.get_legend_handles_labels()
+    lines2, labels2 = axs.get_legend_handles_labels()
+    ax.legend(lines + lines2, labels + labels2, fontsize=8)
     ax.set_title("Cover pattern after contact removal")
     span = max(hi - lo, 1e-6)
     axp.set_rorigin(lo - 2.0 * span)
     axp.set_ylim(lo - 0.1 * span, hi + 0.1 * span)
-    axp.set_title("polar (radius: u_r in µm, origin offset)", fontsize=9)
+    axp.set_title(f"polar: orders 2–{nmax} (radius in {unit} about the mean, origin offset)", fontsize=9)
     axp.tick_params(labelsize=7)
     from matplotlib.ticker import MaxNLocator
     axp.yaxis.set_major_locator(MaxNLocator(3))
     axp.set_rlabel_position(100)
-    axh.set_xlabel("harmonic n (humps around the circumference)")
-    axh.set_ylabel("amplitude (µm)")
+    axh.set_xlabel("harmonic n (humps around the circumference; n = 1: the surface's offset against the core "
+                   "centre, not a pattern)")
+    axh.set_ylabel(f"amplitude ({unit})")
     axh.set_xticks(np.arange(1, nmax + 1, 1 if nmax <= 30 else 2))
     axh.grid(alpha=0.3, axis="y")
     axh.legend(fontsize=8)

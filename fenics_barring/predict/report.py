@@ -60,8 +60,10 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
     Panels: growth rate σ_N = max Re s of band N (left axis) with the core root's (dashed, right
     axis); the regeneration ratio r_N (the memory roots' 1 + τ Re s; instability at 1) with the
     resonance peaks ``peaks`` (:class:`ResonancePeak`) marked; the most unstable and the most
-    regenerative N. Solid red lines: ω_N of the elastic f_n; dotted: of the core root's frequency.
-    ``explicit``: explicit runs' free vibrations (:func:`fenics_barring.sweep.read_fit` dicts), drawn
+    regenerative N. Red lines at ω_N = 2π f/N: thin solid of the elastic nip's f_n, dotted of the core root's
+    frequency, and, with explicit runs, dashed of their median frequency; the ω_N label sits on the explicit
+    resonance if there are explicit runs, else on the core root's (the elastic nip's is 1–2 % stiffer than
+    either). ``explicit``: explicit runs' free vibrations (:func:`fenics_barring.sweep.read_fit` dicts), drawn
     as dots on the core root's axis (their σ is the core's vertical vibration's) and, in the N panel,
     at N = 2π f/ω.
     """
@@ -102,13 +104,17 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
         axr.plot([p.omega], [p.regeneration], "rv", ms=6)
         axr.annotate(f"ω*_{p.N} = {p.omega:.2f}\nr = {p.regeneration:.3f}", (p.omega, p.regeneration),
                      textcoords="offset points", xytext=(4, 4), fontsize=7, color="tab:red")
+    freqs = [f for ex in explicit for f, r2 in zip(ex["freq_hz"], ex["r2"]) if fits(r2)]
+    fx = float(np.median(freqs)) if freqs else None
+    lines = [(fn, "-", 0.4), (fc, ":", 0.8)] + ([(fx, "--", 0.8)] if fx else [])
+    labelled = fx if fx else fc
     for N in range(lo, hi + 1):
-        for f, ls in ((fn, "-"), (fc, ":")):
+        for f, ls, lw in lines:
             wN = 2 * math.pi * f / N
             if m.omega.min() <= wN <= m.omega.max():
                 for a in (ax, axr, ax2):
-                    a.axvline(wN, color="tab:red", lw=0.6, ls=ls)
-                if ls == "-":
+                    a.axvline(wN, color="tab:red", lw=lw, ls=ls)
+                if f == labelled:
                     ax.annotate(f"ω_{N}", (wN, 1.0), xycoords=("data", "axes fraction"), ha="center",
                                 va="bottom", color="tab:red", fontsize=8)
     ax.set_ylabel("σ_N = max Re s of band N (1/s)")
@@ -125,8 +131,9 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
     ax2.set_xlabel("ω (rad/s)")
     ax2.grid(alpha=0.3)
     fig.suptitle(title or f"delay model ({model.kind} kernel)", fontsize=10)
-    ax.set_title(f"ω_N = 2π f_n/N: solid f_n = {fn:.1f} Hz (elastic nip), dotted {fc:.1f} Hz (core root)",
-                 fontsize=8, pad=14)
+    explicit_f = f", dashed {fx:.1f} Hz (explicit runs, median)" if fx else ""
+    ax.set_title(f"ω_N = 2π f/N: thin solid f = {fn:.1f} Hz (elastic nip), dotted {fc:.1f} Hz (core root)"
+                 f"{explicit_f}", fontsize=8, pad=14)
     fig.tight_layout()
     paths = []
     out_stem = Path(out_stem)
@@ -137,6 +144,12 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
         paths.append(p)
     plt.close(fig)
     return paths
+
+
+def _mesh_name(case) -> str:
+    """``medium``, or ``round medium`` for a mesh of identical sectors: the mesh a map was computed on, which a
+    ``--set mesh.preset=...`` may have changed from the case file's."""
+    return f"round {case.mesh.preset}" if case.mesh.sectors else case.mesh.preset
 
 
 def explicit_comparison(m: StabilityMap, explicit) -> list[dict]:
@@ -190,7 +203,8 @@ def run_predict(case, omegas, out_dir: Path, kind: str = "fe", placements: int =
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = plot_map(m, model, out_dir / "stability_map", formats, peaks=peaks, explicit=explicit,
-                     title=f"{case.name}: delay model ({kind} kernel), {nip.mesh['elements']} elements")
+                     title=f"{_mesh_name(case)} mesh ({nip.mesh['elements']} elements), case {case.name}: "
+                           f"delay model ({kind} kernel)")
     comparison = explicit_comparison(m, explicit)
     for row in comparison:
         log.info("explicit %s at omega = %.2f rad/s: sigma = %+.3f 1/s, f = %.2f Hz (R2 %.3f); predicted core root "
