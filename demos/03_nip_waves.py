@@ -101,7 +101,7 @@ for path in paths:
 
 # In steady rolling the ripples are attached to the nip: `analysis.front_speed` over the
 # six nipped profiles (front positions measured from the moving nip) finds no front that
-# runs away from it: the distances jump around without a trend (R² ≈ 0.1–0.2), the ripples
+# runs away from it: the distances jump around without a trend (R² ≈ 0.1), the ripples
 # travel with the nip through the material.
 
 for direction in (1, -1):

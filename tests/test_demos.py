@@ -11,7 +11,9 @@ test run's first one-process test on (tests/conftest.py), and their tests read t
 """
 
 import json
+import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -182,6 +184,31 @@ def executed(request, tmp_path_factory):
     return _RUNS["future"].result()
 
 
+def prose(name) -> str:
+    """The markdown of demo ``name``: its comment lines, without the ``# ``, joined into one line of text."""
+    lines = (DEMOS_DIR / f"{name}.py").read_text().splitlines()
+    return " ".join(line[2:] for line in lines if line.startswith("# ")).replace("−", "-")
+
+
+def prose_numbers(name, pattern) -> list[float]:
+    """The numbers ``pattern`` (a regex with groups) reads from the demo's prose; the prose must hold it once."""
+    (match,) = re.findall(pattern, prose(name))
+    return [float(v) for v in (match if isinstance(match, tuple) else (match,))]
+
+
+NUMBER = r"(-?\d+\.?\d*)"
+
+
+def test_the_prose_numbers_are_found():
+    """The sentences test_demo_runs holds against the runs are in the demos (a cheap check of the patterns)."""
+    static, freq = prose_numbers("01_static_nip", rf"run gives {NUMBER} µm and {NUMBER} Hz")
+    f, N = prose_numbers("02_barring_run", rf"this run: {NUMBER} Hz, N = {NUMBER}\)")
+    assert N == pytest.approx(f / (146.1 / (2 * math.pi)), abs=0.01)   # the polygon number of the stated f
+    sigmas = prose_numbers("04_speed_sweep", rf"this run: σ = {NUMBER}, {NUMBER} and {NUMBER} 1/s")
+    lines = prose_numbers("04_speed_sweep", rf"this run: {NUMBER}, {NUMBER} and {NUMBER} µm")
+    assert max(sigmas) < 0 and lines[1] == max(lines)   # the prose says: all decay, the line peaks at 146.1
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(OUTPUTS))
 def test_demo_runs(name, executed):
@@ -203,9 +230,15 @@ def test_demo_runs(name, executed):
         assert 190.0 < res["explicit"]["vertical_frequency_hz"] < 215.0
         assert res["explicit"]["vertical_frequency_hz"] == pytest.approx(
             res["static_placement0"]["vertical_frequency_hz"], rel=0.01)
+        static, freq = prose_numbers(name, rf"run gives {NUMBER} µm and {NUMBER} Hz")
+        assert static == pytest.approx(res["explicit"]["static_displacement_um"], abs=0.01)
+        assert freq == pytest.approx(res["explicit"]["vertical_frequency_hz"], abs=0.05)
     elif name == "02_barring_run":
         res = json.loads((out / "barring.json").read_text())
         assert res["polygon_number"] == pytest.approx(9.0, abs=0.3)
+        f, N = prose_numbers(name, rf"this run: {NUMBER} Hz, N = {NUMBER}\)")
+        assert f == pytest.approx(res["dominant_frequency_hz"], abs=0.01)
+        assert N == pytest.approx(res["polygon_number"], abs=0.01)
     elif name == "03_nip_waves":
         res = json.loads((out / "fronts.json").read_text())
         for speed in res["front_speed_by_threshold"].values():
@@ -214,6 +247,10 @@ def test_demo_runs(name, executed):
         res = json.loads((out / "sweep_summary.json").read_text())
         assert [r["omega"] for r in res["runs"]] == [140.0, 146.1, 152.0]
         assert 200.0 < res["fn_hz"] < 220.0
+        sigmas = prose_numbers(name, rf"this run: σ = {NUMBER}, {NUMBER} and {NUMBER} 1/s")
+        lines = prose_numbers(name, rf"this run: {NUMBER}, {NUMBER} and {NUMBER} µm")
+        assert sigmas == pytest.approx([r["sigma_per_s"] for r in res["runs"]], abs=0.01)
+        assert lines == pytest.approx([r["forced_line_um"] for r in res["runs"]], abs=0.01)
     elif name == "05_cover_from_dma":
         cold, warm = json.loads((out / "maps.json").read_text())
         assert 195.0 < warm["core_freq_hz"] < cold["core_freq_hz"] < 215.0  # the warmer cover is softer at f_n
