@@ -126,7 +126,7 @@ class MeshSpec(_Section):
 
 @dataclass(frozen=True)
 class Material(_Section):
-    """Linear viscoelastic cover: generalized Maxwell (Prony) model, SPEC §3.
+    """Linear viscoelastic cover: generalized Maxwell (Prony) model, docs/model.md, "Material".
 
     G(t) = G0 [1 − Σ g_i (1 − exp(−t/τ_i))] and K(t) = K0 [1 − Σ k_i (1 − exp(−t/τ_bulk,i))].
 
@@ -143,7 +143,8 @@ class Material(_Section):
         reference_temperature: temperature of ``tau`` and ``tau_bulk``, °C (needed with ``temperature``).
         wlf_c1, wlf_c2: WLF constants (-, K), both > 0, needed when ``temperature`` differs from
             ``reference_temperature``. The model relaxes with τ_i a_T, log₁₀ a_T =
-            −C1 (T − T_ref)/(C2 + T − T_ref) (SPEC §3.1), valid for T > T_ref − C2.
+            −C1 (T − T_ref)/(C2 + T − T_ref) (docs/model.md, "Covers from test data"), valid for
+            T > T_ref − C2.
     """
 
     SECTION: ClassVar[str] = "material"
@@ -380,22 +381,24 @@ class Solver(_Section):
             scheme is expected to go unstable (a warning is logged, and the instability guard
             stops the run).
         path: ``"fast"`` (compiled element loop) or ``"reference"`` (readable dolfinx assembly).
-        prony_multirate: update slow Prony terms every m_i steps (SPEC §3).
+        prony_multirate: update slow Prony terms every m_i steps (docs/model.md, "Material").
         stable_step: the stable-step bound the safety factor multiplies: ``"power"``, 2/ω_max of
-            M⁻¹K by power iteration at start-up (SPEC §5), or ``"altitude"``, L_min/c_d (paper Eq. 6).
+            M⁻¹K by power iteration at start-up (docs/model.md, "Time integration and energy"), or
+            ``"altitude"``, L_min/c_d (paper Eq. 6).
         max_energy_error: instability guard: the run stops once the relative energy error
             exceeds this, in (0, 1].
         max_displacement: instability guard: the run stops once the core displacement |y|
             exceeds this, m (> 0; default 10 mm, beyond the cover's thickness: after contact
             removal the core hangs on its spring, 0.97 mm below under the paper's load).
         kinematics: strain measure of the body-frame displacement (:mod:`fenics_barring.kinematics`):
-            ``"green-lagrange"`` (objective, finite rotations, SPEC §2.1), ``"linear"`` (small strain), or
-            a hypoelastic rate form, the corotated strain accumulated step by step (not closed over a
-            deformation cycle, issue #15): ``"green-naghdi"`` (the frame is the polar rotation of F, the
-            corotational frame of ABAQUS/Explicit) or ``"jaumann"`` (the frame follows the spin, the rate of
-            ABAQUS/Standard).
+            ``"green-lagrange"`` (objective, finite rotations, docs/model.md, "Objective strain"),
+            ``"linear"`` (small strain), or a hypoelastic rate form, the corotated strain accumulated step
+            by step (not closed over a deformation cycle: docs/formulation.md, "Rate forms"):
+            ``"green-naghdi"`` (the frame is the polar rotation of F, the corotational frame of
+            ABAQUS/Explicit) or ``"jaumann"`` (the frame follows the spin, the rate of ABAQUS/Standard).
         bulk_viscosity: numerical damping [b1, b2] (-), each >= 0: ABAQUS/Explicit's linear and quadratic
-            bulk viscosity (SPEC §5.1, :mod:`fenics_barring.numerical_damping`); [0, 0] (the paper's) is off.
+            bulk viscosity (docs/model.md, "Numerical damping", :mod:`fenics_barring.numerical_damping`);
+            [0, 0] (the paper's) is off.
         stiffness_damping: numerical damping β, s (>= 0): the viscous stress β C0 : Ė of the instantaneous
             moduli (Rayleigh stiffness-proportional damping, :mod:`fenics_barring.numerical_damping`); 0 is off,
             5e-8 the recommended value for a cover without a fast Prony term (``numerical_damping.RECOMMENDED``).
@@ -463,7 +466,8 @@ class Output(_Section):
 
 @dataclass(frozen=True)
 class Imperfection(_Section):
-    """Physical forcing of a round roll (SPEC §2.2); the default is a perfect roll.
+    """Physical forcing of a round roll (docs/model.md, "Roundness and imperfections"); the default is a perfect
+    roll.
 
     Geometry and kinematics are :mod:`fenics_barring.imperfections`. Angles are polar angles
     from +x, counter-clockwise; φ is measured in the body frame about the cover's own axis.
@@ -477,8 +481,8 @@ class Imperfection(_Section):
             order n (an integer 1..1000, each at most once), amplitude a_n (m, either sign),
             phase φ_n (rad, in [-2π, 2π]); the outer radius is r(φ) = R + Σ a_n cos(nφ + φ_n).
         taper: how the harmonics go through the thickness: ``"linear"``, a_n (r - r_i)/(R - r_i),
-            zero at the bonded inner edge (SPEC §2.2); ``"none"``, a_n at every radius, so the
-            bonded edge (the core's surface) is out of round too.
+            zero at the bonded inner edge (docs/model.md, "Roundness and imperfections"); ``"none"``, a_n at
+            every radius, so the bonded edge (the core's surface) is out of round too.
         lower_eccentricity: e_l, m (>= 0): the lower cylinder's centre of rotation is e_l from its
             geometric centre; the eccentricity turns with the lower cylinder, at ω R_u/R_l.
         lower_phase: φ_l, rad, in [-2π, 2π]: lab angle of the eccentricity at θ = 0.

@@ -310,7 +310,7 @@ def _stress(c0, nb, W, Z, G2, K0, green, rate, prow):
 
 @_jit_cells
 def _viscous(c0, nb, W, Z, brow, G2, K0, bs):
-    """Cells c0..c0+nb-1 (c0 unsigned): the numerical damping's viscous stress (SPEC §5.1,
+    """Cells c0..c0+nb-1 (c0 unsigned): the numerical damping's viscous stress (docs/model.md, "Numerical damping",
     :mod:`fenics_barring.numerical_damping`) of the step's strain increment ΔE (W rows 4-6 less Z rows 0-2)
     folded into the sums W 7-10, its dissipation added to W 11.
 
@@ -468,7 +468,7 @@ def cover_forces(nodes, geo, u, Z, hrow, vrow, prow, G0, K0, kin, l0_g, w0_g, c0
     strain E of the kinematics ``kin`` (0 linear ε = ½(H + Hᵀ), 1 Green-Lagrange E = ½(H + Hᵀ + HᵀH),
     2 Jaumann and 3 Green-Naghdi: the corotated strain ê advanced by the increment from the previous
     call's H, :func:`_rate_strain`; :mod:`fenics_barring.kinematics`), exact exponential update of the
-    every-step Prony terms for strain linear over the step (SPEC §3), stress S with the instantaneous
+    every-step Prony terms for strain linear over the step (docs/model.md, "Material"), stress S with the instantaneous
     moduli, P = S (linear), (I + H) S (Green-Lagrange) or τ F⁻ᵀ (rate forms, τ = Q S Qᵀ), scatter into f.
     A rate form's call is a step of its strain path whatever ``advance``: ê, Hⁿ and the frame move on.
     The multi-rate terms enter through their held stress S: the *short-interval* ones

@@ -1,4 +1,4 @@
-"""The node part of the central-difference step (paper Eqs. 3-5) with kinematic contact (SPEC §4), compiled
+"""The node part of the central-difference step (paper Eqs. 3-5) with kinematic contact (docs/model.md, "Contact"), compiled
 (numba): :func:`advance_nodes` over the node runs of :func:`node_sets`; :mod:`fenics_barring.contact` holds
 the formulas."""
 
@@ -35,8 +35,8 @@ def advance_nodes(x, vel, f_body, c0, s0, f_lab, dt_over_mass, mass, sets, ptr, 
     (stored in f_lab). Free nodes: v⁺ = v⁻ - f Δt/m (``dt_over_mass`` = Δt/m), x* = x + Δt v⁺ (f is
     the internal force; the contact force is the only external one). Outer nodes with x* inside the
     lower circle (centre (cx, cy), radius) are moved back onto it along the normal at x^n (or, with
-    ``normal_predicted``, radially from x*: the closest point, SPEC §4's gap and normal), with the
-    velocity that goes with the corrected position (SPEC §4, formulas in contact.py). Tied
+    ``normal_predicted``, radially from x*: the closest point: the gap and normal of docs/model.md, "Contact"), with the
+    velocity that goes with the corrected position (docs/model.md, "Contact", formulas in contact.py). Tied
     nodes: x = R(θ^{n+1}) X + (0, y^{n+1}), v⁺ = Δx/Δt.
 
     ``out`` (float64[9]) receives owned-node sums: [0] tied Σ ½m(|v⁺|²-|v⁻|²) + f·v̄Δt (J/m),

@@ -1,4 +1,4 @@
-"""The multi-rate update of the slow Prony terms (SPEC §3), compiled (numba): :func:`slow_update`, called
+"""The multi-rate update of the slow Prony terms (docs/model.md, "Material"), compiled (numba): :func:`slow_update`, called
 before the force pass of a step in which a level of slow terms is due."""
 
 import numpy as np
@@ -96,7 +96,7 @@ def _slow_block(c0, nb, Z, hrow, vrow, G2, K0, g, k, area, due, inv_m, g_ptr, sl
 @_jit_cells
 def slow_update(Z, hrow, vrow, G0, K0, g, k, area, due, inv_m, g_ptr, sl_g, sl_cg, k_ptr, sl_k, sl_ck,
                 El, Ei, IL, rebase, resum, slow_g, slow_k, W, dS):
-    """Multi-rate update of the slow Prony terms of the levels due, and their held stress S (SPEC §3).
+    """Multi-rate update of the slow Prony terms of the levels due, and their held stress S (docs/model.md, "Material").
 
     Called before :func:`cover_forces` of step n, it advances each due level's terms from its
     previous update to t^{n-1} (the strain E in Z is e^{n-1}; Ei sums the steps up to n-1), over

@@ -1,8 +1,8 @@
-"""Explicit central-difference solver of the rolling cover (paper Eqs. 3-5, SPEC §2-§5).
+"""Explicit central-difference solver of the rolling cover (paper Eqs. 3-5, docs/model.md).
 
 Formulation
 -----------
-The cover's strain is measured in the frame rotating with the core (SPEC §2): with the
+The cover's strain is measured in the frame rotating with the core (docs/model.md, "Kinematics"): with the
 prescribed θ(t), node i has lab position x_i = R(θ)(X_i + u_i), and its body-frame
 displacement u_i = R(θ)ᵀ x_i - X_i gives the strain of ``solver.kinematics``
 (:mod:`fenics_barring.kinematics`: Green-Lagrange, objective, or linear) that drives the

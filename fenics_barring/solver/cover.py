@@ -64,7 +64,8 @@ class Cover:
     def __init__(self, case, comm: MPI.Comm = MPI.COMM_WORLD):
         self.case, self.comm = case, comm
         self.mesh_data = load_mesh(case.mesh_params(), comm)
-        # the stress-free reference geometry of the imperfect cover (SPEC §2.2), before any operator
+        # the stress-free reference geometry of the imperfect cover (docs/model.md, "Roundness and
+        # imperfections"), before any operator
         g = case.geometry
         x = self.mesh_data.mesh.geometry.x
         x[:] = imperfections.reference_geometry(x, case.imperfection, g.inner_radius, g.outer_radius)
@@ -93,7 +94,8 @@ class Cover:
         self.cover_mass = comm.allreduce(float(self.mass[: sp.n_owned].sum()), op=MPI.SUM)
         self.tied_mass = comm.allreduce(float(self.mass[self.tied_owned].sum()), op=MPI.SUM)
         self.tied_moment = comm.allreduce(self.mass[self.tied_owned] @ self.X[self.tied_owned], op=MPI.SUM)
-        # stable step (SPEC §5): L_min/c_d (paper Eq. 6) and 2/ω_max of M⁻¹K (power iteration)
+        # stable step (docs/model.md, "Time integration and energy"): L_min/c_d (paper Eq. 6) and 2/ω_max
+        # of M⁻¹K (power iteration)
         self.dt_estimate = stable_dt_estimate(self.stats["min_altitude"], mat.E0, mat.nu, mat.density)
         self.stable_step = case.solver.stable_step
         if self.stable_step == "power":
@@ -107,7 +109,8 @@ class Cover:
         else:
             self.omega_max = self.dt_power = None
             self.dt_bound = self.dt_estimate
-        # numerical damping (SPEC §5.1): the cells' characteristic length, c_d, and the damped stable step
+        # numerical damping (docs/model.md, "Numerical damping"): the cells' characteristic length, c_d,
+        # and the damped stable step
         sv = case.solver
         self.bulk_viscosity, self.stiffness_damping = tuple(sv.bulk_viscosity), float(sv.stiffness_damping)
         self.damped = numerical_damping.is_on(sv)

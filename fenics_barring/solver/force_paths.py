@@ -91,7 +91,7 @@ class FastForce:
     With a rate kinematics every call, dt = 0 included, is a step of the strain path from the
     previous call's H (:class:`ReferenceForce`).
 
-    Multi-rate Prony update (SPEC §3, ``multirate=True``; the rule is :meth:`intervals`): the
+    Multi-rate Prony update (docs/model.md, "Material", ``multirate=True``; the rule is :meth:`intervals`): the
     *every-step* terms are advanced in every call; the *short-interval* group (a few steps)
     inside the force pass, by the exact update for strain linear over its interval; the *slow*
     terms (at least MIN_INTERVAL steps) in a separate pass before the force pass, by the exact
