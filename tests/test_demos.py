@@ -30,8 +30,8 @@ KERNEL = "fenics-barring"
 OUTPUTS = {
     "01_static_nip": ["run/summary.json", "run/timeseries.h5", "displacement.png", "free_response.png",
                       "nip_comparison.json"],
-    "02_barring_run": ["run/summary.json", "run/profiles.h5", "displacement.png", "waterfall.png",
-                       "surface_harmonics.png", "cover_nip.png", "barring.json"],
+    "02_default_run": ["run/summary.json", "run/profiles.h5", "displacement.png", "waterfall.png",
+                       "surface_harmonics.png", "cover_nip.png", "forced_resonance.json"],
     "03_nip_waves": ["run/profiles.h5", "profile.png", "release_fronts.png", "fronts.json"],
     "04_speed_sweep": ["sweep/omega_140.0/timeseries.h5", "sweep/omega_146.1/timeseries.h5",
                        "sweep/omega_152.0/timeseries.h5", "sweep_amplitude.png", "sweep_analysis.json",
@@ -88,7 +88,7 @@ def _venv_kernel(root) -> str | None:
 
 #: the order the demos start in, two at a time: the longest first (demo 05 compiles the kernels of its fitted cover
 #: and runs an assessment), the others, on the default case's kernels, beside it
-ORDER = ("05_cover_from_dma", "02_barring_run", "04_speed_sweep", "01_static_nip", "03_nip_waves")
+ORDER = ("05_cover_from_dma", "02_default_run", "04_speed_sweep", "01_static_nip", "03_nip_waves")
 
 
 def _selected_demos(items) -> list[str]:
@@ -197,16 +197,54 @@ def prose_numbers(name, pattern) -> list[float]:
 
 
 NUMBER = r"(-?\d+\.?\d*)"
+#: the prose of demos 02, 03 and 05 that their runs are held to (test_demo_runs)
+AMPLITUDES = rf"beats \(this run: {NUMBER}, {NUMBER} and {NUMBER} µm at 0.35, 0.45 and 0.55 s\)"
+FRONTS = (rf"\(30 %\) travels a little below the Rayleigh/shear speed \(≈ {NUMBER}–{NUMBER} c_d\), its leading part "
+          rf"\(10 %\) at ≈ {NUMBER}–{NUMBER} c_d")
+ROOTS = (rf"went from {NUMBER} Hz, σ = {NUMBER} 1/s \(30 °C\) to {NUMBER} Hz, σ = {NUMBER} 1/s \(40 °C\)"
+         rf".* ω\*_9 moved from {NUMBER} to {NUMBER} rad/s")
+
+
+def readme_numbers(name) -> str:
+    """The row of demo ``name`` in demos/README.md's table."""
+    (row,) = [line for line in (DEMOS_DIR / "README.md").read_text().splitlines() if line.startswith(f"| `{name}`")]
+    return row.replace("−", "-")
 
 
 def test_the_prose_numbers_are_found():
     """The sentences test_demo_runs holds against the runs are in the demos (a cheap check of the patterns)."""
     static, freq = prose_numbers("01_static_nip", rf"run gives {NUMBER} µm and {NUMBER} Hz")
-    f, N = prose_numbers("02_barring_run", rf"this run: {NUMBER} Hz, N = {NUMBER}\)")
+    f, N = prose_numbers("02_default_run", rf"this run: {NUMBER} Hz, N = {NUMBER}\)")
     assert N == pytest.approx(f / (146.1 / (2 * math.pi)), abs=0.01)   # the polygon number of the stated f
     sigmas = prose_numbers("04_speed_sweep", rf"this run: σ = {NUMBER}, {NUMBER} and {NUMBER} 1/s")
     lines = prose_numbers("04_speed_sweep", rf"this run: {NUMBER}, {NUMBER} and {NUMBER} µm")
     assert max(sigmas) < 0 and lines[1] == max(lines)   # the prose says: all decay, the line peaks at 146.1
+    assert len(prose_numbers("02_default_run", AMPLITUDES)) == 3
+    lo30, hi30, lo10, hi10 = prose_numbers("03_nip_waves", FRONTS)
+    assert lo30 < hi30 < lo10 < hi10 < 1    # the leading part runs faster than the bulk, both below c_d
+    f30, s30, f40, s40, w30, w40 = prose_numbers("05_cover_from_dma", ROOTS)
+    assert f40 < f30 and w40 < w30 and max(s30, s40) < 0   # the warmer cover: softer, its resonance lower, stable
+    # the polygon number's speed 2π f/9 lies within 1 % of each resonance peak of the band N = 9
+    assert 2 * math.pi * f30 / 9 == pytest.approx(w30, rel=0.01) and 2 * math.pi * f40 / 9 == pytest.approx(w40, rel=0.01)
+
+
+def test_the_demos_readme_quotes_the_demos():
+    """demos/README.md's table quotes each demo's own numbers (its prose, held to the runs by test_demo_runs)."""
+    static, freq = prose_numbers("01_static_nip", rf"run gives {NUMBER} µm and {NUMBER} Hz")
+    assert f"({static:.2f} µm) and nipped vertical eigenfrequency ({freq:.1f} Hz)" in readme_numbers("01_static_nip")
+    f, N = prose_numbers("02_default_run", rf"this run: {NUMBER} Hz, N = {NUMBER}\)")
+    assert f"dominant frequency {f:.2f} Hz and polygon number N = f/f_r = {N:.2f}" in readme_numbers("02_default_run")
+    lo30, hi30, lo10, hi10 = prose_numbers("03_nip_waves", FRONTS)
+    c_d = 792.0   # m/s, the coarse cover's dilatational speed the README quotes
+    assert f"c_d = {c_d:.0f} m/s" in readme_numbers("03_nip_waves")
+    v30, v10 = (float(v) for v in re.findall(rf"≈ {NUMBER} m/s at (?:30|10) %", readme_numbers("03_nip_waves")))
+    assert lo30 - 0.01 <= v30 / c_d <= hi30 + 0.01 and lo10 - 0.01 <= v10 / c_d <= hi10 + 0.01
+    sigmas = prose_numbers("04_speed_sweep", rf"this run: σ = {NUMBER}, {NUMBER} and {NUMBER} 1/s")
+    lines = prose_numbers("04_speed_sweep", rf"this run: {NUMBER}, {NUMBER} and {NUMBER} µm")
+    row = readme_numbers("04_speed_sweep")
+    assert f"({', '.join(f'{v:.2f}' for v in lines[:2])} and {lines[2]:.2f} µm" in row
+    lo, hi = (float(v) for v in re.search(rf"σ = {NUMBER} … {NUMBER} 1/s", row).groups())
+    assert round(max(sigmas), 1) == lo and round(min(sigmas), 1) == hi
 
 
 @pytest.mark.slow
@@ -233,16 +271,20 @@ def test_demo_runs(name, executed):
         static, freq = prose_numbers(name, rf"run gives {NUMBER} µm and {NUMBER} Hz")
         assert static == pytest.approx(res["explicit"]["static_displacement_um"], abs=0.01)
         assert freq == pytest.approx(res["explicit"]["vertical_frequency_hz"], abs=0.05)
-    elif name == "02_barring_run":
-        res = json.loads((out / "barring.json").read_text())
+    elif name == "02_default_run":
+        res = json.loads((out / "forced_resonance.json").read_text())
         assert res["polygon_number"] == pytest.approx(9.0, abs=0.3)
         f, N = prose_numbers(name, rf"this run: {NUMBER} Hz, N = {NUMBER}\)")
         assert f == pytest.approx(res["dominant_frequency_hz"], abs=0.01)
         assert N == pytest.approx(res["polygon_number"], abs=0.01)
+        assert prose_numbers(name, AMPLITUDES) == pytest.approx(res["amplitude_um"], abs=0.01)
     elif name == "03_nip_waves":
         res = json.loads((out / "fronts.json").read_text())
         for speed in res["front_speed_by_threshold"].values():
             assert 0.2 * res["c_d"] < speed < 1.1 * res["c_d"]
+        lo30, hi30, lo10, hi10 = prose_numbers(name, FRONTS)   # "≈": the two directions' mean, to 0.01 c_d
+        assert lo30 - 0.01 <= res["front_speed_by_threshold"]["0.3"] / res["c_d"] <= hi30 + 0.01
+        assert lo10 - 0.01 <= res["front_speed_by_threshold"]["0.1"] / res["c_d"] <= hi10 + 0.01
     elif name == "04_speed_sweep":
         res = json.loads((out / "sweep_summary.json").read_text())
         assert [r["omega"] for r in res["runs"]] == [140.0, 146.1, 152.0]
@@ -254,4 +296,7 @@ def test_demo_runs(name, executed):
     elif name == "05_cover_from_dma":
         cold, warm = json.loads((out / "maps.json").read_text())
         assert 195.0 < warm["core_freq_hz"] < cold["core_freq_hz"] < 215.0  # the warmer cover is softer at f_n
+        f30, s30, f40, s40, w30, w40 = prose_numbers(name, ROOTS)
+        assert [f30, s30, w30] == pytest.approx([cold["core_freq_hz"], cold["core_sigma"], cold["peak_N9"]], abs=0.01)
+        assert [f40, s40, w40] == pytest.approx([warm["core_freq_hz"], warm["core_sigma"], warm["peak_N9"]], abs=0.01)
         assert json.loads((out / "assess-40C" / "assessment.json").read_text())["verdict"] == "no barring"

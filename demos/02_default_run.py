@@ -60,7 +60,7 @@ logging.basicConfig(level=logging.WARNING, format="%(message)s", stream=sys.stdo
 logging.getLogger("fenics_barring").setLevel(logging.INFO)
 
 
-OUT = io.demo_output("02_barring_run")
+OUT = io.demo_output("02_default_run")
 print("outputs in", OUT)
 # -
 
@@ -225,5 +225,5 @@ results = {"dominant_frequency_hz": f_dom, "rotation_frequency_hz": f_r, "polygo
            "amplitude_um": (1e6 * amp).tolist(), "surface_A9_nm": 1e9 * float(h.amplitudes[8]),
            "surface_dominant_n": h.dominant, "static_displacement_um": summary["static_displacement_um"],
            "waterfall": info.get("waterfall")}
-(OUT / "barring.json").write_text(json.dumps(results, indent=2))
+(OUT / "forced_resonance.json").write_text(json.dumps(results, indent=2))
 print(json.dumps(results, indent=1))
