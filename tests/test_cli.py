@@ -27,7 +27,7 @@ def test_cases(run_cli):
     lines = result.stdout.splitlines()
     assert [line.split()[0] for line in lines] == ["default", "paper-fig3", "paper-fig3-sectors", "paper-fig6",
                                                  "paper-fig6-sectors"]
-    assert "end_time=1 " in lines[0] and "mesh=coarse" in lines[0] and "forced N = 9 barring" in lines[0]
+    assert "end_time=1 " in lines[0] and "mesh=coarse" in lines[0] and "forced N = 9 resonance" in lines[0]
     assert "end_time=60.5" in lines[1] and "mesh=paper" in lines[1]
 
 
@@ -159,6 +159,23 @@ def test_input_error_from_the_solver_removes_a_new_output_dir(fake_solver, tmp_p
     (tmp_path / "old").mkdir()
     assert cli.main(["run", "--out", "old"]) == 2
     assert (tmp_path / "old").is_dir()
+
+
+@pytest.mark.parametrize("verbose", [False, True])
+def test_compiler_commands_are_debug_detail(fake_solver, capsys, verbose):
+    """cffi lowers the root logger's level while it compiles FFCx's forms and logs the compiler's commands on it
+    (distutils): they show only with -v, as debug lines; the package's own lines and other warnings always."""
+    cli.setup_logging(types.SimpleNamespace(rank=0), verbose=verbose)
+    root = logging.getLogger()
+    level = root.level
+    root.setLevel(logging.NOTSET)                     # as cffi's compile does
+    root.info("x86_64-linux-gnu-gcc -shared libffcx_forms_0.o")
+    root.setLevel(level)
+    logging.getLogger("fenics_barring").info("mesh: 4736 elements")
+    logging.getLogger("py.warnings").warning("a library's warning")
+    out, err = capsys.readouterr()
+    assert ("x86_64-linux-gnu-gcc" in out) == verbose
+    assert "mesh: 4736 elements" in out and "warning: a library's warning" in err
 
 
 def test_closing_summary_prints_each_entry_once_and_no_long_list():
