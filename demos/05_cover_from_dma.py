@@ -28,12 +28,13 @@
 #    `[material]` section for an operating temperature of 40 °C;
 # 3. the predictor's map (docs/predictor.md) of the fitted cover at 30 °C and at 40 °C on the
 #    shipped default roll (round coarse mesh);
-# 4. `python -m fenics_barring assess` (docs/assess.md) on the cover at 40 °C: explicit runs at the
-#    speeds its rules pick near ω_9, each checked at half the step, and the verdict.
+# 4. `python -m fenics_barring assess` (docs/assess.md) on the cover at 40 °C: explicit runs over
+#    the N = 9 band, its deciding speeds checked on the medium mesh and at half the step, and the verdict.
 #
-# Run time: about 1 min for 1–3 and 3 min for the assessment in CPU time (coarse mesh: four explicit
-# runs of 0.1 s, two at a time, and the 1-s run that checks the forced response; on a fresh clone
-# numba first compiles the kernels of the fitted cover, ≈ 1 min).
+# Run time: 4.8 min of wall time on an idle 2-core machine, 4.6 of them the assessment (60-ms explicit
+# runs, two at a time: six on the coarse mesh, the deciding speed on the medium mesh and at half the
+# step, and the 1-s run that checks the forced response; on a fresh clone numba first compiles the
+# kernels of the fitted cover, ≈ 1 min).
 
 # +
 import json
@@ -161,11 +162,13 @@ for T, res in maps.items():
 
 # ## 4 · The assessment of the cover at 40 °C
 #
-# `assess` over a band around the N = 9 resonance (142–144 rad/s here, to keep the notebook short;
-# its default range is 130–165 rad/s) with 0.1 s explicit runs, two at a time: its rules pick the
-# speeds, run each at Δt and Δt/2, and give the verdict with the margin (docs/assess.md); the
-# forced response of the default roll's stated imperfection is checked by a 1-s run at its
-# resonance. The cover is passed as `--set material.KEY=VALUE` on the default case.
+# `assess` over 142–144 rad/s, around the N = 9 resonance, with 60-ms explicit runs and the band
+# scanned over ω_9 ± 0.5 rad/s only, to keep the notebook short (its defaults: 130–165 rad/s, 0.3-s
+# runs, every band over ω_N ± 3 rad/s): it scans the band, checks its deciding speeds on the medium
+# mesh and at half the step, classes each speed by the size of its growth rate against its
+# uncertainty, and gives the verdict with the margins (docs/assess.md); the forced response of the
+# default roll's stated imperfection is checked by a 1-s run at its resonance. The cover is passed as
+# `--set material.KEY=VALUE` on the default case.
 
 # +
 def cover_sets(temperature):
@@ -177,8 +180,8 @@ def cover_sets(temperature):
 
 
 assess_dir = OUT / "assess-40C"
-status = cli.main(["assess", "--case", "default", *cover_sets(T_RUN), "--omega", "142:144:1", "--end-time", "0.1",
-                   "--workers", "2", "--out", str(assess_dir)])
+status = cli.main(["assess", "--case", "default", *cover_sets(T_RUN), "--omega", "142:144:1", "--end-time", "0.06",
+                   "--scan-halfwidth", "0.5", "--workers", "2", "--out", str(assess_dir)])
 assert status == 0
 verdict = json.loads((assess_dir / "assessment.json").read_text())
 print("verdict:", verdict["verdict"], "-", verdict["verdict_reason"])
@@ -192,9 +195,15 @@ display(Markdown((assess_dir / "report.md").read_text()))
 # at 146 rad/s (the map's speed nearest 146.1) went from 207.72 Hz, σ = −1.470 1/s (30 °C) to
 # 205.14 Hz, σ = −1.613 1/s (40 °C): softer and better damped at f_n, and its N = 9 resonance
 # peak ω*_9 moved from 144.93 to 142.93 rad/s. Every root decays at both temperatures, and the
-# explicit runs at 142 and 144 rad/s agree: the verdict for this cover at 40 °C is "no barring"
-# (both speeds decay, numerically resolved). The verdict rests on the fitted series; the figure
-# and the case file of step 2 are where to see whether the fit can carry it (its error over the
+# explicit runs agree: in the measured run the explicit nipped frequency was 204.49 Hz (ω_9 =
+# 142.76 rad/s), the five scanned speeds 142–144 rad/s decayed at σ = −1.86 … −1.91 1/s (± 0.18,
+# coarse mesh) and the case's 146.1 rad/s at −1.65 ± 0.18 1/s (medium mesh), so the verdict for
+# this cover at 40 °C is "no barring" (checked on the coarse and medium meshes). The forced N = 9
+# line of the default roll's 0.1 µm out-of-roundness at the explicit resonance, 142.68 rad/s, is
+# 18.7 µm in the 1-s explicit check, against the predictor's 35.4 µm at its own, sharp peak
+# 0.4 rad/s away: the predicted forced amplitude is twice the explicit one here, which does not
+# touch the verdict (self-excitation and forced response are separate answers). The verdict
+# rests on the fitted series; the figure and the case file of step 2 are where to see whether the fit can carry it (its error over the
 # data, the shifts' uncertainty, the WLF law's RMS in decades, the terms that are
 # extrapolated). It rests on the bulk weights too, which a DMA sweep does not measure: with
 # `--bulk elastic` (K∞ = K0) the core root at 40 °C and 146 rad/s is 208.55 Hz, σ = −0.538 1/s

@@ -1,4 +1,4 @@
-"""Kinematic node-to-rigid-circle contact with the mating (lower) roll: the nip (SPEC §4, §4.1).
+"""Kinematic node-to-rigid-circle contact with the mating (lower) roll: the nip (docs/model.md, "Contact").
 
 The mating roll is a rigid circle of radius R_l. Fixed in the lab (``mating_roll.support =
 "fixed"``) its centre stays at c = (0, -(R_u + R_l)): the rolls touch at one point when the
@@ -15,8 +15,8 @@ kinematic contact):
    f_c = m s n / Δt² would have caused had it been applied at step n; the normal at x^n
    keeps f_c orthogonal to the sliding velocity at time n (frictionless to second order).
    With ``contact.normal = "predicted"`` the normal is taken at x* instead,
-   n = (x* - c)/|x* - c| and s = -g exactly (the closest point of the circle: SPEC §4's gap
-   and normal, the master-surface normal of a node-to-surface method), a variation of the
+   n = (x* - c)/|x* - c| and s = -g exactly (the closest point of the circle: the model's gap
+   and normal (docs/model.md, "Contact"), the master-surface normal of a node-to-surface method), a variation of the
    study (docs/validation.md);
 4. the velocity is made consistent with the corrected position: v⁺ += s n / Δt;
 5. the rigid master needs no correction; f_c's reaction goes to the lab support, or, for a

@@ -1,4 +1,4 @@
-"""A roll's rigid body on its vertical support (SPEC §2, §4.1): the upper roll's core and the mating roll.
+"""A roll's rigid body on its vertical support (docs/model.md, "The system"): the upper roll's core and the mating roll.
 
 Both rolls are the same noun: a rigid body of mass m that translates vertically (y, m, positive up)
 on a spring k and a dashpot c to the lab, under the forces the model puts on it (the load and the

@@ -1,4 +1,4 @@
-"""The mating roll on its own support (SPEC §4.1): its case table, the paths, the checkpoint, and its limits.
+"""The mating roll on its own support: its case table, the paths, the checkpoint, and its limits.
 
 * ``[mating_roll]``: bad values are one-line errors naming the key; ``mating_roll.radius`` is the older
   ``geometry.lower_radius``;

@@ -1,6 +1,6 @@
 """Prony series fitted to a master curve: storage and loss modulus, or a relaxation modulus.
 
-Model (SPEC §3.1), M the measured modulus (E or G), M_i = g_i M0, M∞ = M0 (1 − Σ g_i):
+Model (docs/model.md, "Material"), M the measured modulus (E or G), M_i = g_i M0, M∞ = M0 (1 − Σ g_i):
 
     M′(ω) = M∞ + Σ M_i ω²τ_i²/(1 + ω²τ_i²),   M″(ω) = Σ M_i ωτ_i/(1 + ω²τ_i²),
     M(t) = M∞ + Σ M_i e^{−t/τ_i}.

@@ -34,7 +34,7 @@ class Solver:
             raise InputError(f"core.total_mass = {case.core.total_mass} must exceed the cover's mass "
                              f"{cv.cover_mass * case.geometry.width:.4g} kg")
         self.core = RigidBody(self.m_core, self.k, self.c, carried=cv.tied_mass)  # with the tied nodes
-        sprung = case.mating_per_width()  # the mating roll's body; None: fixed in the lab (SPEC §4)
+        sprung = case.mating_per_width()  # the mating roll's body; None: fixed in the lab
         self.mating = RigidBody(*sprung) if sprung is not None else None
         ct = case.contact   # contact is on at t while t < this (-inf: never; inf: to the end)
         self._contact_until = (-math.inf if not ct.enabled else math.inf if ct.removal_time is None
@@ -180,7 +180,7 @@ class Solver:
         ``f_lab`` holds the lab force). The reference path computes the same through
         :meth:`internal_force` and a blocking reduction. No numpy array is allocated unless ``record``.
 
-        A sprung mating roll (SPEC §4.1) takes the same central-difference step as the core under its
+        A sprung mating roll takes the same central-difference step as the core under its
         spring and the reaction -F_y of the cover's vertical contact resultant F_y of the previous step
         (the force of the kinematic correction is known only once the node pass has run against the
         roll's position at t^{n+1}, so the reaction is applied one step later); the node pass corrects
