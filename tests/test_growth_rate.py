@@ -90,3 +90,21 @@ def test_too_short_a_record_is_refused():
     t, y = record([(0.0, F, 5.0, 0.0)], t1=0.03)
     with pytest.raises(ValueError, match="0.02 s"):
         growth_rate.estimate(t, y, 0.02, 0.03)
+
+
+def test_a_clean_explicit_record_is_one_decaying_vibration():
+    """A recorded explicit run (tests/data/kicked-paper-cover-coarse-144.5.npz: the paper cover on the round
+    coarse mesh, kicked at 144.5 rad/s, 0.3 s, `assess`'s settings) is one decaying vibration: a second one of
+    0.2 % of its amplitude and an undetermined rate (+6.9 ± 3.7 1/s, which once passed as the record's σ) is not
+    kept; σ agrees with the log-slope of the band-passed record's Hilbert envelope, an independent measure."""
+    from pathlib import Path
+
+    from scipy.signal import butter, hilbert, sosfiltfilt
+    data = np.load(Path(__file__).parent / "data" / "kicked-paper-cover-coarse-144.5.npz")
+    t, y = data["t"], data["y_um"] * 1e-6
+    e = growth_rate.estimate(t, y, T0, T1)
+    assert e.determined and len(e.modes) == 1
+    band = sosfiltfilt(butter(4, [150, 260], btype="band", fs=1 / np.median(np.diff(t)), output="sos"), y)
+    inside = (t >= 0.05) & (t <= 0.27)
+    slope = np.polyfit(t[inside], np.log(np.abs(hilbert(band))[inside]), 1)[0]
+    assert slope < -1.0 and abs(e.sigma - slope) <= 0.1

@@ -48,6 +48,9 @@ R2_MIN = 0.99
 #: a standard error of σ above this (1/s) leaves σ undetermined: the record cannot tell the sign of a rate
 #: of that size (over a 0.3-s record it changes the amplitude by 15 %)
 SIGMA_ERR_MAX = 0.5
+#: a second vibration is kept only if each fitted rate's standard error is at most SIGMA_ERR_MAX or this
+#: fraction of the rate's size
+MODE_SIGMA_REL = 0.25
 #: the rates searched (1/s): |σ| up to this (a factor e^6 over a 0.3-s record)
 SIGMA_MAX = 20.0
 #: a second vibration is kept only if its share of the record is at least this many times the noise's
@@ -258,7 +261,7 @@ def estimate(t, y, t0: float | None = None, t1: float | None = None, lines=(), f
         if K == 1:
             # the effective number of independent samples, from the residual's correlation
             n_eff = tau.size / max(_correlation_time(fit["resid"]), 1.0)
-        elif not _modes_significant(fit, tau, dt, lines):
+        elif not (_modes_significant(fit, tau, dt, lines) and _modes_determined(fit, dt)):
             continue
         fit["bic"] = n_eff * math.log(fit["rss"] / tau.size) + fit["nparam"] * math.log(n_eff)
         fits.append(fit)
@@ -281,6 +284,25 @@ def _modes_significant(fit, tau, dt, lines) -> bool:
     return True
 
 
+def _modes_determined(fit, dt) -> bool:
+    """Whether the record tells every fitted vibration's rate: its standard error at most SIGMA_ERR_MAX or
+    MODE_SIGMA_REL of the rate itself (a fast decay known to be fast). A vibration of a fraction of a per cent
+    of the record whose rate is unknown to its own size is the fit absorbing the model's small misfit, not a
+    root (the paper cover's clean records: +6.9 ± 3.7 1/s at 0.2 % of the amplitude)."""
+    p = fit["p"]
+    return all(err <= max(SIGMA_ERR_MAX, MODE_SIGMA_REL * abs(p[2 * k]))
+               for k, (err, _) in enumerate(_mode_errors(fit, dt)))
+
+
+def _mode_errors(fit, dt) -> list:
+    """(σ_k's, f_k's) standard errors (1/s, Hz) of each fitted vibration: the fit's covariance scaled by the
+    residual's spectral density at the fitted frequencies over its mean (:func:`_noise_factor`)."""
+    p, cov = fit["p"], fit["cov"]
+    q = _noise_factor(fit["resid"], dt, p[1::2])
+    return [(math.sqrt(max(cov[2 * k, 2 * k] * q, 0.0)), math.sqrt(max(cov[2 * k + 1, 2 * k + 1] * q, 0.0)))
+            for k in range(p.size // 2)]
+
+
 def _correlation_time(resid) -> float:
     """Integrated autocorrelation time of the residual (samples): 1 + 2 Σ ρ_k up to the first ρ_k < 0."""
     r = resid - resid.mean()
@@ -300,12 +322,9 @@ def _summarise(fit, tau, y, dt, t0, t1, lines) -> GrowthRate:
     sst = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - fit["rss"] / sst if sst > 0 else 1.0
     q = _noise_factor(fit["resid"], dt, p[1::2])
-    modes = []
-    for k in range(fit["K"]):
-        var_s, var_f = cov[2 * k, 2 * k], cov[2 * k + 1, 2 * k + 1]
-        modes.append(Mode(sigma=float(p[2 * k]), sigma_err=float(math.sqrt(max(var_s * q, 0.0))),
-                          f=float(p[2 * k + 1]), f_err=float(math.sqrt(max(var_f * q, 0.0))),
-                          amplitude=float(math.hypot(coef[3 + 2 * k], coef[4 + 2 * k]))))
+    modes = [Mode(sigma=float(p[2 * k]), sigma_err=float(s_err), f=float(p[2 * k + 1]), f_err=float(f_err),
+                  amplitude=float(math.hypot(coef[3 + 2 * k], coef[4 + 2 * k])))
+             for k, (s_err, f_err) in enumerate(_mode_errors(fit, dt))]
     modes.sort(key=lambda m: -m.amplitude)
     top = max(modes, key=lambda m: m.sigma)
     reason = ""
