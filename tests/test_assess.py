@@ -114,6 +114,20 @@ def test_the_speed_margin_is_the_nearest_growing_speed_in_rad_s_and_m_min():
     assert none["margin_rad_s"] is None and "beyond the scanned speeds" in none["statement"]
 
 
+def test_the_decaying_interval_around_the_case_speed_stops_at_a_gap_or_a_speed_that_does_not_decay():
+    """Every scanned speed from lo to hi decays, neighbours a scan step apart (146.1 is the case's own speed
+    between the 0.5-rad/s grid points); a marginal speed or a gap wider than the step ends it."""
+    rows = [{"omega": w, "class": c} for w, c in [(141.0, "decays"), (143.0, "marginal"), (143.5, "decays"),
+                                                 (144.0, "decays"), (144.5, "decays"), (145.0, "decays"),
+                                                 (145.5, "decays"), (146.0, "decays"), (146.1, "decays"),
+                                                 (146.5, "decays"), (147.0, "decays"), (159.0, "decays")]]
+    assert margins.decaying_interval(rows, 146.1, 0.5) == (143.5, 147.0)
+    m = margins.speed_margin(rows, 146.1, 0.21, 0.5)
+    assert m["decays_m_min"] == pytest.approx([(146.1 - 143.5) * 0.21 * 60.0, (147.0 - 146.1) * 0.21 * 60.0])
+    rows[8]["class"] = "marginal"
+    assert margins.decaying_interval(rows, 146.1, 0.5) is None
+
+
 def test_admissible_factor_and_the_scaled_cover():
     mat = config.Material(g=(0.2, 0.3), k=(0.1, 0.5), tau=(0.01, 1.0))
     # the relaxed modulus stays above 5 % of the instantaneous one: scaling the 0.01-s term, Σg = 0.3 + 0.2 F

@@ -309,7 +309,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     else:
         loss["confirmed"] = False
     loss["confirming_runs"] = confirm
-    margin = {"speed": margins.speed_margin(rows, plan["case_omega"], case.geometry.outer_radius),
+    margin = {"speed": margins.speed_margin(rows, plan["case_omega"], case.geometry.outer_radius, step),
               "temperature": margins.temperature_margin(model, plan["xcase"].material, plan["case_omega"]),
               "loss": loss}
     if forced_check is not None:

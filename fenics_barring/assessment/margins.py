@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from fenics_barring.assessment.scan import MAX_STEP, MERGE
+
 #: Prony terms "near the revolution time": T/NEAR_T <= τ <= NEAR_T T
 NEAR_T = 30.0
 #: the loss margin keeps the relaxed modulus above this fraction of the instantaneous one
@@ -37,12 +39,32 @@ def surface_speed_m_per_min(omega: float, radius: float) -> float:
     return 60.0 * omega * radius
 
 
-def speed_margin(rows: list[dict], case_omega: float, radius: float) -> dict:
-    """The speed margin from the explicit classes: the nearest growing speed below and above ``case_omega``.
+def decaying_interval(rows: list[dict], case_omega: float, step: float = MAX_STEP) -> tuple | None:
+    """The interval of scanned speeds around ``case_omega`` (rad/s) that all decay: neighbours at most ``step``
+    (rad/s, the scan's step, plus the 0.2-rad/s merge of speeds) apart, the case's own speed (or a scanned
+    speed nearest it within the merge) among them; (lo, hi) in rad/s, or None when the case's speed does not
+    decay."""
+    ws = sorted((r["omega"], r["class"]) for r in rows)
+    near = min(range(len(ws)), key=lambda i: abs(ws[i][0] - case_omega), default=None)
+    if near is None or abs(ws[near][0] - case_omega) > MERGE + 1e-9 or ws[near][1] != "decays":
+        return None
+    lo = hi = near
+    while lo > 0 and ws[lo - 1][1] == "decays" and ws[lo][0] - ws[lo - 1][0] <= step + MERGE + 1e-9:
+        lo -= 1
+    while hi < len(ws) - 1 and ws[hi + 1][1] == "decays" and ws[hi + 1][0] - ws[hi][0] <= step + MERGE + 1e-9:
+        hi += 1
+    return ws[lo][0], ws[hi][0]
 
-    ``rows``: [{"omega", "class"}] of the scanned speeds. Returns below/above (rad/s or None), the margin
-    (rad/s, the smaller distance; 0 when the case's own speed grows; None when no scanned speed grows), the
-    same in m/min (surface speed of ``radius`` m), and a statement.
+
+def speed_margin(rows: list[dict], case_omega: float, radius: float, step: float = MAX_STEP) -> dict:
+    """The speed margin from the explicit classes: the nearest growing speed below and above ``case_omega``,
+    and the interval around it in which every scanned speed decays (:func:`decaying_interval`).
+
+    ``rows``: [{"omega", "class"}] of the scanned speeds; ``step``: the scan's step (rad/s). Returns below/above
+    (rad/s or None), the margin (rad/s, the smaller distance; 0 when the case's own speed grows; None when no
+    scanned speed grows), the same in m/min (surface speed of ``radius`` m), ``decays_within`` [lo, hi]
+    (rad/s, or None) with ``decays_m_min`` [below, above] (m/min from the case's speed to its ends), and a
+    statement.
     """
     grow = sorted(r["omega"] for r in rows if r["class"] == "grows")
     below = max((w for w in grow if w <= case_omega), default=None)
@@ -51,6 +73,10 @@ def speed_margin(rows: list[dict], case_omega: float, radius: float) -> dict:
     margin = min(dist) if dist else None
     out = {"case_omega": case_omega, "below": below, "above": above, "margin_rad_s": margin,
            "margin_m_min": None if margin is None else surface_speed_m_per_min(margin, radius), "confirmed": True}
+    inside = decaying_interval(rows, case_omega, step)
+    out["decays_within"] = None if inside is None else list(inside)
+    out["decays_m_min"] = None if inside is None else [surface_speed_m_per_min(case_omega - inside[0], radius),
+                                                       surface_speed_m_per_min(inside[1] - case_omega, radius)]
     if margin is None:
         lo, hi = min(r["omega"] for r in rows), max(r["omega"] for r in rows)
         out["statement"] = (f"no scanned speed between {lo:g} and {hi:g} rad/s grows: the nearest growth is "
@@ -61,6 +87,10 @@ def speed_margin(rows: list[dict], case_omega: float, radius: float) -> dict:
         out["statement"] = (f"the nearest growing speed is {margin:.2f} rad/s "
                             f"({out['margin_m_min']:.1f} m/min of surface speed) from the case's "
                             f"{case_omega:g} rad/s")
+    if inside is not None:
+        out["statement"] += (f"; every scanned speed from {inside[0]:g} to {inside[1]:g} rad/s decays "
+                             f"({out['decays_m_min'][0]:.0f} m/min below and {out['decays_m_min'][1]:.0f} m/min "
+                             "above the case's surface speed)")
     return out
 
 
