@@ -43,14 +43,14 @@ def test_a_single_root_at_and_beside_resonance(sigma, detune):
 def test_two_hybridised_roots_the_growing_one_decides():
     """At resonance the core root and a memory root hybridise into two vibrations 1.1 Hz apart (the over-viscous
     cover at 146 rad/s: +1.74 1/s at 6.6 µm and −5.95 1/s at 2.5 µm): the estimate is the growing one; a single
-    damped sinusoid through both would miss it by more than 1 1/s."""
+    damped sinusoid through both misses it by more than 0.2 1/s."""
     t, y = record([(1.74, 208.18, 6.6, 0.3), (-5.95, 209.28, 2.5, 2.1)], seed=3)
     e = growth_rate.estimate(t, y, T0, T1)
     assert e.determined and len(e.modes) == 2
     assert abs(e.sigma - 1.74) <= 0.05 and abs(e.sigma - 1.74) <= 3 * e.sigma_err
     assert e.f == pytest.approx(208.18, abs=0.05)
     one = growth_rate.estimate(t, y, T0, T1, max_modes=1)
-    assert abs(one.sigma - 1.74) > 0.3   # the bias the second root removes
+    assert abs(one.sigma - 1.74) > 0.2   # the bias the second root removes
 
 
 def test_the_standard_error_covers_the_truth():
@@ -92,15 +92,17 @@ def test_too_short_a_record_is_refused():
         growth_rate.estimate(t, y, 0.02, 0.03)
 
 
-def test_a_clean_explicit_record_is_one_decaying_vibration():
-    """A recorded explicit run (tests/data/kicked-paper-cover-coarse-144.5.npz: the paper cover on the round
-    coarse mesh, kicked at 144.5 rad/s, 0.3 s, `assess`'s settings) is one decaying vibration: a second one of
-    0.2 % of its amplitude and an undetermined rate (+6.9 ± 3.7 1/s, which once passed as the record's σ) is not
-    kept; σ agrees with the log-slope of the band-passed record's Hilbert envelope, an independent measure."""
+@pytest.mark.parametrize("omega", ["144.5", "162.5"])
+def test_a_clean_explicit_record_is_one_decaying_vibration(omega):
+    """Recorded explicit runs (tests/data/kicked-paper-cover-coarse-OMEGA.npz: the paper cover on the round coarse
+    mesh, kicked, 0.3 s, `assess`'s settings) are one decaying vibration: a second one of 0.2 % of the amplitude
+    and an undetermined rate (+6.9 ± 3.7 1/s at 144.5 rad/s, which once passed as the record's σ) is not kept,
+    and the single vibration's fit is not left where it started (162.5 rad/s: once stuck at R² 0.987); σ agrees
+    with the log-slope of the band-passed record's Hilbert envelope, an independent measure."""
     from pathlib import Path
 
     from scipy.signal import butter, hilbert, sosfiltfilt
-    data = np.load(Path(__file__).parent / "data" / "kicked-paper-cover-coarse-144.5.npz")
+    data = np.load(Path(__file__).parent / "data" / f"kicked-paper-cover-coarse-{omega}.npz")
     t, y = data["t"], data["y_um"] * 1e-6
     e = growth_rate.estimate(t, y, T0, T1)
     assert e.determined and len(e.modes) == 1

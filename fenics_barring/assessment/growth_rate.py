@@ -48,6 +48,10 @@ R2_MIN = 0.99
 #: a standard error of σ above this (1/s) leaves σ undetermined: the record cannot tell the sign of a rate
 #: of that size (over a 0.3-s record it changes the amplitude by 15 %)
 SIGMA_ERR_MAX = 0.5
+#: a second vibration is kept only if each fitted vibration carries at least this share of their energy over the
+#: window (explicit records: the hybridised roots near resonance carry 2–60 %; a fit's small misfit taken up
+#: by a fast-growing vibration, 1e-5 to 1.3e-4)
+MODE_SHARE_MIN = 1e-3
 #: a second vibration is kept only if each fitted rate's standard error is at most SIGMA_ERR_MAX or this
 #: fraction of the rate's size
 MODE_SIGMA_REL = 0.25
@@ -168,7 +172,7 @@ def _pencil(tau, y, order: int):
 
 def _refine(tau, y, start, lines, band):
     """Trust-region least squares on the projected residual from ``start``, σ within ±SIGMA_MAX and f
-    within ``band``; (result, design, coef)."""
+    within ``band``; (result with the Jacobian of the residual in the record's units, design, coef)."""
     from scipy.optimize import least_squares
     lo, hi = band
     p0 = np.asarray(start, float)
@@ -176,11 +180,15 @@ def _refine(tau, y, start, lines, band):
     p0[0::2] = np.clip(p0[0::2], -0.99 * SIGMA_MAX, 0.99 * SIGMA_MAX)
     bounds = (np.ravel([[-SIGMA_MAX, lo]] * (p0.size // 2)), np.ravel([[SIGMA_MAX, hi]] * (p0.size // 2)))
 
+    scale = float(np.std(y)) or 1.0   # residuals of order one: the tolerances are relative to the record
+
     def residual(p):
         A, coef = _project(tau, y, p, lines)
-        return A @ coef - y
+        return (A @ coef - y) / scale
 
-    res = least_squares(residual, p0, method="trf", bounds=bounds, x_scale=1.0, xtol=1e-12, ftol=1e-12)
+    res = least_squares(residual, p0, method="trf", bounds=bounds, x_scale=1.0, xtol=1e-12, ftol=1e-12,
+                        gtol=1e-12)
+    res.jac = res.jac * scale
     A, coef = _project(tau, y, res.x, lines)
     return res, A, coef
 
@@ -270,18 +278,21 @@ def estimate(t, y, t0: float | None = None, t1: float | None = None, lines=(), f
 
 
 def _modes_significant(fit, tau, dt, lines) -> bool:
-    """Whether every fitted vibration stands out of the noise: its part of the record has at least
-    MODE_SNR2 times the noise variance (s², scaled by the noise factor at its frequency) per sample."""
+    """Whether every fitted vibration stands out of the noise and is part of the vibration: its part of the
+    record has at least MODE_SNR2 times the noise variance (s², scaled by the noise factor at its frequency)
+    per sample, and at least MODE_SHARE_MIN of the fitted vibrations' energy over the window."""
     p, coef = fit["p"], fit["coef"]
     dof = max(tau.size - fit["nparam"], 1)
     s2 = fit["rss"] / dof
     A = _design(tau, p, lines)
+    energies = []
     for k in range(p.size // 2):
         part = A[:, 3 + 2 * k:5 + 2 * k] @ coef[3 + 2 * k:5 + 2 * k]
         q = _noise_factor(fit["resid"], dt, [p[2 * k + 1]])
         if float(part @ part) < MODE_SNR2 * s2 * q * 2:
             return False
-    return True
+        energies.append(float(part @ part))
+    return min(energies) >= MODE_SHARE_MIN * sum(energies)
 
 
 def _modes_determined(fit, dt) -> bool:
