@@ -88,9 +88,9 @@ def speed_margin(rows: list[dict], case_omega: float, radius: float, step: float
                             f"({out['margin_m_min']:.1f} m/min of surface speed) from the case's "
                             f"{case_omega:g} rad/s")
     if inside is not None:
-        out["statement"] += (f"; every scanned speed from {inside[0]:g} to {inside[1]:g} rad/s decays "
-                             f"({out['decays_m_min'][0]:.0f} m/min below and {out['decays_m_min'][1]:.0f} m/min "
-                             "above the case's surface speed)")
+        out["statement"] += (f"; every scanned speed from {inside[0]:g} to {inside[1]:g} rad/s decays, "
+                             f"{out['decays_m_min'][0]:.0f} m/min below and {out['decays_m_min'][1]:.0f} m/min "
+                             "above the case's surface speed")
     return out
 
 
