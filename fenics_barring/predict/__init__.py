@@ -39,7 +39,7 @@ Units: SI, forces and stiffnesses for the full width (N, N/m).
 * :mod:`~fenics_barring.predict.delay_model` — :class:`DelayModel` (the kernels from the nip,
   the characteristic function, the roots by continuation), :class:`SpeedKernel` (the model at
   one speed), :class:`Root`;
-* :mod:`~fenics_barring.predict.roots` — the numerics: :func:`newton`, :func:`unique_roots`,
+* :mod:`~fenics_barring.predict.roots` — the numerics: :func:`newton`, :func:`continuation`, :func:`unique_roots`,
   :func:`exp_integral`;
 * :mod:`~fenics_barring.predict.stability_map` — σ_N(ω) over a range of speeds
   (:func:`stability_map`) and the resonance peaks ω*_N (:func:`resonance_peaks`);
@@ -51,10 +51,10 @@ Every public name is importable from here (``predict.DelayModel``).
 
 from fenics_barring.predict.delay_model import KINDS, DelayModel, Root, SpeedKernel
 from fenics_barring.predict.report import explicit_comparison, parse_range, plot_map, run_predict, table_lines
-from fenics_barring.predict.roots import exp_integral, newton, unique_roots
+from fenics_barring.predict.roots import continuation, exp_integral, newton, unique_roots
 from fenics_barring.predict.stability_map import (ResonancePeak, StabilityMap, peaks_in_range, resonance_peaks,
                                                   stability_map)
 
-__all__ = ["DelayModel", "KINDS", "ResonancePeak", "Root", "SpeedKernel", "StabilityMap", "exp_integral",
+__all__ = ["DelayModel", "KINDS", "ResonancePeak", "Root", "SpeedKernel", "StabilityMap", "continuation", "exp_integral",
            "explicit_comparison", "newton", "parse_range", "peaks_in_range", "plot_map", "resonance_peaks",
            "run_predict", "stability_map", "table_lines", "unique_roots"]

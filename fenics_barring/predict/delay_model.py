@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fenics_barring.predict.roots import newton, unique_roots
+from fenics_barring.predict.roots import continuation, newton, unique_roots
 
 
 KINDS = ("fe", "rect", "sketch")
@@ -235,12 +235,7 @@ class DelayModel:
             # length scale of each root: 1/τ near a memory pole (roots sit within a fraction of it)
             scl = np.array([min(1.0 + abs(z), 1.0 / t) if np.isfinite(t) else 1.0 + abs(z)
                             for z, t in zip(s, taus)])
-            ok = np.ones(s.size, bool)
-            for lam in self.LAMBDAS:  # a point that fails at one λ retries from its last value at the next
-                s_new, ok_l = newton(lambda z, lam=lam: sk.E(z, lam), s, max_step=np.minimum(cap, scl),
-                                     scale=scl, tol=1e-8)
-                s = np.where(ok_l, s_new, s)
-                ok = ok_l
+            s, ok = continuation(lambda lam: lambda z: sk.E(z, lam), s, scl, cap, self.LAMBDAS)
         s, labels, taus = s[ok], [lb for lb, k in zip(labels, ok) if k], [t for t, k in zip(taus, ok) if k]
         if not self.kind == "sketch":
             scl = scl[ok]
@@ -350,6 +345,16 @@ class SpeedKernel:
         far *= np.exp(-b * (2 * math.pi - self.theta_end))
         f = -np.expm1(-2 * math.pi * (self.b0[:, None] + z[None, :]))
         return P, near, far, f
+
+    def pole_factor(self, s):
+        """Π_slow f_τ(s) = Π_slow (1 − e^{−(s + 1/τ)T}) (-), the factor that makes E entire (ones without slow terms
+        or for the sketch model, whose E is its D)."""
+        s = np.atleast_1d(np.asarray(s, complex))
+        if self.kind == "sketch" or not self.slow.any():
+            return np.ones(s.size, complex)
+        d = s / self.omega
+        z = d - 1j * np.rint(d.imag)  # the band's integer part removed, as in _terms
+        return np.prod(-np.expm1(-2 * math.pi * (self.b0[self.slow, None] + z[None, :])), axis=0)
 
     def _pair(self, s, value, factor=1.0):
         """``value`` of the roll on a fixed mating roll as the pair's: value S − Z_u² factor (unchanged without)."""

@@ -1,5 +1,5 @@
-"""The numerics of the root finder: complex Newton iteration (:func:`newton`), removal of duplicate roots
-(:func:`unique_roots`) and the exact integral of e^{−bθ} against a piecewise-linear kernel
+"""The numerics of the root finder: complex Newton iteration (:func:`newton`), homotopy continuation of a set of
+roots (:func:`continuation`), removal of duplicate roots (:func:`unique_roots`) and the exact integral of e^{−bθ} against a piecewise-linear kernel
 (:func:`exp_integral`)."""
 
 from __future__ import annotations
@@ -84,6 +84,26 @@ def newton(f, s0, tol: float = 1e-10, maxiter: int = 80, max_step=None, scale=No
         ok[act[conv]] = True
         s[act[bad]] = np.nan
     return s, ok & np.isfinite(s)
+
+
+def continuation(family, s0, scale, cap, lambdas) -> tuple[np.ndarray, np.ndarray]:
+    """Follow the roots ``s0`` of ``family(λ0)`` through λ in ``lambdas`` by complex Newton steps (:func:`newton`).
+
+    Args:
+        family: λ → an analytic function of a complex array (element-wise) whose roots are sought.
+        s0: the roots at the start (1/s).
+        scale: per-root length scale (1/s): Newton's step cap is min(``cap``, scale), its tolerance 1e-8 scale.
+        cap: largest Newton step (1/s).
+        lambdas: the continuation steps, ending at the λ whose roots are wanted.
+    Returns:
+        (s, converged at the last λ); a point that fails at one λ retries from its last value at the next.
+    """
+    s = np.array(s0, complex, ndmin=1)
+    ok = np.ones(s.size, bool)
+    for lam in lambdas:
+        s_new, ok = newton(family(lam), s, max_step=np.minimum(cap, scale), scale=scale, tol=1e-8)
+        s = np.where(ok, s_new, s)
+    return s, ok
 
 
 def unique_roots(s: np.ndarray, labels: list, rtol: float = 1e-6, scale=None) -> tuple[np.ndarray, list]:
