@@ -454,6 +454,9 @@ def _add_predict_parser(sub, verbose):
                               "drawn on the map and compared with the core root (repeatable)")
     predict.add_argument("--format", type=_formats, default="png,pdf", metavar="LIST",
                          help="plot formats: png, pdf, svg (default: %(default)s)")
+    predict.add_argument("--ratio", metavar="A:B:STEP",
+                         help="two covered rolls (a case with mating_roll.inner_radius): the map over speed and the "
+                              "diameter ratio D_l/D_u, A to B inclusive (default for such a case: its own ratio)")
     predict.add_argument("--out", type=Path, metavar="DIR", help="output directory (default: results/predict-<case>)")
 
 
@@ -476,11 +479,38 @@ def cmd_predict(args, comm):
     if comm.rank != 0:
         return 0
     out_dir = args.out if args.out is not None else Path("results") / f"predict-{case.name}"
+    if args.ratio is not None or case.mating_roll.covered:
+        return _predict_two_covers(args, case, omegas, out_dir)
     from fenics_barring import sweep
     explicit = [sweep.read_fit(d) for d in args.sweep]
     predict.run_predict(case, omegas, out_dir, kind=args.kernel, placements=args.placements, n_max=args.nmax,
                         use_cache=not args.no_cache, formats=args.format, cache_dir=args.cache_dir,
                         refine=not args.no_refine, modes=args.modes, explicit=explicit)
+    return 0
+
+
+def _predict_two_covers(args, case, omegas, out_dir):
+    """``predict`` for two covered rolls: the (ω, D_l/D_u) map of fenics_barring.predict.ratio_map."""
+    import numpy as np
+
+    from fenics_barring.predict import parse_range
+    from fenics_barring.predict.ratio_map import run_ratio_map
+    from fenics_barring.predict.two_covers import TWO_COVER_KINDS
+
+    if not case.mating_roll.covered:
+        raise InputError("--ratio needs a covered mating roll (set mating_roll.inner_radius)")
+    if args.kernel not in TWO_COVER_KINDS:
+        raise InputError(f"--kernel {args.kernel}: two covered rolls take one of {', '.join(TWO_COVER_KINDS)}")
+    for flag, given in (("--modes", args.modes), ("--sweep", args.sweep)):
+        if given:
+            raise InputError(f"{flag} is for one cover only (this case has a covered mating roll)")
+    own = case.geometry.lower_radius / case.geometry.outer_radius
+    try:
+        ratios = parse_range(args.ratio, "--ratio", "D_l/D_u") if args.ratio is not None else np.array([own])
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    run_ratio_map(case, omegas, ratios, out_dir, kind=args.kernel, placements=args.placements, n_max=args.nmax,
+                  use_cache=not args.no_cache, formats=args.format, cache_dir=args.cache_dir)
     return 0
 
 

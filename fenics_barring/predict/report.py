@@ -19,8 +19,9 @@ from fenics_barring.predict.stability_map import StabilityMap, peaks_in_range, s
 log = logging.getLogger("fenics_barring")
 
 
-def parse_range(text: str) -> np.ndarray:
-    """``"A:B:STEP"`` → A, A + STEP, …, B (inclusive, rad/s); a single number is one speed."""
+def parse_range(text: str, option: str = "--omega", unit: str = "rad/s") -> np.ndarray:
+    """``"A:B:STEP"`` → A, A + STEP, …, B (inclusive, in ``unit``); a single number is one value. The error names
+    ``option``."""
     try:
         parts = [float(p) for p in text.split(":")]
     except ValueError:
@@ -28,7 +29,7 @@ def parse_range(text: str) -> np.ndarray:
     if len(parts) == 1 and parts[0] > 0:
         return np.array(parts)
     if len(parts) != 3 or parts[2] <= 0 or parts[1] < parts[0] or parts[0] <= 0:
-        raise ValueError(f"--omega {text!r} must be A:B:STEP with 0 < A <= B and STEP > 0 (rad/s), or one speed")
+        raise ValueError(f"{option} {text!r} must be A:B:STEP with 0 < A <= B and STEP > 0 ({unit}), or one value")
     n = int(math.floor((parts[1] - parts[0]) / parts[2] + 1e-9)) + 1
     return parts[0] + parts[2] * np.arange(n)
 
