@@ -12,6 +12,7 @@ independently of it:
 * the static nip of the mating cover (nip.py on the mating cover's own mesh) and the refusals, one line each.
 """
 
+import json
 import math
 
 import numpy as np
@@ -207,3 +208,24 @@ def test_refusals_are_one_line_errors(nip_cache):
     with pytest.raises(CaseError, match=r"^diameter ratio 0.02: the mating roll's radius 0.0042 m must exceed its "
                                         r"cover's thickness 0.007 m \(ratio > 0.03333\)$"):
         TwoCovers.from_case(case, cache_dir=nip_cache, diameter_ratio=0.02)
+
+
+def test_cli_predict_ratio(run_cli, tmp_path, nip_cache):
+    """``predict --ratio`` on a case with a covered mating roll: the JSON and figure of the (ω, D_l/D_u) map, the
+    windows from σ (none for the paper's cover on both rolls); bad input is one line naming the option."""
+    res = run_cli(["predict", "--case", "default", *sum((["--set", s] for s in COVERED), []), "--omega", "140:150:10",
+                   "--ratio", "1.8:1.9:0.1", "--cache-dir", nip_cache, "--out", tmp_path / "p", "--format", "png"])
+    assert res.returncode == 0, res.stderr
+    out = json.loads((tmp_path / "p" / "two_covers.json").read_text())["map"]
+    assert out["ratio"] == pytest.approx([1.8, 1.9]) and out["omega"] == [140.0, 150.0]
+    assert out["windows"] == [[], []] and max(max(row) for row in out["sigma"]) < 0
+    assert (tmp_path / "p" / "two_covers_map.png").stat().st_size > 0
+    for args, word in ((["--ratio", "1:0.5:0.1"], "--ratio '1:0.5:0.1' must be A:B:STEP"),
+                       (["--ratio", "1", "--kernel", "sketch"], "--kernel sketch: two covered rolls take"),
+                       (["--modes", "3"], "--modes is for one cover only")):
+        bad = run_cli(["predict", "--case", "default", *sum((["--set", s] for s in COVERED), []), "--omega", "140",
+                       "--cache-dir", nip_cache, "--out", tmp_path / "q", *args])
+        assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and word in bad.stderr, bad.stderr
+    rigid = run_cli(["predict", "--omega", "140", "--ratio", "1", "--cache-dir", nip_cache, "--out", tmp_path / "r"])
+    assert rigid.returncode == 2 and rigid.stderr.count("\n") == 1 and "--ratio needs a covered mating roll" in \
+        rigid.stderr

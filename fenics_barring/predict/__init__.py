@@ -43,6 +43,10 @@ Units: SI, forces and stiffnesses for the full width (N, N/m).
   :func:`exp_integral`;
 * :mod:`~fenics_barring.predict.stability_map` — σ_N(ω) over a range of speeds
   (:func:`stability_map`) and the resonance peaks ω*_N (:func:`resonance_peaks`);
+* :mod:`~fenics_barring.predict.two_covers` — :class:`TwoCovers`: both rolls covered, each cover's memory at its
+  own roll's revolution delay, the covers in series in the nip (docs/predictor.md, "Two covered rolls");
+* :mod:`~fenics_barring.predict.ratio_map` — the two covers over speed and diameter ratio (:func:`ratio_map`,
+  :class:`RatioMap` and its windows σ > 0, :func:`plot_ratio_map`, :func:`run_ratio_map`: ``predict --ratio``);
 * :mod:`~fenics_barring.predict.report` — :func:`run_predict` (``python -m fenics_barring predict``),
   the table, the figure (:func:`plot_map`), the comparison with explicit runs.
 
@@ -50,11 +54,14 @@ Every public name is importable from here (``predict.DelayModel``).
 """
 
 from fenics_barring.predict.delay_model import KINDS, DelayModel, Root, SpeedKernel
+from fenics_barring.predict.ratio_map import RatioMap, plot_ratio_map, ratio_map, run_ratio_map
 from fenics_barring.predict.report import explicit_comparison, parse_range, plot_map, run_predict, table_lines
 from fenics_barring.predict.roots import continuation, exp_integral, newton, unique_roots
 from fenics_barring.predict.stability_map import (ResonancePeak, StabilityMap, peaks_in_range, resonance_peaks,
                                                   stability_map)
+from fenics_barring.predict.two_covers import TWO_COVER_KINDS, TwoCovers, chain_determinant, series_stiffness
 
-__all__ = ["DelayModel", "KINDS", "ResonancePeak", "Root", "SpeedKernel", "StabilityMap", "continuation", "exp_integral",
-           "explicit_comparison", "newton", "parse_range", "peaks_in_range", "plot_map", "resonance_peaks",
-           "run_predict", "stability_map", "table_lines", "unique_roots"]
+__all__ = ["DelayModel", "KINDS", "RatioMap", "ResonancePeak", "Root", "SpeedKernel", "StabilityMap",
+           "TWO_COVER_KINDS", "TwoCovers", "chain_determinant", "continuation", "exp_integral", "explicit_comparison",
+           "newton", "parse_range", "peaks_in_range", "plot_map", "plot_ratio_map", "ratio_map", "resonance_peaks",
+           "run_predict", "run_ratio_map", "series_stiffness", "stability_map", "table_lines", "unique_roots"]

@@ -97,6 +97,7 @@ def ratio_map(case, omegas, ratios, kind: str = "fe", placements: int = 16, use_
     org = [[""] * omegas.size for _ in ratios]
     ku, kl = np.zeros(ratios.size), np.zeros(ratios.size)
     for i, ratio in enumerate(ratios):
+        t0 = time.perf_counter()
         model = TwoCovers.from_case(case, kind, placements, use_cache, cache_dir, diameter_ratio=float(ratio))
         ku[i], kl[i] = model.upper.k_n, model.lower.k_n
         for j, om in enumerate(omegas):
@@ -108,6 +109,8 @@ def ratio_map(case, omegas, ratios, kind: str = "fe", placements: int = 16, use_
             freq[i, j] = next((r.frequency for r in modes if r.origin == "core"), np.nan)
             ru[i, j] = max((r.regeneration for r in roots if r.origin.startswith("memory")), default=np.nan)
             rl[i, j] = max((r.regeneration for r in roots if r.origin.startswith("mating memory")), default=np.nan)
+        log.info("D_l/D_u = %.3f: %d speeds in %.1f s (%d of %d ratios)", ratio, omegas.size, time.perf_counter() - t0,
+                 i + 1, ratios.size)
     return RatioMap(omegas, ratios, case.mating_roll.speed_ratio, sig, pol, org, smode, freq, ru, rl, ku, kl)
 
 

@@ -1,6 +1,6 @@
 """The numerics of the root finder: complex Newton iteration (:func:`newton`), homotopy continuation of a set of
-roots (:func:`continuation`), removal of duplicate roots (:func:`unique_roots`) and the exact integral of e^{−bθ} against a piecewise-linear kernel
-(:func:`exp_integral`)."""
+roots (:func:`continuation`), removal of duplicate roots (:func:`unique_roots`) and the exact integral of e^{−bθ}
+against a piecewise-linear kernel (:func:`exp_integral`)."""
 
 from __future__ import annotations
 
