@@ -115,19 +115,20 @@ def ratio_map(case, omegas, ratios, kind: str = "fe", placements: int = 16, use_
 
 
 def plot_ratio_map(m: RatioMap, out_stem: Path, formats=("png", "pdf"), title: str = "") -> list[Path]:
-    """The (ω, D_l/D_u) plane (matplotlib Agg): σ = max Re s (colour, red > 0, with the σ = 0 contour: the
-    windows) and the larger regeneration ratio of the two covers' memories; the resonances N ω = ω_c of the upper
-    cover (dashed) and M ω_l = ω_c of the mating cover (dotted), ω_c = 2π × the core root's frequency."""
+    """The (ω, D_l/D_u) plane (matplotlib Agg): the coupled modes' growth rate (colour, red > 0) with the contour
+    σ = 0 of the max over every root (the windows), and the larger regeneration ratio of the two covers' memories;
+    the resonances N ω = ω_c of the upper cover (dashed) and M ω_l = ω_c of the mating cover (dotted),
+    ω_c = 2π × the core root's frequency."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import TwoSlopeNorm
 
     fig, (ax, axr) = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True)
-    top = max(float(np.nanmax(m.sigma)), 1e-3)
-    norm = TwoSlopeNorm(vmin=min(float(np.nanmin(m.sigma)), -1e-3), vcenter=0.0, vmax=top)
-    pc = ax.pcolormesh(m.omega, m.ratio, m.sigma, cmap="RdBu_r", norm=norm, shading="nearest")
-    fig.colorbar(pc, ax=ax, label="σ = max Re s (1/s)")
+    top = max(float(np.nanmax(m.sigma_modes)), 1e-3)
+    norm = TwoSlopeNorm(vmin=min(float(np.nanmin(m.sigma_modes)), -1e-3), vcenter=0.0, vmax=top)
+    pc = ax.pcolormesh(m.omega, m.ratio, m.sigma_modes, cmap="RdBu_r", norm=norm, shading="nearest")
+    fig.colorbar(pc, ax=ax, label="coupled modes' max Re s (1/s)")
     if np.nanmax(m.sigma) > 0 and m.omega.size > 1 and m.ratio.size > 1:
         ax.contour(m.omega, m.ratio, m.sigma, levels=[0.0], colors="k", linewidths=1.0)
     reg = np.fmax(m.regeneration_upper, m.regeneration_mating)
@@ -147,11 +148,11 @@ def plot_ratio_map(m: RatioMap, out_stem: Path, formats=("png", "pdf"), title: s
             inside = np.flatnonzero((w >= lo) & (w <= hi))
             if inside.size:
                 a.plot(w, m.ratio, ":", color="w" if a is axr else "k", lw=0.9)
-                a.annotate(f"M={M}", (w[inside[0]], m.ratio[inside[0]]), fontsize=7, color="tab:orange")
+                a.annotate(f"M={M}", (w[inside[-1]], m.ratio[inside[-1]]), fontsize=6, color="tab:orange")
         a.set_xlim(lo, hi)
         a.set_xlabel("ω (rad/s), upper roll")
     ax.set_ylabel("diameter ratio D_l/D_u (-)")
-    ax.set_title("σ (windows: σ > 0 inside the black contour)", fontsize=9)
+    ax.set_title("windows: max Re s over all roots > 0 inside the black contour", fontsize=9)
     axr.set_title("dashed: N ω = ω_c (upper cover), dotted: M ω_l = ω_c (mating cover)", fontsize=9)
     fig.suptitle(title or "two covered rolls: delay-model predictor", fontsize=10)
     fig.tight_layout()

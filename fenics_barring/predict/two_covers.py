@@ -38,9 +38,14 @@ stages keep coinciding poles (identical covers at the same speed) from starting 
 
 Static nip of the mating cover (:func:`mating_cover_case`): nip.py's static solve of the mating cover on its
 own rigid core (its own mesh, geometry and instantaneous moduli) against a rigid circle of the upper roll's
-radius, loaded by the contact force of the upper cover's solve; its k_n and kernel are the mating cover's. Each
-cover's static nip is thus solved against a rigid counter-surface at the same force: a linearisation of the
-real contact of two soft covers, whose common contact is wider than either's against a rigid circle.
+radius; its k_n and kernel are the mating cover's. Both covers carry the same contact force F_c, and the upper
+support spring carries k (δ_u + δ_l) of the load F: F = F_c + k (δ_u + δ_l) (+ the sprung mating roll's give,
+nip.py). One fixed-point pass finds it: the upper cover's solve at F, the mating cover's at its F_c, which gives
+δ_l, then the upper cover's at F − k δ_l and the mating cover's at the new F_c (a third solve would move F_c by
+0.4 % and k_n by 0.12 % for the paper's cover on both rolls, R_l = 0.4 m, where the second moved them by 7 % and
+2.5 %). Each
+cover's nip is thus solved against a rigid counter-surface at the common force: a linearisation of the real
+contact of two soft covers, whose common contact is wider than either's against a rigid circle.
 Units: SI; forces and stiffnesses for the full width (N, N/m); s in 1/s.
 """
 
@@ -163,12 +168,16 @@ class TwoCovers:
         if kind not in TWO_COVER_KINDS:
             raise ValueError(f"kind = {kind!r}: the two-cover predictor takes one of {TWO_COVER_KINDS}")
         mating_cover_ring(case, diameter_ratio)  # a cover, and room for it, before any solve
-        upper_case = rigid_mating_case(case, diameter_ratio)
-        nu = nipmod.nip_result(upper_case, placements=placements, use_cache=use_cache, directory=cache_dir)
         mr = case.mating_roll
-        force = contact_force(nu.load, nu.spring, nu.static_deflection, mr.stiffness if mr.sprung else None)
-        lower_case = mating_cover_case(case, force, diameter_ratio)
-        nl = nipmod.nip_result(lower_case, placements=placements, use_cache=use_cache, directory=cache_dir)
+        rigid, delta_l = rigid_mating_case(case, diameter_ratio), 0.0
+        for _ in range(2):  # the spring carries k (δ_u + δ_l): the upper cover's solve at F − k δ_l (module docstring)
+            load = dataclasses.replace(case.load, force=case.load.force - case.core.stiffness * delta_l)
+            upper_case = dataclasses.replace(rigid, load=load)
+            nu = nipmod.nip_result(upper_case, placements=placements, use_cache=use_cache, directory=cache_dir)
+            force = contact_force(nu.load, nu.spring, nu.static_deflection, mr.stiffness if mr.sprung else None)
+            lower_case = mating_cover_case(case, force, diameter_ratio)
+            nl = nipmod.nip_result(lower_case, placements=placements, use_cache=use_cache, directory=cache_dir)
+            delta_l = nl.static_deflection
         r_l = lower_case.geometry.outer_radius
         return cls(DelayModel.from_nip(nu, upper_case, kind), nip_only(DelayModel.from_nip(nl, lower_case, kind)),
                    mr.speed_ratio * case.geometry.outer_radius / r_l)
