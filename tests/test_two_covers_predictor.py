@@ -229,3 +229,18 @@ def test_cli_predict_ratio(run_cli, tmp_path, nip_cache):
     rigid = run_cli(["predict", "--omega", "140", "--ratio", "1", "--cache-dir", nip_cache, "--out", tmp_path / "r"])
     assert rigid.returncode == 2 and rigid.stderr.count("\n") == 1 and "--ratio needs a covered mating roll" in \
         rigid.stderr
+
+
+def test_windows_are_the_zero_crossings_of_sigma():
+    """σ > 0 spans per ratio, edges at the linear interpolation of the zero crossing, a map edge where σ > 0."""
+    from fenics_barring.predict.ratio_map import RatioMap
+    sigma = np.array([[-1.0, 1.0, 3.0, -1.0, -2.0], [2.0, -2.0, -1.0, -1.0, 1.0], [-1.0] * 5])
+    nan = np.full(sigma.shape, np.nan)
+    m = RatioMap(np.arange(5.0) * 2.0, np.array([0.5, 1.0, 1.5]), 1.0, sigma, np.zeros(sigma.shape, int),
+                 [[""] * 5] * 3, nan, nan, nan, nan, np.ones(3), np.ones(3))
+    # ω = 0, 2, …, 8: −1 → 1 crosses at 1, 3 → −1 at 4 + 2·3/4 = 5.5; 2 → −2 at 1, −1 → 1 at 7, open at 8
+    assert m.windows() == [[(1.0, 5.5)], [(0.0, 1.0), (7.0, 8.0)], []]
+    sigma[0, 0] = np.nan  # a speed without roots: the window starts at the first positive speed
+    assert m.windows()[0] == [(2.0, 5.5)]
+    sigma[0, 3] = np.nan  # and ends at the last one
+    assert m.windows()[0] == [(2.0, 4.0)]

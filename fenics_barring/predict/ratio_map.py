@@ -58,7 +58,7 @@ class RatioMap:
         """Per ratio, the speed intervals (ω_lo, ω_hi) (rad/s) with σ > 0, the edges at the linear interpolation of
         σ's zero crossing (a map edge where σ > 0 there)."""
         out = []
-        for row in self.sigma:
+        for row in np.nan_to_num(self.sigma, nan=-np.inf):  # a speed without roots is no window
             spans, lo = [], None
             for j, sg in enumerate(row):
                 if sg > 0 and lo is None:
@@ -83,7 +83,11 @@ class RatioMap:
 
 
 def _zero(x0, x1, y0, y1):
-    """The zero of the line through (x0, y0), (x1, y1)."""
+    """The zero of the line through (x0, y0), (x1, y1); the finite side's x where the other y is −inf."""
+    if not np.isfinite(y0):
+        return x1
+    if not np.isfinite(y1):
+        return x0
     return x0 - y0 * (x1 - x0) / (y1 - y0)
 
 
@@ -102,8 +106,9 @@ def ratio_map(case, omegas, ratios, kind: str = "fe", placements: int = 16, use_
         ku[i], kl[i] = model.upper.k_n, model.lower.k_n
         for j, om in enumerate(omegas):
             roots = model.roots(float(om), n_max, sigma_min)
-            top = max(roots, key=lambda r: r.growth)
-            sig[i, j], pol[i, j], org[i][j] = top.growth, top.polygon, top.origin
+            top = max(roots, key=lambda r: r.growth, default=None)
+            if top is not None:
+                sig[i, j], pol[i, j], org[i][j] = top.growth, top.polygon, top.origin
             modes = [r for r in roots if r.origin in ("core", "mating")]
             smode[i, j] = max((r.growth for r in modes), default=np.nan)
             freq[i, j] = next((r.frequency for r in modes if r.origin == "core"), np.nan)
