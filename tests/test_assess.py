@@ -101,6 +101,11 @@ def test_the_verdict_needs_every_band_to_decay():
     assert rules.verdict([band(9, "decays", "unresolved"), band(8, "grows")])[0] == "bars"
     v, why = rules.verdict([band(9, "decays")], slow_growth_bands=[9])
     assert v == "unresolved" and "slow memory root" in why
+    # the speeds in no band (the case's own, the range's ends) count too: no "no barring" over unresolved speeds
+    v, why = rules.verdict([], outside=band(None, "unresolved", "decays"))
+    assert v == "unresolved" and "outside the bands" in why
+    assert rules.verdict([band(9, "decays")], outside=band(None, "grows"))[0] == "bars"
+    assert rules.verdict([band(9, "decays")], outside=band(None, "decays"))[0] == "no barring"
 
 
 # ---------------------------------------------------------------------------------- margins

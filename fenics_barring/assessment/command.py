@@ -138,7 +138,8 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
         u = rules.uncertainty(use["sigma_err"], dt_change, mesh_change, bias) if math.isfinite(use["sigma_err"]) \
             else math.nan
         cls = rules.classify(use["sigma"], u, window, use["determined"])
-        rows.append({**s, "sigma": use["sigma"], "sigma_err": u, "fit_err": use["sigma_err"], "mesh": mesh,
+        rows.append({**s, "sigma": use["sigma"], "sigma_err": u, "fit_err": use.get("fit_err", math.nan),
+                     "window_change": use.get("window_change", math.nan), "mesh": mesh,
                      "class": cls, "freq_hz": use["freq_hz"], "r2": use["r2"],
                      "sigma_coarse": a["sigma"],
                      "sigma_fine": None if c is None or c["fine"] is None else c["fine"]["sigma"],
@@ -290,7 +291,9 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
         log.info("omega %.2f rad/s (N = %s): sigma %+.3f +- %.3f 1/s (%s) -> %s", r["omega"], r["N"], r["sigma"],
                  r["sigma_err"], r["mesh"], r["class"])
     bands = _band_summary(band_list, rows, plan)
-    v, why = rules.verdict(bands, rules.slow_memory_growth(m, end_time))
+    outside = [r for r in rows if r["N"] is None]
+    v, why = rules.verdict(bands, rules.slow_memory_growth(m, end_time),
+                           {"speeds": [r["omega"] for r in outside], "classes": [r["class"] for r in outside]})
     meshes = sorted({x for b in bands for x in b["meshes"]}, key=list(config.MESH_PRESETS)[::-1].index)
     why += f"; checked on the {' and '.join(meshes)} mesh" + ("es" if len(meshes) > 1 else "")
 

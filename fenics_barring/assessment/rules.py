@@ -104,23 +104,27 @@ def classify(sigma: float, u: float, window: float, determined: bool = True) -> 
 
 
 # ---------------------------------------------------------------------------------- the verdict
-def verdict(bands: list[dict], slow_growth_bands=()) -> tuple[str, str]:
+def verdict(bands: list[dict], slow_growth_bands=(), outside: dict | None = None) -> tuple[str, str]:
     """(verdict, reason in words) from the scanned bands.
 
-    ``bands``: [{"N", "classes": [class per scanned speed], "speeds": [ω ...]}]. "bars" when a speed of any
-    band grows; "no barring" only when every speed of every band decays and no band has a slow memory root that
-    grows (``slow_growth_bands``: the runs cannot see it); else "unresolved", naming the bands and why.
+    ``bands``: [{"N", "classes": [class per scanned speed], "speeds": [ω ...]}]; ``outside``: the same for the
+    explicit speeds in no band (the case's own speed, the range's ends), or None. "bars" when any explicit speed
+    grows; "no barring" only when every explicit speed decays and no band has a slow memory root that grows
+    (``slow_growth_bands``: the runs cannot see it); else "unresolved", naming the bands and why.
     """
-    grows = [(b["N"], w) for b in bands for c, w in zip(b["classes"], b["speeds"]) if c == "grows"]
+    groups = [(f"band N = {b['N']}", b) for b in bands]
+    if outside and outside["speeds"]:
+        groups.append(("outside the bands", outside))
+    grows = [(name, w) for name, b in groups for c, w in zip(b["classes"], b["speeds"]) if c == "grows"]
     if grows:
-        where = ", ".join(f"{w:.2f} rad/s (N = {N})" for N, w in grows[:6]) + (" …" if len(grows) > 6 else "")
-        return "bars", f"{len(grows)} scanned speed(s) grow beyond their uncertainty: {where}"
+        where = ", ".join(f"{w:.2f} rad/s ({name})" for name, w in grows[:6]) + (" …" if len(grows) > 6 else "")
+        return "bars", f"{len(grows)} explicit speed(s) grow beyond their uncertainty: {where}"
     open_ = []
-    for b in bands:
+    for name, b in groups:
         for cls in ("marginal", "unresolved"):
             ws = [w for c, w in zip(b["classes"], b["speeds"]) if c == cls]
             if ws:
-                open_.append(f"band N = {b['N']}: {len(ws)} speed(s) {cls} ({', '.join(f'{w:.2f}' for w in ws[:4])}"
+                open_.append(f"{name}: {len(ws)} speed(s) {cls} ({', '.join(f'{w:.2f}' for w in ws[:4])}"
                              f"{' …' if len(ws) > 4 else ''} rad/s)")
     if open_:
         return "unresolved", "no speed grows, but " + "; ".join(open_)
@@ -128,6 +132,6 @@ def verdict(bands: list[dict], slow_growth_bands=()) -> tuple[str, str]:
         return "unresolved", ("every scanned speed decays, but the predictor has a slow memory root that grows "
                               f"(r >= 1) in band(s) {', '.join(map(str, slow_growth_bands))}, on a time scale the "
                               "runs do not resolve")
-    n = sum(len(b["classes"]) for b in bands)
-    return "no barring", (f"all {n} scanned speeds of band(s) {', '.join(str(b['N']) for b in bands)} decay beyond "
-                          "their uncertainty")
+    n = sum(len(b["classes"]) for _, b in groups)
+    where = ", ".join(name for name, _ in groups) or "no band"
+    return "no barring", f"all {n} explicit speeds ({where}) decay beyond their uncertainty"

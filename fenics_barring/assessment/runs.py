@@ -30,6 +30,9 @@ log = logging.getLogger("fenics_barring")
 
 #: the fit window starts this long after the start of the record (s): 5 ms after the kick at 15 ms
 FIT_START = 0.02
+#: σ is estimated a second time over the window ending at this fraction of the record: its change is part of
+#: σ's uncertainty (the over-viscous cover at 146 rad/s: +1.68 over 0.3 s, +1.58 over 0.23 s, +1.81 over 0.4 s)
+WINDOW_CHECK = 0.75
 #: simulated time of every explicit run (s)
 END_TIME = 0.3
 #: simulated time of the forced-response check (s): 1.5 decay times of the paper cover's |σ| ≈ 1.5 1/s, so
@@ -119,8 +122,10 @@ class Batch:
 
 
 def growth(run: Path) -> dict:
-    """The growth-rate estimate of a finished run: sigma, sigma_err, freq_hz, r2, determined, reason, modes,
-    energy_error (NaN and determined False for a run that did not finish or has no record to fit)."""
+    """The growth-rate estimate of a finished run: sigma; sigma_err, the estimate's standard error (fit_err) and
+    the change of σ when the window ends at WINDOW_CHECK of the record (window_change) in quadrature; freq_hz,
+    r2, determined, reason, modes, energy_error (NaN and determined False for a run that did not finish or has
+    no record to fit)."""
     from fenics_barring import plots
     from fenics_barring.assessment import growth_rate
     nan = {"sigma": math.nan, "sigma_err": math.nan, "freq_hz": math.nan, "r2": math.nan, "determined": False,
@@ -134,7 +139,14 @@ def growth(run: Path) -> dict:
         e = growth_rate.estimate(t, y, FIT_START, float(t[-1]))
     except ValueError as err:
         return {**nan, "reason": str(err), "energy_error": summary.get("max_rel_energy_error", math.nan)}
-    return {"sigma": e.sigma, "sigma_err": e.sigma_err, "freq_hz": e.f, "r2": e.r2, "determined": e.determined,
+    # the record's σ is one number only as far as the window does not move it (a window too short to fit: 0)
+    try:
+        short = growth_rate.estimate(t, y, FIT_START, FIT_START + WINDOW_CHECK * (float(t[-1]) - FIT_START))
+        window_change = abs(short.sigma - e.sigma) if short.determined else 0.0
+    except ValueError:
+        window_change = 0.0
+    return {"sigma": e.sigma, "sigma_err": math.hypot(e.sigma_err, window_change), "fit_err": e.sigma_err,
+            "window_change": window_change, "freq_hz": e.f, "r2": e.r2, "determined": e.determined,
             "reason": e.reason, "modes": [{"sigma": m.sigma, "sigma_err": m.sigma_err, "f": m.f,
                                            "amplitude": m.amplitude} for m in e.modes],
             "window": [e.t0, e.t1], "energy_error": summary.get("max_rel_energy_error", math.nan)}
