@@ -247,6 +247,7 @@ def tiny_assessment(tmp_path_factory):
     return out, json.loads((out / "assessment.json").read_text())
 
 
+@pytest.mark.slow
 def test_end_to_end_files_and_keys(tiny_assessment):
     out, a = tiny_assessment
     assert a["verdict"] in rules.VERDICTS and a["omega_range"] == [150.0, 150.0]
@@ -276,6 +277,7 @@ def test_end_to_end_files_and_keys(tiny_assessment):
     assert f_n == pytest.approx(a["predictor"]["natural_frequency_hz"], rel=0.04)
 
 
+@pytest.mark.slow
 def test_a_rerun_resumes_without_running_again(tiny_assessment, capsys):
     out, a = tiny_assessment
     runs = sorted((out / "runs").glob("*/summary.json"))
@@ -288,6 +290,7 @@ def test_a_rerun_resumes_without_running_again(tiny_assessment, capsys):
     assert json.loads((out / "assessment.json").read_text())["speeds"] == a["speeds"]
 
 
+@pytest.mark.slow
 def test_a_rerun_with_other_options_is_refused(tiny_assessment, capsys):
     """The finished runs of DIR were made with the first request's options: another --end-time (or --set, speeds,
     damping) must not reuse them."""

@@ -38,6 +38,7 @@ def _history(solver, steps):
 
 
 @pytest.mark.parametrize("kinematics", ["green-lagrange", "jaumann"])
+@pytest.mark.slow
 def test_fast_equals_reference_with_numerical_damping(kinematics):
     """40 rolling steps with contact, all ten Prony terms (every-step update) and both dampings on."""
     case = config.load_case("default", [*COARSE, *ROLLING, *DAMPED, "solver.prony_multirate=false",
@@ -100,6 +101,7 @@ def test_viscous_stress_resists_the_strain_rate():
 
 
 @pytest.mark.parametrize("factor, stable", [(0.98, True), (1.03, False)])
+@pytest.mark.slow
 def test_the_damped_stable_step_is_sharp(factor, stable):
     """ξ = β ω_max/2 = 0.3: the bound is 0.74 of 2/ω_max, and 1.03 of it is unstable although below 2/ω_max."""
     omega_max = Cover(config.load_case("default", [*COARSE, *ELASTIC])).omega_max
@@ -111,6 +113,7 @@ def test_the_damped_stable_step_is_sharp(factor, stable):
     assert (amplitude < 1e-8) == stable, amplitude
 
 
+@pytest.mark.slow
 def test_energy_books_close_with_numerical_damping():
     """An elastic cover rolling into the nip: ECD is the numerical damping's alone, and ETOT stays within
     1e-5 of the largest energy and within 0.1 % of the dissipation (ETOT = -ECD if it were not booked)."""
@@ -182,6 +185,7 @@ def test_bad_damping_is_a_one_line_case_error(bad, message):
     assert str(err.value) == message
 
 
+@pytest.mark.slow
 def test_reference_path_restart_keeps_the_viscous_stress(tmp_path):
     """A damped reference-path run saved after 20 steps and loaded into a new solver continues bit for bit as the
     uninterrupted run: the previous viscous stress (MaterialState.visc) is part of the checkpoint."""

@@ -144,6 +144,7 @@ def _kernels_uncompiled() -> bool:
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
     """Also across numba's compile paths: the interrupted run compiles the kernels in-process, its
     restart and the reference load them from numba's cache (with FMA contraction these differed at
@@ -174,6 +175,7 @@ def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
     _assert_same(_state(out), _state(reference(2)))
 
 
+@pytest.mark.slow
 def test_kill9_then_restart_has_no_gap_or_duplicate(reference, tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen(_command(["run", *CASE, "--set", "output.checkpoint_interval=0.5", "--out", out]),
@@ -259,6 +261,7 @@ def test_bad_checkpoints_and_mismatches_are_one_line_errors(reference, tmp_path)
     refused(tmp_path / "nothing", match="no checkpoint")
 
 
+@pytest.mark.slow
 def test_unwritable_output_directory(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
@@ -268,6 +271,7 @@ def test_unwritable_output_directory(tmp_path):
         f"error: cannot write to the output directory {blocker / 'run'}: Not a directory"]
 
 
+@pytest.mark.slow
 def test_full_disk_keeps_the_earlier_results(reference, tmp_path, monkeypatch):
     """A write failing with ENOSPC stops the run with one message; the last checkpoint stays intact."""
     import errno
@@ -295,6 +299,7 @@ def test_full_disk_keeps_the_earlier_results(reference, tmp_path, monkeypatch):
         assert (run / name).read_bytes() == data
 
 
+@pytest.mark.slow
 def test_guard_stops_a_run_with_a_too_large_time_step(tmp_path):
     out = tmp_path / "run"
     res = _run(["run", *CASE, "--set", "solver.safety_factor=1.6", "--out", out])
@@ -319,6 +324,7 @@ def half_run(tmp_path_factory):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_redistributed_state_is_the_written_one(half_run):
     """A 2-rank checkpoint loaded on 1 rank: every node's x, v and every cell's Prony state bit for bit."""
     from fenics_barring import checkpoint, config
@@ -354,6 +360,7 @@ def eight_ranks(half_run, tmp_path_factory):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_redistributed_state_on_eight_ranks_ghosts_included(eight_ranks):
     """The same on 8 ranks (tests/checkpoint_mpi.py): owned and ghost nodes, owned cells, totals on rank 0."""
     result, _ = eight_ranks
@@ -362,6 +369,7 @@ def test_redistributed_state_on_eight_ranks_ghosts_included(eight_ranks):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_a_branch_that_lifts_the_nip_is_the_run_that_lifts_it_from_the_start(half_run, tmp_path):
     """`run --restart RUN --out NEW --set contact.removal_time=T` (T after RUN's checkpoint) continues RUN in
     NEW with the nip lifted at T: bit for bit the uninterrupted run with that removal time (2 ranks), its
@@ -405,6 +413,7 @@ def test_a_branch_that_lifts_the_nip_is_the_run_that_lifts_it_from_the_start(hal
 
 @pytest.mark.mpi
 @pytest.mark.parametrize("nranks", [1, 8])
+@pytest.mark.slow
 def test_restart_on_another_rank_count_continues_to_round_off(reference, half_run, tmp_path, nranks, request):
     """2 → 1 and 2 → 8 ranks from HALF: the continued history is the uninterrupted 2-rank one to round-off.
     On 1 rank through `run --restart`; on 8 the same load and time loop in tests/checkpoint_mpi.py (one

@@ -31,6 +31,7 @@ def test_cases(run_cli):
     assert "end_time=60.5" in lines[1] and "mesh=paper" in lines[1]
 
 
+@pytest.mark.slow
 def test_info(run_cli):
     result = run_cli(["info"])
     assert result.returncode == 0, result.stderr
@@ -48,6 +49,7 @@ def test_info_under_mpirun_prints_once(run_cli):
     assert "MPI ranks: 2" in result.stdout.splitlines()
 
 
+@pytest.mark.slow
 def test_missing_case_is_one_line_and_creates_nothing(run_cli, tmp_path):
     result = run_cli(["run", "--case", "nonexistent"])
     assert_one_line_error(result, "case 'nonexistent' not found",
@@ -61,6 +63,7 @@ def test_invalid_override_is_one_line_and_creates_nothing(run_cli, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_malformed_toml_names_the_line(run_cli, tmp_path):
     (tmp_path / "bad.toml").write_text('name = "bad"\n\n[material]\nnu = \n')
     result = run_cli(["run", "--case", "bad.toml"])
@@ -72,6 +75,7 @@ def test_malformed_toml_names_the_line(run_cli, tmp_path):
     (["run", "--set", "material.nu"], "expected section.key=value"), (["run", "--bogus"], "--bogus"),
     (["frobnicate"], "frobnicate"), (["predict", "--format", "png,foo"], "list of png, pdf, svg"),
     (["plot", ".", "--format", ""], "list of png, pdf, svg"), (["predict", "--modes", "-1"], "integer >= 0")])
+@pytest.mark.slow
 def test_argparse_errors_exit_2_with_usage(run_cli, args, fragment):
     result = run_cli(args)
     assert result.returncode == 2
@@ -87,6 +91,7 @@ def test_refuses_to_overwrite_a_finished_run(run_cli, tmp_path):
     assert (out / "summary.json").read_text() == "{}"
 
 
+@pytest.mark.slow
 def test_mesh(run_cli, tmp_path):
     pytest.importorskip("fenics_barring.mesh")
     result = run_cli(["mesh", "--preset", "coarse"])

@@ -93,6 +93,7 @@ def test_packing_rejects_an_operator_that_is_not_p1_strain(cover):
 
 
 # ----------------------------------------------------------------------------- fast = reference
+@pytest.mark.slow
 def test_fast_equals_reference_in_a_rolling_state(serial):
     """Rotation, contact, Prony history: same force (1e-12) and same 100-step history (1e-10)."""
     assert serial["ranks"] == 1 and abs(serial["theta"]) > 0.01
@@ -100,6 +101,7 @@ def test_fast_equals_reference_in_a_rolling_state(serial):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_fast_equals_reference_on_two_ranks_and_matches_serial(serial):
     mesh_file(PRESETS["coarse"])  # cached before the ranks start
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
@@ -158,6 +160,7 @@ def test_one_compiled_step_call_equals_the_force_call(cover):
 
 
 # ----------------------------------------------------------------------------- the stable step
+@pytest.mark.slow
 def test_power_iteration_finds_omega_max(cover):
     """ω_max of M⁻¹K on the free dofs against ARPACK, and the step that the cover uses."""
     import scipy.sparse as sps
@@ -212,6 +215,7 @@ def test_a_step_allocates_no_array():
 
 
 # ----------------------------------------------------------------------------- the benchmark command
+@pytest.mark.slow
 def test_bench_command_writes_the_figures(run_cli, tmp_path):
     out = tmp_path / "bench.json"
     res = run_cli(["bench", "--preset", "coarse", "--steps", "40", "--baseline-steps", "3", "--json", out],

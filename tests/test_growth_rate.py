@@ -53,6 +53,7 @@ def test_two_hybridised_roots_the_growing_one_decides():
     assert abs(one.sigma - 1.74) > 0.2   # the bias the second root removes
 
 
+@pytest.mark.slow
 def test_the_standard_error_covers_the_truth():
     """Over 60 noisy records (σ, detuning, phase at random; 3 % noise) the error in units of the stated
     standard error has an RMS near 1, and 99 % lie within 3 standard errors."""

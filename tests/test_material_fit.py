@@ -82,6 +82,7 @@ def material_overrides(material):
             f"material.{key}=[{', '.join(repr(float(v)) for v in value)}]" for key, value in material.items()]
 
 
+@pytest.mark.slow
 def test_round_trip_of_the_paper_series(tmp_path, capsys, paper_nip):
     """Within 1 % in E′ and E″ over the data (tolerance of the fit 0.5 %), core root within 2 %.
 
@@ -244,6 +245,7 @@ def test_pyvisco_frequency_master_curve_against_ansys():
     assert np.max(np.abs(diff)) < 0.01 * E0_a
 
 
+@pytest.mark.slow
 def test_pyvisco_relaxation_master_curve_against_ansys():
     """pyvisco's verification/time_master: E(t), 481 points over 3e-3 … 1.4e28 s, and ANSYS 19.2's 31-term fit
     with one τ per decade from 1e-2 s (E0 = 1739.03 MPa, prony_terms_KPf_MD.csv).
@@ -447,6 +449,7 @@ def test_shifts_are_monotone_in_temperature(tmp_path):
         mc.master_curve(files.read_test_data(path), 0.0)
 
 
+@pytest.mark.slow
 def test_shift_law_chosen_and_judged_on_the_command_line(tmp_path, capsys):
     """Raw sets (the paper's cover, 0 … 60 °C) shifted by a known law, through ``material fit``:
 
@@ -523,6 +526,7 @@ def test_master_curve_of_relaxation_sets(tmp_path):
     assert fit.max_error < 0.005
 
 
+@pytest.mark.slow
 def test_shipped_example_gives_the_cover_it_was_made_from(tmp_path, capsys):
     """docs/cases/dma-sweep-raw.csv (docs/cases/dma_example.py: the paper's series at 30 °C, WLF 8.86/101.6,
     0.5 % / 2 % scatter): a_T at 40 °C within 5 % of the law's (measured 0.007 %); over 1e-4 … 1e4 Hz at 30 °C

@@ -142,6 +142,7 @@ def test_the_mating_cover_mesh_is_a_round_ring_of_identical_sectors(tmp_path):
     assert set(map(tuple, key(turned))) == set(map(tuple, key(x)))
 
 
+@pytest.mark.slow
 def test_material_fit_writes_the_mating_rolls_cover(tmp_path, capsys):
     """``material fit --section mating_roll.material`` writes the same Prony series as ``[material]`` into the
     mating roll's table: a case file that adds ``inner_radius`` reads it as the mating cover's, the upper cover

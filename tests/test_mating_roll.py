@@ -93,6 +93,7 @@ def test_fast_equals_reference_with_a_sprung_mating_roll(serial):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_fast_equals_reference_with_a_sprung_mating_roll_on_two_ranks(serial):
     """On 2 ranks the paths agree as in serial, and the mating roll's history equals the serial one: the
     reaction on it is the contact resultant summed over the ranks."""
@@ -143,6 +144,7 @@ def core_history(sets, end_time=0.01):
     return np.array([r.y for r in s.records]), (s.mating.y if s.mating is not None else 0.0)
 
 
+@pytest.mark.slow
 def test_a_heavy_mating_roll_converges_to_the_fixed_one():
     """A mating roll of 1e6 x the upper roll's mass (572 kg) on the upper roll's support moves by less than
     F t²/(2 m) ≈ 4e-9 m in 10 ms (its spring's period is 20 s): the core's history is the fixed roll's to
@@ -181,6 +183,7 @@ def fft_peaks(t, y, count=2, fmin=50.0):
     return out
 
 
+@pytest.mark.slow
 def test_two_nipped_modes_of_the_pair_match_the_two_degree_of_freedom_frequencies():
     """Elastic cover at rest (linear strain), 50 kN in 20 ms (a slow ramp: small oscillations about the static
     state, where the nip is linear), the core kicked at 21 ms, the mating roll (400 kg on 1.2e9 N/m): the FFT

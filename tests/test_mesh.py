@@ -227,6 +227,7 @@ def test_sector_partition_holds_whole_sectors(cache_dir):
 
 # ------------------------------------------------------------------------------- parallel
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_two_ranks_match_serial(loaded, cache_dir):
     script = Path(__file__).with_name("mpi_mesh_stats.py")
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
@@ -399,6 +400,7 @@ def test_gmsh_4_8_is_not_asked_anything_before_it_is_initialised():
     assert mesh._gmsh_start(gmsh) is False                                  # the caller's gmsh: left running
 
 
+@pytest.mark.slow
 def test_a_running_gmsh_is_left_running(tmp_path):
     """An already initialised gmsh is left running (and its current model current); gmsh's import-time SIGINT
     override is undone (in a fresh interpreter, where the mesh module is the first to import gmsh)."""

@@ -23,6 +23,7 @@ def serial_history(tmp_path_factory):
 
 @pytest.mark.mpi
 @pytest.mark.parametrize("nranks", [2, 8])
+@pytest.mark.slow
 def test_core_history_is_partition_invariant(run_cli, tmp_path, serial_history, nranks):
     """Load ramp, rotation, contact and all Prony terms: the core displacement history on 2 and 8
     ranks equals the serial one to 1e-9 relative; the energy error stays below 1e-3."""
@@ -63,6 +64,7 @@ def test_paper_fig6_case_runs_half_a_second_on_two_ranks(run_cli, tmp_path):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_ghost_copies_stay_equal_to_their_owners(tmp_path):
     """A node shared by two ranks is advanced on both: the copies must stay bitwise equal, or the
     ranks integrate two different meshes (seen: 1 ulp in X grew to 0.1 µm in 0.2 s and then to a

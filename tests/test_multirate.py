@@ -90,6 +90,7 @@ def rolling_strain(t):
     return np.array([[exx, 0.5 * gxy], [0.5 * gxy, eyy]])
 
 
+@pytest.mark.slow
 def test_stress_and_dissipation_errors_are_within_the_stated_bounds(block):
     steps = 20000
     sig_e, diss_e, _, _ = drive(block, rolling_strain, steps, multirate=False)

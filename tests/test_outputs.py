@@ -45,6 +45,7 @@ def test_operating_point_in_the_units_of_the_trade(end_time, omega):
     assert point["load_kn"] == 50.0 and point["line_load_kn_per_m"] == pytest.approx(50.0 / 0.15)
 
 
+@pytest.mark.slow
 def test_run_draws_its_figures(short_run):
     for name in ("displacement", "energy"):
         for ext in ("png", "pdf"):
@@ -153,6 +154,7 @@ def test_profiles(short_run):
         assert abs(np.angle(np.exp(1j * (s[np.argmin(ur[-1])] / R - phi_nip)))) < 0.05
 
 
+@pytest.mark.slow
 def test_xdmf_after_kill9_lists_only_readable_times(tmp_path):
     """A run killed (-9) while a segment is open: cover.xdmf lists the closed segments' times, all readable."""
     import os
@@ -189,6 +191,7 @@ def test_xdmf_after_kill9_lists_only_readable_times(tmp_path):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_xdmf_on_two_ranks_matches_one_rank(short_run, run_cli, tmp_path):
     """Gathered on rank 0 in the mesh file's order: the same grids on 2 ranks as on 1, no ghost twice."""
     out = tmp_path / "run2"
@@ -208,6 +211,7 @@ def test_xdmf_on_two_ranks_matches_one_rank(short_run, run_cli, tmp_path):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_xdmf_of_a_run_continued_on_another_rank_count(run_cli, tmp_path):
     """Segments written on 2 ranks and continued on 1 index as one series on the same grid."""
     out = tmp_path / "run"

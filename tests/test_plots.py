@@ -98,6 +98,7 @@ def assert_files(out_dir, stems, formats=("png", "pdf")):
             assert path.exists() and path.stat().st_size > 1000, path
 
 
+@pytest.mark.slow
 def test_plot_run_directory(tmp_path):
     run = tmp_path / "run"
     write_run(run)
@@ -116,6 +117,7 @@ def test_plot_run_directory(tmp_path):
     assert "wrote" in result.stdout
 
 
+@pytest.mark.slow
 def test_plot_without_profiles_skips_with_a_message(tmp_path):
     run = tmp_path / "run"
     write_run(run, profiles=False, end=0.3)
@@ -125,6 +127,7 @@ def test_plot_without_profiles_skips_with_a_message(tmp_path):
     assert names == {"displacement.png", "waterfall.png", "energy.png"}
 
 
+@pytest.mark.slow
 def test_plot_sweep_json_and_fn_marks(tmp_path):
     sweep = tmp_path / "sweep"
     omegas = [140.0, 143.0, 146.1, 149.0, 152.0]
@@ -187,6 +190,7 @@ def annulus(r_in=0.203, r_out=0.21, n_theta=180, n_r=3):
     return pts, np.array(tris)
 
 
+@pytest.mark.slow
 def test_render_cover(tmp_path):
     pts, tris = annulus()
     theta = np.arctan2(pts[:, 1], pts[:, 0])
@@ -330,6 +334,7 @@ def test_plot_decimation_keeps_the_whole_record():
     assert yy.max() == y.max() and yy.min() == y.min()
 
 
+@pytest.mark.slow
 def test_pattern_history_separates_a_growing_pattern_from_the_nip(tmp_path):
     """Nipped profiles every 10 ms: a 9-hump pattern growing at 0.5 µm/s against the stated
     harmonic's phase, under a travelling 60 µm nip dent whose own 9th harmonic is larger."""

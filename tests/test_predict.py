@@ -207,6 +207,7 @@ def test_viscoelastic_cover_on_the_coarse_mesh(nip_cache):
     assert 0.0 < peak.regeneration < 1.0
 
 
+@pytest.mark.slow
 def test_cli_predict(run_cli, tmp_path, nip_cache):
     # an explicit sweep's table (sweep.collect's fields): drawn on the map, set beside the core root
     sweep = tmp_path / "sweep"

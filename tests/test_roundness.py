@@ -97,6 +97,7 @@ def test_plane_strain_stiffness_energy_and_rigid_motion(sector_arrays):
 
 
 # ----------------------------------------------------------------------------- meshes
+@pytest.mark.slow
 def test_sector_and_structured_meshes_are_round(spectra):
     for name in ("sectors", "structured"):
         spec = spectra[name]
@@ -118,6 +119,7 @@ def test_free_mesh_is_not_round(spectra):
     assert free["mean_nip_compliance"] == pytest.approx(spectra["sectors"]["mean_nip_compliance"], rel=0.01)
 
 
+@pytest.mark.slow
 def test_imposed_harmonic_is_found(sector_arrays):
     """R(φ) = R + a cos(9φ) on the sector mesh: the outer-radius line is a/R, the mass line
     2 R a / (R² - r²) (the area between r and R(φ)), and the compliance line is linear in a and equal
@@ -159,6 +161,7 @@ def test_rotational_period_and_samples():
     assert rd.sample_count(M) == 4096 and rd.sample_count(300) == 4200 and rd.sample_count(1) == 4096
 
 
+@pytest.mark.slow
 def test_cli_mesh_prints_spectrum(run_cli, tmp_path):
     result = run_cli(["mesh", "--preset", "coarse", "--set", "mesh.sectors=64"])
     assert result.returncode == 0, result.stderr

@@ -27,6 +27,7 @@ def test_rotation_overrides_scale_the_schedule_to_the_speed():
         .rotation.to_schedule().omega(0.3) == 120.0
 
 
+@pytest.mark.slow
 def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "fenics_barring", "sweep", "--omega", "140:150:5", "--workers", "2",
@@ -72,6 +73,7 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
 
 
 @pytest.mark.mpi
+@pytest.mark.slow
 def test_sweep_through_mpi4py_futures(tmp_path):
     """--executor mpi: the runs go through MPIPoolExecutor workers spawned by MPI."""
     import shutil

@@ -183,6 +183,7 @@ COVERED = ["mating_roll.inner_radius=0.393", "mating_roll.support=spring", "mati
            "mating_roll.stiffness=4e8", "mating_roll.damping=300"]
 
 
+@pytest.mark.slow
 def test_the_mating_covers_static_nip_is_the_upper_covers_solve_on_its_own_mesh(nip_cache):
     """The paper's cover on both rolls (coarse meshes, R_l = 0.4 m): the mating cover's k_n from nip.py on its
     own mesh, within 2 % of the upper cover's (the same material and thickness, a flatter contact: R_l > R_u), the
@@ -210,6 +211,7 @@ def test_refusals_are_one_line_errors(nip_cache):
         TwoCovers.from_case(case, cache_dir=nip_cache, diameter_ratio=0.02)
 
 
+@pytest.mark.slow
 def test_cli_predict_ratio(run_cli, tmp_path, nip_cache):
     """``predict --ratio`` on a case with a covered mating roll: the JSON and figure of the (ω, D_l/D_u) map, the
     windows from σ (none for the paper's cover on both rolls); bad input is one line naming the option."""
