@@ -195,12 +195,12 @@ display(Markdown((assess_dir / "report.md").read_text()))
 # at 146 rad/s (the map's speed nearest 146.1) went from 207.72 Hz, σ = −1.470 1/s (30 °C) to
 # 205.14 Hz, σ = −1.613 1/s (40 °C): softer and better damped at f_n, and its N = 9 resonance
 # peak ω*_9 moved from 144.93 to 142.93 rad/s. Every root decays at both temperatures, and the
-# explicit runs agree: in the measured run the explicit nipped frequency was 204.49 Hz (ω_9 =
-# 142.76 rad/s), the five scanned speeds 142–144 rad/s decayed at σ = −1.86 … −1.91 1/s (± 0.18,
-# coarse mesh) and the case's 146.1 rad/s at −1.65 ± 0.18 1/s (medium mesh), so the verdict for
+# explicit runs agree: in the measured run the explicit nipped frequency was 204.47 Hz (ω_9 =
+# 142.75 rad/s), the five scanned speeds 142–144 rad/s decayed at σ = −1.83 … −1.88 1/s (± 0.21,
+# coarse mesh) and the case's 146.1 rad/s at −1.62 ± 0.20 1/s (medium mesh), so the verdict for
 # this cover at 40 °C is "no barring" (checked on the coarse and medium meshes). The forced N = 9
-# line of the default roll's 0.1 µm out-of-roundness at the explicit resonance, 142.68 rad/s, is
-# 18.7 µm in the 1-s explicit check, against the predictor's 35.4 µm at its own, sharp peak
+# line of the default roll's 0.1 µm out-of-roundness at the explicit resonance, 142.66 rad/s, is
+# 19.1 µm in the 1-s explicit check, against the predictor's 35.4 µm at its own, sharp peak
 # 0.4 rad/s away: the predicted forced amplitude is twice the explicit one here, which does not
 # touch the verdict (self-excitation and forced response are separate answers). The verdict
 # rests on the fitted series; the figure and the case file of step 2 are where to see whether the fit can carry it (its error over the
