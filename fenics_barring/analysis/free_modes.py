@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fenics_barring.analysis.vibration import variable_projection
+
 
 @dataclass(frozen=True)
 class FreeMode:
@@ -84,15 +86,7 @@ def fit_free_modes(t, y, f_guesses, t0: float | None = None, t1: float | None = 
             cols += [env * np.cos(w * tt), env * np.sin(w * tt)]
         return np.column_stack(cols)
 
-    def solve(p):
-        A = design(p)
-        scale = np.abs(A).max(axis=0)
-        coef = np.linalg.lstsq(A / scale, yy, rcond=None)[0] / scale
-        return A, coef
-
-    def residual(p):
-        A, coef = solve(p)
-        return (A @ coef - yy) / (np.abs(yy).max() + 1e-300)
+    solve, residual = variable_projection(design, yy)
 
     starts = [np.ravel([[s0, f] for f in f_guesses]) for s0 in (-2.0, 0.0, 2.0)]
     best = min((least_squares(residual, x0, method="lm") for x0 in starts), key=lambda r: float(r.cost))

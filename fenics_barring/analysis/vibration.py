@@ -213,6 +213,23 @@ class FreeForcedFit:
         return self.offset + self.trend * tau + self.free(t) + self.forced(t)
 
 
+def variable_projection(design, yy):
+    """The closures of a variable-projection fit of ``yy`` by ``design(p) @ coef``, linear in coef:
+    ``solve(p)`` → (A, coef), the column-scaled least squares at the nonlinear parameters p, and
+    ``residual(p)``, the misfit relative to max |yy| (for ``scipy.optimize.least_squares``)."""
+    def solve(p):
+        A = design(p)
+        scale = np.abs(A).max(axis=0)
+        coef = np.linalg.lstsq(A / scale, yy, rcond=None)[0] / scale
+        return A, coef
+
+    def residual(p):
+        A, coef = solve(p)
+        return (A @ coef - yy) / (np.abs(yy).max() + 1e-300)
+
+    return solve, residual
+
+
 def fit_free_and_forced(t: np.ndarray, y: np.ndarray, forced_frequency: float, t0: float | None = None,
                         t1: float | None = None, f_guess: float | None = None) -> FreeForcedFit:
     """Fit a free vibration of unknown σ and f plus a steady harmonic at ``forced_frequency`` (Hz).
@@ -239,15 +256,7 @@ def fit_free_and_forced(t: np.ndarray, y: np.ndarray, forced_frequency: float, t
         return np.column_stack([np.ones_like(tt), tt, env * np.cos(w * tt), env * np.sin(w * tt),
                                 np.cos(wF * tt), np.sin(wF * tt)])
 
-    def solve(p):
-        A = design(p)
-        scale = np.abs(A).max(axis=0)
-        coef = np.linalg.lstsq(A / scale, yy, rcond=None)[0] / scale
-        return A, coef
-
-    def residual(p):
-        A, coef = solve(p)
-        return (A @ coef - yy) / (np.abs(yy).max() + 1e-300)
+    solve, residual = variable_projection(design, yy)
 
     f0 = dominant_frequency(tt, yy, fmin=20.0) if f_guess is None else f_guess
     best = min((least_squares(residual, [s0, f0], x_scale=[1.0, 1.0], method="lm") for s0 in (-2.0, 0.0, 2.0)),

@@ -81,13 +81,8 @@ def plot_assessment(out_stem: Path, result: dict, m, forced, formats=("png", "pd
         axf.legend(fontsize=7)
     axes[-1, 0].set_xlabel("ω (rad/s)")
     fig.tight_layout()
-    paths = []
-    for fmt in formats:
-        p = Path(out_stem).with_suffix(f".{fmt}")
-        fig.savefig(p, dpi=130)
-        paths.append(p)
-    plt.close(fig)
-    return paths
+    from fenics_barring.plots.common import save_figure
+    return save_figure(fig, out_stem, formats)
 
 
 def _f(x, fmt="+.3f"):

@@ -87,13 +87,22 @@ def read_series(path: Path) -> dict:
     return _read(read_time_series, path)
 
 
-def _save(fig, out_dir: Path, stem: str, formats) -> list[Path]:
+def save_figure(fig, out_stem, formats, dpi: int = 130, bbox_inches=None) -> list[Path]:
+    """Write ``fig`` as ``out_stem``.FMT for each of ``formats`` (its directory made if needed), close it, and
+    return the paths."""
+    out_stem = Path(out_stem)
+    out_stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []
     for fmt in formats:
-        path = out_dir / f"{stem}.{fmt}"
-        fig.savefig(path, dpi=150, bbox_inches="tight")
+        path = out_stem.with_suffix(f".{fmt}")
+        fig.savefig(path, dpi=dpi, bbox_inches=bbox_inches)
         paths.append(path)
     pyplot().close(fig)
+    return paths
+
+
+def _save(fig, out_dir: Path, stem: str, formats) -> list[Path]:
+    paths = save_figure(fig, out_dir / stem, formats, dpi=150, bbox_inches="tight")
     for path in paths:
         log.info("wrote %s", path)
     return paths

@@ -161,15 +161,8 @@ def plot_ratio_map(m: RatioMap, out_stem: Path, formats=("png", "pdf"), title: s
     axr.set_title("dashed: N ω = ω_c (upper cover), dotted: M ω_l = ω_c (mating cover)", fontsize=9)
     fig.suptitle(title or "two covered rolls: delay-model predictor", fontsize=10)
     fig.tight_layout()
-    paths = []
-    out_stem = Path(out_stem)
-    out_stem.parent.mkdir(parents=True, exist_ok=True)
-    for fmt in formats:
-        p = out_stem.with_suffix(f".{fmt}")
-        fig.savefig(p, dpi=130)
-        paths.append(p)
-    plt.close(fig)
-    return paths
+    from fenics_barring.plots.common import save_figure
+    return save_figure(fig, out_stem, formats)
 
 
 def run_ratio_map(case, omegas, ratios, out_dir: Path, kind: str = "fe", placements: int = 16,

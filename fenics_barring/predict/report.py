@@ -136,15 +136,8 @@ def plot_map(m: StabilityMap, model: DelayModel, out_stem: Path, formats=("png",
     ax.set_title(f"ω_N = 2π f/N: thin solid f = {fn:.1f} Hz (elastic nip), dotted {fc:.1f} Hz (core root)"
                  f"{explicit_f}", fontsize=8, pad=14)
     fig.tight_layout()
-    paths = []
-    out_stem = Path(out_stem)
-    out_stem.parent.mkdir(parents=True, exist_ok=True)
-    for fmt in formats:
-        p = out_stem.with_suffix(f".{fmt}")
-        fig.savefig(p, dpi=130)
-        paths.append(p)
-    plt.close(fig)
-    return paths
+    from fenics_barring.plots.common import save_figure
+    return save_figure(fig, out_stem, formats)
 
 
 def _mesh_name(case) -> str:
