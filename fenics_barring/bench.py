@@ -11,7 +11,7 @@ with the naive loop on the same mesh, in the same process:
   Prony update, time step a safety factor below 2/ω_max (power iteration);
 * **naive**: :class:`fenics_barring.solver.ReferenceForce` — dolfinx interpolation of the
   strain, the numpy Prony update of every term every step, ``assemble_vector`` of the
-  internal force every step — with the paper's step L_min/c_d (Eq. 6). The rest of the
+  internal force every step — with the paper's step L_min/c_d (docs/model.md, "Time integration and energy"). The rest of the
   step (nodes, contact, core, energy) is the shared code.
 
 Both paths use the case's kinematics (``solver.kinematics``, default Green-Lagrange; the

@@ -1,4 +1,4 @@
-"""Energy balance in the lab frame (paper Eq. 8, docs/model.md, "Time integration and energy").
+"""Energy balance in the lab frame (docs/model.md, "Time integration and energy").
 
 ETOT = EE + ECD + EV + EKE - EW - EPW, all in J for the full axial width, with
 

@@ -10,7 +10,7 @@ Conventions (docs/model.md, "Material")
   ``(xx, yy, xy)`` components; h_i is traceless, so h_zz = -(h_xx + h_yy)) and a
   volumetric scalar v_i, obeying ḣ_i = (e - h_i)/τ_i and v̇_i = (φ - v_i)/τ_i.
 * Stress: σ = 2 G0 (e - Σ g_i h_i) + K0 (φ - Σ k_i v_i) I, which gives the relaxation
-  moduli G(t) = G0 [1 - Σ g_i (1 - e^{-t/τ_i})] and likewise K(t) (paper Eq. 2).
+  moduli G(t) = G0 [1 - Σ g_i (1 - e^{-t/τ_i})] and likewise K(t) (docs/model.md, "Material").
 * Free energy density (J/m³): ψ = G∞|e|² + Σ G_i |e - h_i|² + ½ K∞ φ² + Σ ½ K_i (φ - v_i)²,
   with G_i = g_i G0, G∞ = G0 (1 - Σ g_i) and the bulk terms alike;
   |a|² = a:a = a_xx² + a_yy² + a_zz² + 2 a_xy².
@@ -92,7 +92,7 @@ class Prony:
         return max(len(self.g), len(self.k))
 
     def shear_modulus(self, t):
-        """Relaxation shear modulus G(t) (Pa), paper Eq. 2."""
+        """Relaxation shear modulus G(t) (Pa), docs/model.md, "Material"."""
         t = np.asarray(t, float)[..., None]
         return self.G0 * (1.0 - np.sum(self.g * (1.0 - np.exp(-t / self.tau_g)), axis=-1))
 

@@ -555,7 +555,7 @@ def mesh_stats(cm: CoverMesh) -> dict:
 
 
 def stable_dt_estimate(min_altitude: float, E0: float, nu: float, density: float) -> float:
-    """Critical explicit time step (s), paper Eq. 6/7: dt = L_min / c_d.
+    """Critical explicit time step (s), docs/model.md, "Time integration and energy": dt = L_min / c_d.
 
     c_d = sqrt((lam + 2 mu) / rho) is the dilatational wave speed with the 3D Lamé constants
     lam = E0 nu / ((1 + nu)(1 - 2 nu)), mu = E0 / (2 (1 + nu)) (plane strain). Units: m, Pa, kg/m³.

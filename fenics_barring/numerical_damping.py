@@ -13,7 +13,7 @@ Two viscous stresses, added to the cover's stress on both force paths (:class:`f
 
 Ė per cell is the step's increment of the strain the Prony law acts on, (E^n - E^{n-1})/Δt. L_e is the
 cell's smallest altitude (:func:`characteristic_length`), the length whose element frequency 2 c_d/L_e
-sets the stable step L_min/c_d (paper Eq. 6): with it the linear term damps the highest element mode
+sets the stable step L_min/c_d (docs/model.md, "Time integration and energy"): with it the linear term damps the highest element mode
 at the fraction of critical b1, as in ABAQUS. c_d is the dilatational wave speed of the instantaneous
 moduli.
 

@@ -6,7 +6,7 @@ cover's pull on the core's tied nodes; the contact's reaction on the mating roll
 roll has one, is the :class:`fenics_barring.solver.Cover` bonded to it; the nip between the two rolls
 is :mod:`fenics_barring.contact`.
 
-One central-difference step (paper Eqs. 3-5), the dashpot at the mean half-step velocity:
+One central-difference step (docs/model.md, "Time integration and energy"), the dashpot at the mean half-step velocity:
 
     (m/Δt + c/2) v^{n+½} = (m/Δt - c/2) v^{n-½} + f^n,   y^{n+1} = y^n + Δt v^{n+½},
 

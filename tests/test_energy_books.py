@@ -1,4 +1,4 @@
-"""Energy books that close (paper Eq. 8, docs/model.md, "Time integration and energy"): every term of ETOT is
+"""Energy books that close (docs/model.md, "Time integration and energy"): every term of ETOT is
 booked by an identity the discrete scheme satisfies, so ETOT does not drift in a rolling run.
 
 * the rotation's share of the internal-force work (kernels.advance_nodes, out[8]) is the

@@ -476,7 +476,7 @@ class Solver(_Section):
         prony_multirate: update slow Prony terms every m_i steps (docs/model.md, "Material").
         stable_step: the stable-step bound the safety factor multiplies: ``"power"``, 2/ω_max of
             M⁻¹K by power iteration at start-up (docs/model.md, "Time integration and energy"), or
-            ``"altitude"``, L_min/c_d (paper Eq. 6).
+            ``"altitude"``, L_min/c_d (docs/model.md, "Time integration and energy").
         max_energy_error: instability guard: the run stops once the relative energy error
             exceeds this, in (0, 1].
         max_displacement: instability guard: the run stops once the core displacement |y|

@@ -11,7 +11,7 @@
 * :mod:`~fenics_barring.kernels.slow_terms` — :func:`slow_update`, the multi-rate update of the
   slow Prony terms (docs/model.md, "Material");
 * :mod:`~fenics_barring.kernels.nodes` — :func:`advance_nodes`, the node part of the
-  central-difference step (paper Eqs. 3-5) with kinematic contact (docs/model.md, "Contact"), over the node runs of
+  central-difference step with kinematic contact (docs/model.md, "Contact"), over the node runs of
   :func:`node_sets`; :mod:`fenics_barring.contact` holds the formulas;
 * :mod:`~fenics_barring.kernels.energies` — :func:`free_energy`,
   :func:`fenics_barring.material.free_energy_density` summed over the cells, and :func:`kinetic_energy`;

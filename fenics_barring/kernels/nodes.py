@@ -1,4 +1,4 @@
-"""The node part of the central-difference step (paper Eqs. 3-5) with kinematic contact (docs/model.md, "Contact"), compiled
+"""The node part of the central-difference step with kinematic contact (docs/model.md, "Contact"), compiled
 (numba): :func:`advance_nodes` over the node runs of :func:`node_sets`; :mod:`fenics_barring.contact` holds
 the formulas."""
 

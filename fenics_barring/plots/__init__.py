@@ -15,7 +15,7 @@ public names are importable from here too.
     growth fits (paper Figs. 3 and 6);
   - ``waterfall``: short-time amplitude spectra of the displacement (Fig. 4), as a 3-D
     waterfall and as a spectrogram with the lines N f_r(t) of the polygon orders;
-  - ``energy``: the energy balance terms (paper Eq. 8) with the relative error on a
+  - ``energy``: the energy balance terms (docs/model.md, "Time integration and energy") with the relative error on a
     second axis (Fig. 5);
   - ``profile`` (needs ``profiles.h5``): the cover's radial surface displacement with the
     nip and the nip-wave fronts marked (Fig. 7), and ``fronts`` when successive profiles

@@ -1,4 +1,4 @@
-"""Explicit central-difference solver of the rolling cover (paper Eqs. 3-5, docs/model.md).
+"""Explicit central-difference solver of the rolling cover (docs/model.md, "Time integration and energy").
 
 Formulation
 -----------

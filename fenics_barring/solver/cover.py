@@ -94,7 +94,7 @@ class Cover:
         self.cover_mass = comm.allreduce(float(self.mass[: sp.n_owned].sum()), op=MPI.SUM)
         self.tied_mass = comm.allreduce(float(self.mass[self.tied_owned].sum()), op=MPI.SUM)
         self.tied_moment = comm.allreduce(self.mass[self.tied_owned] @ self.X[self.tied_owned], op=MPI.SUM)
-        # stable step (docs/model.md, "Time integration and energy"): L_min/c_d (paper Eq. 6) and 2/ω_max
+        # stable step (docs/model.md, "Time integration and energy"): L_min/c_d and 2/ω_max
         # of M⁻¹K (power iteration)
         self.dt_estimate = stable_dt_estimate(self.stats["min_altitude"], mat.E0, mat.nu, mat.density)
         self.stable_step = case.solver.stable_step

@@ -1,5 +1,5 @@
 """The explicit time loop (:class:`Solver`): the state of the nodes, of the core and of the mating roll, the
-prescribed rotation and the contact's schedule, one central-difference step (paper Eqs. 3-5) with the energy
+prescribed rotation and the contact's schedule, one central-difference step (docs/model.md, "Time integration and energy") with the energy
 books, and the records of a run."""
 
 from __future__ import annotations
@@ -170,7 +170,7 @@ class Solver:
         return f.reshape(-1, 2), diss
 
     def step(self, record: bool = False) -> None:
-        """Advance one central-difference step Δt (paper Eqs. 3-5); ``record`` samples t^n first.
+        """Advance one central-difference step Δt (docs/model.md, "Time integration and energy"); ``record`` samples t^n first.
 
         Per step on the fast path: one compiled call for the cells (body-frame displacement, the
         slow Prony terms when due in a call of their own, the force pass, the cover's vertical
