@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from fenics_barring import cli, config
 from fenics_barring.assessment import margins, rules, scan
@@ -154,6 +155,43 @@ def test_first_crossing_is_the_first_sign_change_of_the_scan():
 
 
 M, C, K, KN = 572.0, 84.0, 5.0e7, 9.7e8
+
+
+def _neutral_factor(model, omega, N):
+    """The factor F on the sketch model's ρ at which band N has a root on the imaginary axis at ``omega``,
+    from the neutral condition itself: D(iΩ) = Z(Ω) − k_n F ρ e^{−iΩT} = 0, Z = k + k_n − MΩ² + icΩ, T = 2π/ω,
+    so Ω T + arg Z(Ω) = 2π N and F = |Z(Ω)| / (k_n ρ(ω))."""
+    def Z(W):
+        return model.spring + model.k_n - model.mass * W**2 + 1j * model.damping * W
+    W = brentq(lambda W: W - omega * (N - np.angle(Z(W)) / (2 * math.pi)), (N - 0.5) * omega, (N + 0.5) * omega)
+    return abs(Z(W)) / (model.k_n * model.rho(omega))
+
+
+@pytest.mark.parametrize("gamma", [0.05, 0.3], ids=["stable", "barring"])
+def test_the_loss_margin_is_the_factor_of_the_neutral_root(gamma):
+    """The sketch model (a nip indentation returning after one revolution, ρ(ω) from one Prony term): the
+    factor on the term's weights at which band 9's largest root over the speeds crosses zero is the smallest
+    neutral factor over those speeds; above 1 for a stable roll (it bars with more loss), below for a barring
+    one (it stops barring with less)."""
+    tau = 0.1
+    model = DelayModel(mass=M, damping=C, spring=K, k_n=KN, kind="sketch", taus=np.array([tau]), w=np.zeros((1, 2)),
+                       rho_weights=np.array([gamma]), nip_width=0.006, radius=0.21)
+    wn = math.sqrt((K + KN) / M)
+    omegas = np.linspace(wn / 9 - 1.0, wn / 9 + 1.0, 11)
+    lm = margins.loss_margin(model, config.Material(g=(gamma,), k=(gamma,), tau=(tau,)), omegas, 9, wn / 9)
+    expected = min(_neutral_factor(model, w, 9) for w in omegas)
+    assert lm["terms_tau"] == [tau] and lm["admissible_max"] == pytest.approx(0.95 / gamma)
+    assert lm["factor"] == pytest.approx(expected, rel=2e-3)
+    assert (lm["sigma_now"] < 0) == (expected > 1) and (expected > 1) == (gamma == 0.05)
+    assert lm["statement"].startswith("it bars" if expected > 1 else "it stops barring")
+
+
+def test_the_loss_margin_is_confirmed_only_by_a_decay_below_and_a_growth_above_the_crossing():
+    assert margins.loss_confirmed(["decays", "grows"])
+    for classes in (["grows", "decays"], ["decays", "marginal"], ["decays", "decays"], ["unresolved", "grows"],
+                    ["decays"], []):
+        assert not margins.loss_confirmed(classes)
+
 
 
 def _imperfection(a=1e-7, n=9):

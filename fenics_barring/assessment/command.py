@@ -306,11 +306,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
         g = runs.growth(cf.pop("run"))
         cf.update(sigma=g["sigma"], sigma_err=g["sigma_err"],
                   **{"class": rules.classify(g["sigma"], g["sigma_err"], window, g["determined"])})
-    if len(confirm) == 2:
-        # below a crossing above 1 the roll keeps decaying, above it it grows (and the reverse below 1)
-        loss["confirmed"] = [c["class"] for c in confirm] == ["decays", "grows"]
-    else:
-        loss["confirmed"] = False
+    loss["confirmed"] = margins.loss_confirmed([c["class"] for c in confirm])
     loss["confirming_runs"] = confirm
     margin = {"speed": margins.speed_margin(rows, plan["case_omega"], case.geometry.outer_radius, step),
               "temperature": margins.temperature_margin(model, plan["xcase"].material, plan["case_omega"]),

@@ -288,6 +288,12 @@ def loss_margin(model, material, omegas, N: int, omega_ref: float, which: str = 
     return out
 
 
+def loss_confirmed(classes) -> bool:
+    """Whether the confirming runs at the factors :func:`confirm_factors` (ascending, either side of the crossing)
+    confirm the loss margin: the roll decays below the crossing and grows above it, both resolved."""
+    return list(classes) == ["decays", "grows"]
+
+
 def confirm_factors(factor: float, admissible_max) -> list[float]:
     """The two factors either side of a crossing for the confirming runs, kept admissible."""
     lo, hi = CONFIRM[0] * factor, CONFIRM[1] * factor
