@@ -1,8 +1,9 @@
 """``assess``: the scan's bands and speeds, the classes by size and the verdict, the margins, the numerical
-damping's bias, the forced response against closed forms; the command's bad input; one small end-to-end run."""
+damping's bias, the forced response against closed forms; the command's bad input; one small end-to-end run; the whole pipeline on runs of known rate ("bars" and "no barring")."""
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -340,3 +341,65 @@ def test_a_rerun_with_other_options_is_refused(tiny_assessment, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "end_time" in err[0] and "fresh --out" in err[0]
     assert (out / "assessment.json").read_text() == before
+
+
+# ---------------------------------------------------------------------------------- the pipeline on known rates
+#: the truth the synthetic runs carry: a growing window of band 9 (rad/s) and the rates in and outside it (1/s)
+TRUE_WINDOW, SIGMA_IN, SIGMA_OUT, F_TRUE = (144.4, 145.6), 1.0, -1.5, 206.3
+
+
+def _true_sigma(omega: float, window) -> float:
+    return SIGMA_IN if window and window[0] <= omega <= window[1] else SIGMA_OUT
+
+
+def _synthetic_execute(window):
+    """A stand-in for :meth:`runs.Batch.execute`: every queued run's directory gets the record of a kicked roll
+    with the known rate at its speed (the static deflection, a damped vibration at F_TRUE from the kick at
+    15 ms, 1 % noise) and a summary, as the ``run`` command writes them."""
+    from fenics_barring import io
+    from fenics_barring.restart import SUMMARY
+
+    def execute(self, workers, executor, stage):
+        rng = np.random.default_rng(len(self.tasks))
+        case = config.load_case("default")
+        for task in self.tasks:
+            out = Path(task["out"])
+            end = float([x for x in task["overrides"] if x.startswith("end_time=")][-1].split("=")[1])
+            t = np.arange(0.0, end + 5e-5, 1e-4)
+            a = 2e-6 * np.exp(_true_sigma(task["omega"], window) * (t - 0.015)) * (t >= 0.015)
+            y = -1.0e-4 + a * np.cos(2 * np.pi * F_TRUE * t + 0.3) + 2e-8 * rng.standard_normal(t.size)
+            out.mkdir(parents=True, exist_ok=True)
+            io.write_time_series(out / "timeseries.h5", {"t": t, "y": y}, case)
+            io.write_json(out / SUMMARY, {"max_rel_energy_error": 1e-7})
+        self.tasks = []
+    return execute
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("window", [TRUE_WINDOW, None], ids=["bars", "decays"])
+def test_the_pipeline_on_runs_of_known_rate_gives_the_verdict_of_the_truth(tmp_path, monkeypatch, window):
+    """run_assess from the scan to the report, the explicit runs replaced by records of known σ(ω): a band
+    that grows in a 1.2-rad/s window is found by the scan, classed "grows" there, and the verdict is "bars"
+    with the speed margin to the window's nearest scanned speed; without the window: "no barring"."""
+    from fenics_barring.assessment import command, runs
+    monkeypatch.setattr(runs.Batch, "execute", _synthetic_execute(window))
+    a = command.run_assess("default", ["imperfection.cover_harmonics=[]"], np.array([143.0, 147.0]),
+                           tmp_path / "a", end_time=0.3)
+    assert a["explicit_frequency_hz"] == pytest.approx(F_TRUE, abs=0.01)
+    (band,) = [b for b in a["bands"] if b["N"] == 9]
+    assert band["omega_N"] == pytest.approx(2 * math.pi * a["explicit_frequency_hz"] / 9, rel=1e-12)
+    for r in a["speeds"]:
+        assert abs(r["sigma"] - _true_sigma(r["omega"], window)) < max(2 * r["sigma_err"], 0.05), r
+    grows = sorted(r["omega"] for r in a["speeds"] if r["class"] == "grows")
+    scanned = [r["omega"] for r in a["speeds"]]
+    assert grows == sorted(w for w in scanned if _true_sigma(w, window) > 0)
+    assert all(r["class"] == "decays" for r in a["speeds"] if r["omega"] not in grows)
+    assert "medium" in band["meshes"] and any(r["mesh"] == "medium" for r in a["speeds"])
+    margin = a["margins"]["speed"]
+    if window:
+        assert a["verdict"] == "bars" and grows and band["largest_sigma"] == pytest.approx(SIGMA_IN, abs=0.05)
+        assert margin["margin_rad_s"] == pytest.approx(a["case_omega"] - max(grows))
+        assert margin["margin_m_min"] == pytest.approx(60 * margin["margin_rad_s"] * 0.21, rel=1e-3)
+    else:
+        assert a["verdict"] == "no barring" and not grows and margin["margin_rad_s"] is None
+    assert (tmp_path / "a" / "report.md").read_text().splitlines()[2].startswith("**")
