@@ -1,5 +1,6 @@
 """``assess``: the scan's bands and speeds, the classes by size and the verdict, the margins, the numerical
-damping's bias, the forced response against closed forms; the command's bad input; one small end-to-end run; the whole pipeline on runs of known rate ("bars" and "no barring")."""
+damping's bias, the forced response against closed forms; the command's bad input; one small end-to-end run;
+the whole pipeline on runs of known rate ("bars" and "no barring")."""
 
 import json
 import math
