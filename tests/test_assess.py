@@ -276,13 +276,17 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, args
     assert not out.exists()
 
 
+#: the tiny assessment without --end-time and --out
+TINY = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--set",
+        "rotation.omega=[0.0, 150.0]", "--omega", "150"]
+
+
 @pytest.fixture(scope="module")
 def tiny_assessment(tmp_path_factory):
-    """The paper cover over 150 rad/s alone (no band resonates there), 45-ms explicit runs (a 25-ms fit window) on
-    the round coarse mesh, the deciding speeds checked on the medium mesh and at half the step."""
+    """The paper cover over 150 rad/s alone, its own speed (no band resonates there), 45-ms explicit runs (a 25-ms fit
+    window) on the round coarse mesh, the deciding speed checked on the medium mesh and at half the step."""
     out = tmp_path_factory.mktemp("assess") / "a"
-    argv = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--omega", "150",
-            "--end-time", "0.045", "--workers", "2", "--out", str(out)]
+    argv = [*TINY, "--end-time", "0.045", "--workers", "2", "--out", str(out)]
     assert cli.main(argv) == 0
     return out, json.loads((out / "assessment.json").read_text())
 
@@ -322,8 +326,7 @@ def test_a_rerun_resumes_without_running_again(tiny_assessment, capsys):
     out, a = tiny_assessment
     runs = sorted((out / "runs").glob("*/summary.json"))
     stamps = [p.stat().st_mtime_ns for p in runs]
-    argv = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--omega", "150",
-            "--end-time", "0.045", "--out", str(out)]
+    argv = [*TINY, "--end-time", "0.045", "--out", str(out)]
     assert cli.main(argv) == 0
     assert "already finished" in capsys.readouterr().out
     assert [p.stat().st_mtime_ns for p in runs] == stamps
@@ -336,8 +339,7 @@ def test_a_rerun_with_other_options_is_refused(tiny_assessment, capsys):
     damping) must not reuse them."""
     out, a = tiny_assessment
     before = (out / "assessment.json").read_text()
-    argv = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--omega", "150",
-            "--end-time", "0.05", "--out", str(out)]
+    argv = [*TINY, "--end-time", "0.05", "--out", str(out)]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "end_time" in err[0] and "fresh --out" in err[0]
