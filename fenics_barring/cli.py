@@ -431,6 +431,18 @@ def _pool_options(parser, workers_help):
                         help="local process pool, or mpi4py.futures.MPIPoolExecutor (default: %(default)s)")
 
 
+def _petsc_on_this_rank_only():
+    """Initialise PETSc on ``MPI.COMM_SELF`` (before anything imports ``petsc4py.PETSc``).
+
+    The commands that drive a pool (sweep, assess) do all their PETSc work on rank 0, on COMM_SELF (the
+    predictor's nip). PETSc's own initialisation is collective on its world, by default COMM_WORLD: under
+    ``mpirun -n K python -m mpi4py.futures -m fenics_barring ...`` ranks 1 … K-1 are the pool's workers, which
+    never initialise PETSc, and rank 0 would wait for them for ever. A no-op if PETSc is already initialised.
+    """
+    import petsc4py
+    petsc4py.init(comm=MPI.COMM_SELF)
+
+
 def _add_predict_parser(sub, verbose):
     """The ``predict`` subcommand: barring speeds from the delay model on the FE nip (fenics_barring.predict)."""
     predict = sub.add_parser("predict", parents=[verbose],
@@ -528,6 +540,7 @@ def _add_sweep_parser(sub, verbose):
 
 def cmd_sweep(args, comm):
     """Run the sweep on rank 0 (each run is its own process); resumable."""
+    _petsc_on_this_rank_only()
     case, omegas = _case_and_speeds(args)
     from fenics_barring import sweep
 
@@ -579,6 +592,7 @@ def _add_assess_parser(sub, verbose):
 
 def cmd_assess(args, comm):
     """Check the case and the options, then run the assessment on rank 0 (each run is its own process)."""
+    _petsc_on_this_rank_only()
     case, omegas = _case_and_speeds(args)
     from fenics_barring.assessment import command
 
