@@ -295,6 +295,8 @@ def tiny_assessment(tmp_path_factory):
 def test_end_to_end_files_and_keys(tiny_assessment):
     out, a = tiny_assessment
     assert a["verdict"] in rules.VERDICTS and a["omega_range"] == [150.0, 150.0]
+    # no band resonates here: the meshes named are the speeds' own
+    assert a["verdict_reason"].endswith("checked on the coarse and medium meshes")
     assert set(a["margins"]) == {"speed", "temperature", "loss"}
     # bands: those with ω_N = 2π f_n/N within 150 ± 3 %, f_n the explicit frequency
     f_n = a["explicit_frequency_hz"]

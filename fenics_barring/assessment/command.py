@@ -294,7 +294,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     outside = [r for r in rows if r["N"] is None]
     v, why = rules.verdict(bands, rules.slow_memory_growth(m, end_time),
                            {"speeds": [r["omega"] for r in outside], "classes": [r["class"] for r in outside]})
-    meshes = sorted({x for b in bands for x in b["meshes"]}, key=list(config.MESH_PRESETS)[::-1].index)
+    meshes = sorted({plan["mesh"], *(r["mesh"] for r in rows)}, key=list(config.MESH_PRESETS)[::-1].index)
     why += f"; checked on the {' and '.join(meshes)} mesh" + ("es" if len(meshes) > 1 else "")
 
     # 5. margins, each confirmed by explicit runs or headed "not confirmed"
