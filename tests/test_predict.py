@@ -20,6 +20,7 @@ from scipy.special import lambertw
 from fenics_barring import config
 from fenics_barring.predict import (DelayModel, SpeedKernel, exp_integral, newton, parse_range, resonance_peaks,
                                     stability_map)
+from fenics_barring.predict.delay_model import retardation_factors
 
 ELASTIC = ["material.g=[]", "material.k=[]", "material.tau=[]"]
 
@@ -118,6 +119,36 @@ def test_power_series_of_the_kernel_matches_the_exact_integrals():
                    / (omega * tau))
         np.testing.assert_allclose(near[j], ref_near, rtol=1e-9)
         np.testing.assert_allclose(far[j], ref_far, rtol=1e-9, atol=1e-300)
+
+
+def test_retardation_factors_are_the_creep_recovery_rates():
+    """β/τ are the rates at which a laterally constrained column at zero stress recovers: one term exactly
+    1 − p (E∞/E0 of the P-wave modulus); two terms far apart the eigenvalues of H' = diag(1/τ)(1 pᵀ − I) H."""
+    G0, K0 = 1.0e9, 3.0e9
+    M = K0 + 4 * G0 / 3
+    beta = retardation_factors([0.1], [0.6], [0.2], G0, K0)
+    np.testing.assert_allclose(beta, [1 - (0.2 * K0 + 0.6 * 4 * G0 / 3) / M], rtol=1e-14)
+    taus, g, k = np.array([1.0, 1e-4]), np.array([0.3, 0.2]), np.array([0.1, 0.4])
+    p = (k * K0 + g * 4 * G0 / 3) / M
+    rates = -np.linalg.eigvals(np.diag(1 / taus) @ (np.outer(np.ones(2), p) - np.eye(2))).real
+    np.testing.assert_allclose(np.sort(retardation_factors(taus, g, k, G0, K0) / taus), np.sort(rates), rtol=1e-3)
+
+
+def test_the_memory_decays_at_the_retardation_rate_between_passages():
+    """D(s) with β ≠ 1 against its definition summed revolution by revolution: the copy of the kernel at u ≈ mT
+    decays as e^{−(s + 1/τ)(u − mT)} e^{−(s + β/τ) mT} (in the nip at 1/τ, between the passages at β/τ)."""
+    model = synthetic_model(g=(0.6, 0.03), taus=(0.1, 1e-4))
+    model.retardation = np.array([0.4, 0.97])
+    omega, T = 146.1, 2 * math.pi / 146.1
+    s = np.array([-2.0 + 1300j, 0.5 + 1320j, -3.0 + 9 * omega * 1j])  # Re s > −β/τ: the sum converges
+    ref = model.mass * s**2 + model.damping * s + model.spring + model.k_n
+    for j, (tau, beta) in enumerate(zip(model.taus, model.retardation)):
+        b = (s + 1 / tau) / omega
+        near = exp_integral(b, model.dpsi, model.w[j])  # the passage: θ = ωu ∈ [0, Θ]
+        arrive = exp_integral(-b, model.dpsi, model.w[j])  # a copy's incoming side, θ = 2πm − x
+        copies = sum(np.exp(-(s + beta / tau) * m * T) for m in range(1, 2000))
+        ref -= (near * (1 + copies) + arrive * copies) / (omega * tau)
+    np.testing.assert_allclose(model.characteristic(s, omega), ref, rtol=1e-7)
 
 
 def winding_number(f, corners, n=20000):

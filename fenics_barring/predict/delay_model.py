@@ -37,12 +37,15 @@ class Root:
     omega: float
     origin: str  # "core", "memory tau=..." or "grid"
     tau: float = float("nan")  # the Prony term whose pole a memory root continues (s)
+    decay_time: float = float("nan")  # τ/β, its imprint's own decay time outside the nip (s); NaN: τ
 
     @property
     def regeneration(self) -> float:
-        """1 + τ Re s of a memory root (-): the share of the memory's own decay 1/τ that the nip feeds back
-        (> 1: the imprint grows); NaN for the core root."""
-        return float(1.0 + self.tau * self.s.real) if np.isfinite(self.tau) else float("nan")
+        """1 + τ_m Re s of a memory root (-), τ_m = τ/β the imprint's own decay time (:func:`retardation_factors`):
+        the share of the memory's own decay 1/τ_m that the nip feeds back (> 1: the imprint grows); NaN for the
+        core root."""
+        t = self.decay_time if np.isfinite(self.decay_time) else self.tau
+        return float(1.0 + t * self.s.real) if np.isfinite(t) else float("nan")
 
     @property
     def growth(self) -> float:
@@ -76,6 +79,8 @@ class DelayModel:
         radius: outer radius R (m).
         rho_fixed: a fixed ρ for the sketch model instead of ρ(ω) from the Prony series (-).
         mating: (m_l kg, c_l N s/m, k_l N/m) of a mating roll on its own support, full width; None: fixed.
+        retardation: (len(taus),) β_τ (-): the memory of term τ decays at β_τ/τ outside the nip, where the cover
+            is free of perturbation stress (its retardation rate), and at 1/τ in the nip; None: all ones.
     """
 
     mass: float
@@ -91,6 +96,7 @@ class DelayModel:
     radius: float = 0.21
     rho_fixed: float | None = None
     mating: tuple[float, float, float] | None = None
+    retardation: np.ndarray | None = None
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -114,10 +120,11 @@ class DelayModel:
             RG, RK = fG * tri, (1.0 - fG) * tri
         w = gw[:, None] * RG[None, :] + kw[:, None] * RK[None, :] if taus else np.zeros((0, RG.size))
         keep = (gw + kw) > 0
+        beta = retardation_factors(np.asarray(taus, float), gw, kw, p.G0, p.K0) if taus else np.zeros(0)
         return cls(mass=nip.mass, damping=case.core.damping, spring=case.core.stiffness, k_n=nip.stiffness,
                    taus=np.asarray(taus, float)[keep], w=w[keep], dpsi=dpsi, kind=kind,
                    rho_weights=(gw * fG + kw * (1 - fG))[keep], nip_width=nip.nip_width,
-                   radius=case.geometry.outer_radius, mating=_mating(case))
+                   radius=case.geometry.outer_radius, mating=_mating(case), retardation=beta[keep])
 
     @property
     def natural_frequency(self) -> float:
@@ -218,25 +225,28 @@ class DelayModel:
                     starts += list(sig + 1j * (Ns + frac) * omega)
                     labels += ["grid"] * Ns.size
             s, ok = newton(sk.D, np.array(starts, complex), max_step=cap)
-            taus = [np.nan] * len(labels)
+            taus = decay = [np.nan] * len(labels)
         else:
-            starts, labels, taus = [], [], []
+            starts, labels, taus, decay = [], [], [], []
             for s0, label in modes:
                 sc, okc = newton(lambda z: sk.A(z), np.array([s0]), max_step=cap)
                 if okc[0]:
                     starts.append(sc[0])
                     labels.append(label)
                     taus.append(np.nan)
-            for tau in sk.slow_taus:
-                starts += list(-1.0 / tau + 1j * Ns * omega)
+                    decay.append(np.nan)
+            for tau, rate in zip(sk.slow_taus, sk.slow_rates):
+                starts += list(-rate + 1j * Ns * omega)
                 labels += [f"memory tau={tau:g}"] * Ns.size
                 taus += [tau] * Ns.size
+                decay += [1.0 / rate] * Ns.size
             s = np.array(starts, complex)
             # length scale of each root: 1/τ near a memory pole (roots sit within a fraction of it)
-            scl = np.array([min(1.0 + abs(z), 1.0 / t) if np.isfinite(t) else 1.0 + abs(z)
-                            for z, t in zip(s, taus)])
+            scl = np.array([min(1.0 + abs(z), t) if np.isfinite(t) else 1.0 + abs(z)
+                            for z, t in zip(s, 1.0 / np.asarray(decay, float))])
             s, ok = continuation(lambda lam: lambda z: sk.E(z, lam), s, scl, cap, self.LAMBDAS)
-        s, labels, taus = s[ok], [lb for lb, k in zip(labels, ok) if k], [t for t, k in zip(taus, ok) if k]
+        s, labels = s[ok], [lb for lb, k in zip(labels, ok) if k]
+        taus, decay = [t for t, k in zip(taus, ok) if k], [t for t, k in zip(decay, ok) if k]
         if not self.kind == "sketch":
             scl = scl[ok]
         else:
@@ -253,9 +263,9 @@ class DelayModel:
             else:
                 sel &= np.abs(sk.E(s)) / sk.E(s, magnitude=True) < 1e-3  # Im s carries ~1e-16 |s|
         s, labels, scl = s[sel], [lb for lb, k in zip(labels, sel) if k], scl[sel]
-        taus = [t for t, k in zip(taus, sel) if k]
+        taus, decay = [t for t, k in zip(taus, sel) if k], [t for t, k in zip(decay, sel) if k]
         s, keep = unique_roots(s, list(range(len(labels))), scale=scl)
-        return [Root(complex(z), float(omega), labels[i], float(taus[i])) for z, i in zip(s, keep)]
+        return [Root(complex(z), float(omega), labels[i], float(taus[i]), float(decay[i])) for z, i in zip(s, keep)]
 
 
 class SpeedKernel:
@@ -281,9 +291,13 @@ class SpeedKernel:
         self.m, self.omega = model, float(omega)
         self.kind = model.kind
         self.taus = np.asarray(model.taus, float)
-        slow = 1.0 / self.taus < -sigma_min if self.taus.size else np.zeros(0, bool)
+        beta = np.ones(self.taus.size) if model.retardation is None else np.asarray(model.retardation, float)
+        #: decay rate of each term's memory outside the nip, β/τ (1/s): its poles are −β/τ + i m ω
+        self.pole_rates = beta / self.taus
+        slow = self.pole_rates < -sigma_min if self.taus.size else np.zeros(0, bool)
         self.slow = slow
         self.slow_taus = self.taus[slow]
+        self.slow_rates = self.pole_rates[slow]
         if self.kind == "sketch" or self.taus.size == 0:
             return
         n = model.w.shape[1]
@@ -310,6 +324,7 @@ class SpeedKernel:
         self.cn = np.empty((self.taus.size, self.order))
         self.cf = np.empty((self.taus.size, self.order))
         self.b0 = 1.0 / (self.taus * self.omega)
+        self.bo = self.pole_rates / self.omega  # decay per radian outside the nip
         for j, tau in enumerate(self.taus):
             wn = np.interp(fine, coarse, model.w[j])
             wf = np.interp(self.theta_end - fine, coarse, model.w[j])
@@ -342,8 +357,8 @@ class SpeedKernel:
         both = self._poly(self.cnf, d)
         near, far = both[:nt], both[nt:]
         b = self.b0[:, None] + d[None, :]
-        far *= np.exp(-b * (2 * math.pi - self.theta_end))
-        f = -np.expm1(-2 * math.pi * (self.b0[:, None] + z[None, :]))
+        far *= np.exp(-b * (2 * math.pi - self.theta_end) + 2 * math.pi * (self.b0 - self.bo)[:, None])
+        f = -np.expm1(-2 * math.pi * (self.bo[:, None] + z[None, :]))
         return P, near, far, f
 
     def pole_factor(self, s):
@@ -354,7 +369,7 @@ class SpeedKernel:
             return np.ones(s.size, complex)
         d = s / self.omega
         z = d - 1j * np.rint(d.imag)  # the band's integer part removed, as in _terms
-        return np.prod(-np.expm1(-2 * math.pi * (self.b0[self.slow, None] + z[None, :])), axis=0)
+        return np.prod(-np.expm1(-2 * math.pi * (self.bo[self.slow, None] + z[None, :])), axis=0)
 
     def _pair(self, s, value, factor=1.0):
         """``value`` of the roll on a fixed mating roll as the pair's: value S − Z_u² factor (unchanged without)."""
@@ -415,6 +430,32 @@ class SpeedKernel:
             out = out * (zu + zl) - zu**2 * prod
             mag = mag * np.abs(zu + zl) + np.abs(zu) ** 2 * np.abs(prod)
         return mag if magnitude else out
+
+
+def retardation_factors(taus, g, k, G0: float, K0: float) -> np.ndarray:
+    """β_τ (-): the rate at which the memory of each Prony term decays outside the nip, β_τ/τ, over its rate 1/τ
+    at fixed strain.
+
+    Outside the nip the perturbation leaves the thin cover (h ≪ the imprint's wavelength 2πR/N) free of radial
+    and shear stress and laterally constrained: a column in uniaxial strain, whose modulus is the P-wave modulus
+    K0 + 4G0/3 and whose Prony weight of term i is p_i = (k_i K0 + g_i 4G0/3)/(K0 + 4G0/3). At zero stress its
+    strain is e = Σ p_i H_i and each internal variable H_i' = (e − H_i)/τ_i: the imprint recovers (creeps back)
+    at the retardation rates, not at the relaxation rates 1/τ_i. With the terms' times well apart, the faster
+    terms follow e (H_i = e) and the slower ones hold still while term j recovers:
+    e (1 − P_j) = p_j H_j, P_j = Σ_{τ_i < τ_j} p_i, so H_j' = −β_j H_j/τ_j with
+
+        β_j = 1 − p_j/(1 − P_j)   (the relaxed modulus after term j over the one before it).
+
+    One term: β = 1 − p exactly (the standard linear solid's τ/τ_retardation = E∞/E0). ``taus`` (s), ``g``,
+    ``k`` (-) per distinct τ; returns (len(taus),).
+    """
+    taus, g, k = (np.asarray(x, float) for x in (taus, g, k))
+    M = K0 + 4.0 * G0 / 3.0
+    p = (k * K0 + g * 4.0 * G0 / 3.0) / M
+    order = np.argsort(taus)
+    faster = np.empty_like(p)
+    faster[order] = np.concatenate([[0.0], np.cumsum(p[order])[:-1]])
+    return 1.0 - p / (1.0 - faster)
 
 
 def _mating(case) -> tuple[float, float, float] | None:

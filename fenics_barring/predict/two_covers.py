@@ -246,23 +246,25 @@ class TwoCovers:
             n_max = int(1.6 * wn / omega) + 2
         sku, skl = self.kernels(omega, sigma_min, s_max=(n_max + 1.5) * omega + abs(sigma_min))
         cap = 0.2 * omega
-        starts, labels, taus = [], [], []
+        starts, labels, taus, prony = [], [], [], []  # taus: each memory's decay time outside the nip, τ/β
         for s0, label in self.pair_modes():  # the memory-free pair: K̃ = A, no pole factors
             sc, okc = newton(lambda z: chain_determinant(*self.upper.supports(z), sku.A(z), skl.A(z)),
                              np.array([s0]), max_step=cap)
             if okc[0]:
-                starts, labels, taus = starts + [sc[0]], labels + [label], taus + [np.nan]
-        for tau in sku.slow_taus:
+                starts, labels, taus, prony = starts + [sc[0]], labels + [label], taus + [np.nan], prony + [np.nan]
+        for tau, rate in zip(sku.slow_taus, sku.slow_rates):  # the poles −β/τ + i N ω
             N = np.arange(1, n_max + 1)
-            starts, labels, taus = (starts + list(-1.0 / tau + 1j * N * omega),
-                                    labels + [f"memory tau={tau:g}"] * N.size, taus + [tau] * N.size)
+            starts, labels, taus = (starts + list(-rate + 1j * N * omega),
+                                    labels + [f"memory tau={tau:g}"] * N.size, taus + [1.0 / rate] * N.size)
+            prony += [tau] * N.size
         s, scl = self._follow(np.array(starts, complex), taus, cap, lambda lam: lambda z: self._stage(sku, skl, z,
                                                                                                         lam, None))
         wl = self.speed_ratio * omega
-        for tau in skl.slow_taus:
+        for tau, rate in zip(skl.slow_taus, skl.slow_rates):
             M = np.arange(1, int((n_max + 0.5) * omega / wl) + 1)
-            s = np.concatenate([s, -1.0 / tau + 1j * M * wl])
-            labels, taus = labels + [f"mating memory tau={tau:g}"] * M.size, taus + [tau] * M.size
+            s = np.concatenate([s, -rate + 1j * M * wl])
+            labels, taus = labels + [f"mating memory tau={tau:g}"] * M.size, taus + [1.0 / rate] * M.size
+            prony += [tau] * M.size
         s, scl = self._follow(s, taus, cap, lambda lam: lambda z: self._stage(sku, skl, z, 1.0, lam))
         band = np.rint(s.imag / omega)
         with np.errstate(all="ignore"):
@@ -270,7 +272,7 @@ class TwoCovers:
         sel = np.isfinite(s) & (s.real > sigma_min) & (band >= 1) & (band <= n_max) & (resid < 1e-3)
         idx = np.flatnonzero(sel)
         z, keep = unique_roots(s[idx], list(idx), rtol=self.DISTINCT, scale=scl[idx])
-        return [Root(complex(x), float(omega), labels[i], float(taus[i])) for x, i in zip(z, keep)]
+        return [Root(complex(x), float(omega), labels[i], prony[i], float(taus[i])) for x, i in zip(z, keep)]
 
     def _follow(self, s, taus, cap, family):
         """The roots ``s`` continued through :attr:`LAMBDAS` of ``family`` (λ → function), with the length scale
