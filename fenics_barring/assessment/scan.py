@@ -24,8 +24,15 @@ STEP = 0.5
 HALFWIDTH = 3.0
 #: the largest step of a scan (rad/s)
 MAX_STEP = 0.5
-#: the predictor's windows are widened by this (rad/s) either side: its measured offset from the explicit
-#: windows on the coarse mesh (docs/assess.md, "The predictor's error")
+#: the predictor's windows are widened by this (rad/s) either side: its measured speed offset from the explicit
+#: windows on the round coarse mesh (docs/predictor.md, "The predictor's error, measured"). The predictor's nip
+#: is small-strain; the explicit model's Green–Lagrange nip is softer, so every explicit frequency is lower:
+#: f_pred/f_expl − 1 = 0.64 % (paper cover), 0.78 % (over-viscous), 1.18 % (elastic; 0.15 % with linear strain),
+#: and a resonance, with its window, sits lower by ω (f_pred/f_expl − 1): the over-viscous window's lower edge
+#: 146.03 predicted against 144.95 rad/s explicit (1.08 rad/s). The largest ratio, 1.18 %, at the highest
+#: speed of a band near the core (≤ 170 rad/s for N ≥ 8) gives 2.0 rad/s. The rate's own error, ≤ 0.4 1/s at
+#: the frequency-corrected speed, moves the steep lower edge by < 0.1 rad/s and makes the upper edge too wide,
+#: not too narrow (predicted 151.9 against explicit 149.4 rad/s): it adds nothing.
 PREDICTOR_OFFSET = 2.0
 #: speeds closer than this (rad/s) are one explicit speed
 MERGE = 0.2
