@@ -13,21 +13,24 @@ nip u seconds ago has turned by ωu; its internal variables still hold e^{−u/�
 strain it saw, and the kernel is the overlap of that strain with the current one. The
 part of the kernel around u = 0 is the relaxation during the nip passage (a softer,
 lossy nip); the copies around u = mT, T = 2π/ω, are the cover's memory of the previous
-revolutions: the regenerative feedback. The characteristic equation is
+revolutions: the regenerative feedback. Between the passages the cover is free of perturbation stress and its imprint
+recovers at the retardation rate β_τ/τ (a column in uniaxial strain,
+:func:`~fenics_barring.predict.delay_model.retardation_factors`), in the nip it relaxes at 1/τ. The
+characteristic equation is (β = 1: the relaxation-only form)
 
-    D(s) = M s² + c s + k + k_n − Σ_τ (1/τ) I_τ(s) / (1 − e^{−(s + 1/τ) T}) = 0,
-    I_τ(s) = ∫_0^T e^{−(s + 1/τ) u} w_τ(ω u) du.
+    D(s) = M s² + c s + k + k_n − Σ_τ (1/ωτ) [near_τ + (near_τ + arr_τ) q_τ/(1 − q_τ)] = 0,
+    near_τ, arr_τ = ∫_0^Θ e^{∓(s + 1/τ)θ/ω} w_τ(θ) dθ,  q_τ = e^{−(s + β_τ/τ) T}.
 
 An elastic cover has no Prony terms, D = M s² + c s + k + k_n, and only the damped core
-roots −c/2M ± iω_n. Each term τ has poles at s = −1/τ + i m ω; D has one root near each
-of them (the polygon-m imprint of the cover memory τ, decaying at ≈ 1/τ unless the nip
+roots −c/2M ± iω_n. Each term τ has poles at s = −β_τ/τ + i m ω; D has one root near each
+of them (the polygon-m imprint of the cover memory τ, decaying at ≈ β_τ/τ unless the nip
 feeds it) and the two roots of the core near ±iω_n. Roots are followed by homotopy
 continuation, with complex Newton steps, on the entire function
-E_λ(s) = [A(s) − λ B(s)] Π_τ (1 − e^{−(s + 1/τ) T}) (A: the roll on its memory-free nip, B:
+E_λ(s) = [A(s) − λ B(s)] Π_τ (1 − e^{−(s + β_τ/τ) T}) (A: the roll on its memory-free nip, B:
 the memory of earlier revolutions) from λ = 0, where they are the root of A and the poles,
 to λ = 1, and grouped by polygon number N = round(Im s / ω), the number of vibration
 periods per revolution. σ_N(ω) = max Re s over the roots of band N; a memory root's
-regeneration ratio r = 1 + τ Re s is the share of its own decay that the nip feeds back.
+regeneration ratio r = 1 + (τ/β) Re s is the share of its own decay that the nip feeds back.
 
 Kernels (``kind``): ``"fe"`` the FE autocorrelation above; ``"rect"`` the same with the
 strain pulse replaced by a uniform strain over the contact width 2a (a triangular

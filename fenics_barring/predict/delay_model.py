@@ -200,7 +200,7 @@ class DelayModel:
         ``"fe"``/``"rect"``: homotopy continuation in λ of D_λ = A − λ B (A without the cover's
         memory of earlier revolutions, B that memory): the core root starts at the root of A
         near iω_n (with a mating roll: one root of A near each of the pair's modes, :meth:`pair_modes`),
-        the memory roots of every term with 1/τ < −``sigma_min`` start at its poles −1/τ + i N ω. ``"sketch"``: Newton from the core root and a grid in every band. Roots
+        the memory roots of every term with β/τ < −``sigma_min`` start at its poles −β/τ + i N ω. ``"sketch"``: Newton from the core root and a grid in every band. Roots
         with Re s < ``sigma_min`` are dropped. ``bands``: only these N (the core root is always sought).
         """
         wn = 2 * math.pi * self.natural_frequency
@@ -241,7 +241,7 @@ class DelayModel:
                 taus += [tau] * Ns.size
                 decay += [1.0 / rate] * Ns.size
             s = np.array(starts, complex)
-            # length scale of each root: 1/τ near a memory pole (roots sit within a fraction of it)
+            # length scale of each root: β/τ near a memory pole (roots sit within a fraction of it)
             scl = np.array([min(1.0 + abs(z), t) if np.isfinite(t) else 1.0 + abs(z)
                             for z, t in zip(s, 1.0 / np.asarray(decay, float))])
             s, ok = continuation(lambda lam: lambda z: sk.E(z, lam), s, scl, cap, self.LAMBDAS)
@@ -273,12 +273,13 @@ class SpeedKernel:
 
     For each term τ, with b = (s + 1/τ)/ω = b0 + δ, δ = s/ω:
     near_τ(s) = (1/ωτ) ∫_0^Θ e^{−bθ} w_τ(θ) dθ (the nip passage itself), far_τ(s) =
-    (1/ωτ) e^{−b(2π−Θ)} ∫_0^Θ e^{−bx} w_τ(Θ − x) dx (the arrival one revolution later) and
-    f_τ = 1 − e^{−2πb}; the integrals are power series in δ about b0 whose coefficients
+    (1/ωτ) e^{−b(2π−Θ)} ∫_0^Θ e^{−bx} w_τ(Θ − x) dx e^{2π(1 − β_τ)/ωτ} (the arrival one revolution
+    later, the memory having decayed at β_τ/τ between the passages, :func:`retardation_factors`) and
+    f_τ = 1 − e^{−(s + β_τ/τ)T}; the integrals are power series in δ about b0 whose coefficients
     (moments of e^{−b0 θ} w_τ) are computed once per speed, so each evaluation is a polynomial.
     A = M s² + c s + k + k_n − Σ near_τ, B_τ = (near_τ (1 − f_τ) + far_τ)/f_τ, D = A − Σ B_τ,
     and E_λ = A Π_slow f − λ [Σ_slow (B_τ f_τ) Π_{slow≠τ} f + Σ_fast B_τ Π_slow f]: entire in the
-    region Re s > σ_min where "slow" terms (1/τ < −σ_min) have their poles. With a mating roll each is the
+    region Re s > σ_min where "slow" terms (β_τ/τ < −σ_min) have their poles −β_τ/τ + i m ω. With a mating roll each is the
     pair's (module docstring): A S − Z_u², D S − Z_u², E S − Z_u² Π_slow f, S = Z_u + Z_l.
     """
 
@@ -362,7 +363,7 @@ class SpeedKernel:
         return P, near, far, f
 
     def pole_factor(self, s):
-        """Π_slow f_τ(s) = Π_slow (1 − e^{−(s + 1/τ)T}) (-), the factor that makes E entire (ones without slow terms
+        """Π_slow f_τ(s) = Π_slow (1 − e^{−(s + β_τ/τ)T}) (-), the factor that makes E entire (ones without slow terms
         or for the sketch model, whose E is its D)."""
         s = np.atleast_1d(np.asarray(s, complex))
         if self.kind == "sketch" or not self.slow.any():
