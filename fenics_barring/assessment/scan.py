@@ -32,7 +32,9 @@ MAX_STEP = 0.5
 #: 146.03 predicted against 144.95 rad/s explicit (1.08 rad/s). The largest ratio, 1.18 %, at the highest
 #: speed of a band near the core (≤ 170 rad/s for N ≥ 8) gives 2.0 rad/s. The rate's own error, ≤ 0.4 1/s at
 #: the frequency-corrected speed, moves the steep lower edge by < 0.1 rad/s and makes the upper edge too wide,
-#: not too narrow (predicted 151.9 against explicit 149.4 rad/s): it adds nothing.
+#: not too narrow (predicted 151.9 against explicit 149.4 rad/s): it adds nothing. With the rate forms
+#: (``solver.kinematics`` jaumann, green-naghdi) the explicit nip is the stiffer one (the paper cover at 209.8
+#: against the predictor's 207.6 Hz, −1.04 %): the same width covers that offset, below instead of above.
 PREDICTOR_OFFSET = 2.0
 #: speeds closer than this (rad/s) are one explicit speed
 MERGE = 0.2
