@@ -3,6 +3,12 @@
 :func:`run_assess` reads as the sequence (docs/assess.md). Layout of ``DIR``: ``request.json`` (the options,
 so that a rerun with others is refused), ``prediction_map.json``, ``runs/*`` (:mod:`.runs`),
 ``assessment.json``, ``report.md``, ``assessment.png|pdf`` (:mod:`.report`).
+
+With a mating roll on its own support the kicked roll rings in the pair's two coupled vertical modes: the run
+at the case's speed gives both explicit frequencies (:func:`.runs.pair_frequencies`, from the predictor's),
+the bands of both are scanned (:func:`.scan.mode_bands`), every run's σ is the larger of the two modes'
+(:func:`.runs.growth`) and each band is named by its mode's shape (:func:`.rules.mode_shape`, from the
+predictor's eigenvector on the elastic nip). A fixed mating roll has one mode, ``core``, the upper roll's.
 """
 
 from __future__ import annotations
@@ -98,18 +104,38 @@ def _check_request(path: Path, request: dict) -> None:
 
 
 # ---------------------------------------------------------------------------------- the steps
-def _scan_speeds(plan, m, fit_case, lo, hi, model) -> tuple[list, list, float, list]:
-    """(bands, speeds, explicit f_n, predicted windows in the range): every band whose explicit resonance lies in
+def _modes(plan, m, model, d_case) -> list[dict]:
+    """The explicit modes whose bands are scanned, ascending in frequency: [{"name", "f" (Hz, explicit),
+    "f_predicted", "upper_share", "shape"}]; the upper roll's alone on a fixed mating roll, the pair's two coupled
+    modes on a sprung one (named as the predictor's roots, "core" and "mating")."""
+    if model.mating is None:
+        f_n = runs.growth(d_case)["freq_hz"]
+        f_pred = float(np.interp(plan["case_omega"], m.omega, m.core_freq))
+        if not math.isfinite(f_n):
+            f_n = f_pred
+            log.warning("the run at the case's speed gave no frequency: bands placed at the predictor's core root, "
+                        "%.2f Hz", f_n)
+        return [{"name": "core", "f": f_n, "f_predicted": f_pred, "upper_share": 1.0, "shape": rules.mode_shape(1.0)}]
+    pred = [(s.imag / (2 * math.pi), name) for s, name in model.pair_modes()]
+    try:
+        freqs = runs.pair_frequencies(d_case, [f for f, _ in pred])
+    except (ValueError, OSError) as err:
+        freqs = [f for f, _ in pred]
+        log.warning("the run at the case's speed gave no pair frequencies (%s): bands placed at the predictor's "
+                    "%s Hz", err, ", ".join(f"{f:.2f}" for f in freqs))
+    return [{"name": name, "f": f, "f_predicted": fp, "upper_share": q, "shape": rules.mode_shape(q)}
+            for f, (fp, name), q in zip(freqs, pred, model.upper_share())]
+
+
+def _scan_speeds(plan, m, modes, lo, hi) -> tuple[list, list, list]:
+    """(bands, speeds, predicted windows in the range): every band of every mode whose explicit resonance lies in
     the range, and the speeds that scan them."""
-    f_n = fit_case["freq_hz"]
-    if not math.isfinite(f_n):
-        f_n = float(np.interp(plan["case_omega"], m.omega, m.core_freq))
-        log.warning("the run at the case's speed gave no frequency: bands placed at the predictor's core root, "
-                    "%.2f Hz", f_n)
-    band_list = scan.bands(f_n, lo, hi, plan["halfwidth"])
+    shape = {md["name"]: md for md in modes}
+    band_list = [{**b, "shape": shape[b["mode"]]["shape"], "upper_share": shape[b["mode"]]["upper_share"]}
+                 for b in scan.mode_bands(modes, lo, hi, plan["halfwidth"])]
     pw = [w for w in rules.predicted_windows(m) if w["hi"] >= lo and w["lo"] <= hi]
     speeds = scan.speeds(band_list, pw, plan["case_omega"], lo, hi, plan["step"])
-    return band_list, speeds, f_n, pw
+    return band_list, speeds, pw
 
 
 def _rows(plan, speeds, fits, checks, model) -> list[dict]:
@@ -118,8 +144,8 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
     mesh_term = {}
     for w, c in checks.items():
         if c["fine"] is not None and math.isfinite(c["fine"]["sigma"]) and math.isfinite(fits[w]["sigma"]):
-            N = next(s["N"] for s in speeds if s["omega"] == w)
-            mesh_term[N] = max(mesh_term.get(N, 0.0), abs(c["fine"]["sigma"] - fits[w]["sigma"]))
+            key = next((s["N"], s["mode"]) for s in speeds if s["omega"] == w)
+            mesh_term[key] = max(mesh_term.get(key, 0.0), abs(c["fine"]["sigma"] - fits[w]["sigma"]))
     rows = []
     for s in speeds:
         a, c = fits[s["omega"]], checks.get(s["omega"])
@@ -132,13 +158,14 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
             if c["half"] is not None:
                 dt_change = abs(c["half"]["sigma"] - a["sigma"])
         else:
-            mesh_change = mesh_term.get(s["N"], math.nan)
+            mesh_change = mesh_term.get((s["N"], s["mode"]), math.nan)
         bias = plan["damping"][mesh].core_bias(use["freq_hz"] if math.isfinite(use["freq_hz"]) else
                                                 model.natural_frequency, model.spring, model.k_n)
         u = rules.uncertainty(use["sigma_err"], dt_change, mesh_change, bias) if math.isfinite(use["sigma_err"]) \
             else math.nan
         cls = rules.classify(use["sigma"], u, window, use["determined"])
-        rows.append({**s, "sigma": use["sigma"], "sigma_err": u, "fit_err": use.get("fit_err", math.nan),
+        pair = {"sigma_mode": use.get("sigma_mode"), "pair_modes": use.get("pair_modes", [])} if plan["pair"] else {}
+        rows.append({**s, **pair, "sigma": use["sigma"], "sigma_err": u, "fit_err": use.get("fit_err", math.nan),
                      "window_change": use.get("window_change", math.nan), "mesh": mesh,
                      "class": cls, "freq_hz": use["freq_hz"], "r2": use["r2"],
                      "sigma_coarse": a["sigma"],
@@ -153,11 +180,13 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
 def _band_summary(band_list, rows, plan) -> list[dict]:
     out = []
     for b in band_list:
-        mine = [r for r in rows if r["N"] == b["N"]]
+        mine = [r for r in rows if (r["N"], r["mode"]) == (b["N"], b["mode"])]
         ok = [r for r in mine if math.isfinite(r["sigma"])]
         top = max(ok, key=lambda r: r["sigma"]) if ok else None
         meshes = sorted({r["mesh"] for r in mine}, key=list(config.MESH_PRESETS)[::-1].index)
-        out.append({"N": b["N"], "omega_N": b["omega_N"], "interval": b["interval"],
+        pair = {"label": f"band N = {b['N']} of the {b['mode']} mode ({b['shape']})"} if plan["pair"] else {}
+        out.append({"N": b["N"], "mode": b["mode"], "shape": b["shape"], "upper_share": b["upper_share"], **pair,
+                    "omega_N": b["omega_N"], "interval": b["interval"],
                     "scanned": [min(r["omega"] for r in mine), max(r["omega"] for r in mine)] if mine else None,
                     "largest_sigma": None if top is None else top["sigma"],
                     "largest_sigma_omega": None if top is None else top["omega"],
@@ -245,6 +274,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     lo, hi = float(np.min(omegas)), float(np.max(omegas))
     plan["case_omega"] = float(case.rotation.to_schedule().values[-1]) if case.rotation.schedule != "constant" \
         else float(case.rotation.omega)
+    plan["pair"] = case.mating_roll.sprung
     request = {"case": plan["ref"], "overrides": list(overrides), "omega": [float(w) for w in omegas],
                "end_time": float(end_time), "scan_step": float(step), "scan_halfwidth": float(halfwidth),
                "numerical_damping": {k: v.beta for k, v in plan["damping"].items()}}
@@ -261,21 +291,28 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
         log.info("numerical damping on the %s mesh: %s", mesh, f"β = {d.beta:.3g} s" if d.beta else
                  "none (the cover's Prony series damps its highest modes)")
 
-    # 2. the case's own speed gives the explicit f_n; every band with its resonance in the range is scanned
+    # 2. the case's own speed gives the explicit f_n (both pair modes' on a sprung mating roll); every band with
+    # its resonance in the range is scanned
     batch = runs.Batch(plan["ref"], plan["base"], out)
     d_case = batch.add(_run(plan, plan["case_omega"]))
     batch.execute(workers, executor, "case speed")
-    band_list, speeds, f_n, pw = _scan_speeds(plan, m, runs.growth(d_case), lo, hi, model)
-    log.info("explicit f_n = %.2f Hz: bands %s; %d speeds", f_n,
-             ", ".join(f"N = {b['N']} (ω_N = {b['omega_N']:.2f})" for b in band_list) or "none", len(speeds))
+    modes = _modes(plan, m, model, d_case)
+    pair = [{"name": md["name"], "f": md["f"]} for md in modes] if plan["pair"] else None
+    f_n = next((md["f"] for md in modes if md["name"] == "core"), modes[-1]["f"])
+    band_list, speeds, pw = _scan_speeds(plan, m, modes, lo, hi)
+    log.info("explicit modes %s: bands %s; %d speeds",
+             ", ".join(f"{md['name']} {md['f']:.2f} Hz ({md['shape']})" for md in modes),
+             ", ".join(f"N = {b['N']} {b['mode']} (ω_N = {b['omega_N']:.2f})" for b in band_list) or "none",
+             len(speeds))
     dirs = {s["omega"]: batch.add(_run(plan, s["omega"])) for s in speeds}
     batch.execute(workers, executor, "scan")
-    fits = {w: runs.growth(d) for w, d in dirs.items()}
+    fits = {w: runs.growth(d, pair) for w, d in dirs.items()}
 
     # 3. the mesh check (and the half step) at every band's deciding speeds
     checks = {}
-    for b in band_list + [{"N": None}]:
-        mine = [{"omega": s["omega"], "sigma": fits[s["omega"]]["sigma"]} for s in speeds if s["N"] == b["N"]]
+    for b in band_list + [{"N": None, "mode": None}]:
+        mine = [{"omega": s["omega"], "sigma": fits[s["omega"]]["sigma"]} for s in speeds
+                if (s["N"], s["mode"]) == (b["N"], b["mode"])]
         for w in scan.deciding_speeds(mine):
             checks[w] = {"fine": batch.add(_run(plan, w, plan["fine"])) if plan["fine"] else None,
                          "half": batch.add(_run(plan, w, half=True))}
@@ -283,7 +320,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
                                        case.geometry.outer_radius, case.geometry.lower_radius)
     forced_check = _forced_check(plan, forced, m, fits, batch, overrides)
     batch.execute(workers, executor, "mesh check")
-    checks = {w: {k: None if d is None else runs.growth(d) for k, d in c.items()} for w, c in checks.items()}
+    checks = {w: {k: None if d is None else runs.growth(d, pair) for k, d in c.items()} for w, c in checks.items()}
 
     # 4. classes by size, bands, verdict
     rows = _rows(plan, speeds, fits, checks, model)
@@ -303,7 +340,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     batch.execute(workers, executor, "margins")
     window = plan["end_time"] - runs.FIT_START
     for cf in confirm:
-        g = runs.growth(cf.pop("run"))
+        g = runs.growth(cf.pop("run"), pair)
         cf.update(sigma=g["sigma"], sigma_err=g["sigma_err"],
                   **{"class": rules.classify(g["sigma"], g["sigma_err"], window, g["determined"])})
     if len(confirm) == 2:
@@ -322,7 +359,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     result = jsonable({
         "case": case.name, "verdict": v, "verdict_reason": why,
         "omega_range": [lo, hi], "omega_step": float(np.min(np.diff(omegas))) if len(omegas) > 1 else None,
-        "case_omega": plan["case_omega"], "explicit_frequency_hz": f_n,
+        "case_omega": plan["case_omega"], "explicit_frequency_hz": f_n, "modes": modes,
         "speeds": rows, "bands": bands, "predicted_windows": pw, "predictor_errors": _predictor_errors(pw, rows),
         "margins": margin,
         "forced_response": {"definition": "steady core vibration |Y_nu| (m) driven by each stated imperfection "

@@ -25,6 +25,10 @@ residual of a contact-driven record or of an unmodelled root near f_k).
 The record's growth rate is the largest σ_k (``sigma``) with its standard error (``sigma_err``): the
 root that decides whether the vibration grows. It is *determined* when the fit holds (R² ≥
 :data:`R2_MIN`) and its error is below :data:`SIGMA_ERR_MAX`; otherwise the record does not tell σ.
+A pair (a mating roll on its own support) rings in two coupled vertical modes whose frequencies lie further
+apart than the fit's band (159 and 264 Hz for a 2000-kg mating roll on a 200-Hz support): :func:`estimate_modes`
+fits both at once (:func:`fenics_barring.analysis.free_modes.fit_free_modes`) and then estimates each one's rate
+and error as above on the record with the other's fitted vibration taken out.
 Validated on synthetic records (tests/test_growth_rate.py): σ ∈ [−2, 2] 1/s, f − N f_r ∈ [0, 5] Hz,
 1 % noise, the windows of ``assess``: error ≤ 0.05 1/s and within 3 standard errors.
 """
@@ -275,6 +279,27 @@ def estimate(t, y, t0: float | None = None, t1: float | None = None, lines=(), f
         fits.append(fit)
     best = min(fits, key=lambda f: f["bic"])
     return _summarise(best, tau, yy, dt, t0, t1, lines)
+
+
+def estimate_modes(t, y, freqs, t0: float | None = None, t1: float | None = None) -> list[GrowthRate]:
+    """One :func:`estimate` per vibration of a record that rings at the separated frequencies ``freqs`` (Hz; the
+    pair's two coupled modes), sorted by frequency: all are fitted at once
+    (:func:`fenics_barring.analysis.free_modes.fit_free_modes`, over [t0, t1] s), then each one's rate is
+    estimated from its fitted frequency on y(t) (m) less the other fitted vibrations.
+
+    Raises:
+        ValueError: as :func:`estimate`, or too few samples for the joint fit.
+    """
+    from fenics_barring.analysis.free_modes import fit_free_modes
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    t0 = float(t[0]) if t0 is None else float(t0)
+    t1 = float(t[-1]) if t1 is None else float(t1)
+    joint = fit_free_modes(t, y, freqs, t0, t1)
+    tau = t - t0
+    parts = [m.amplitude * np.exp(np.clip(m.sigma * tau, -50.0, 50.0)) * np.cos(2 * np.pi * m.f * tau + m.phase)
+             for m in joint.modes]
+    total = np.sum(parts, axis=0)
+    return [estimate(t, y - (total - part), t0, t1, f_guess=m.f) for m, part in zip(joint.modes, parts)]
 
 
 def _modes_significant(fit, tau, dt, lines) -> bool:

@@ -120,11 +120,24 @@ def margin_lines(mg: dict) -> list[str]:
     return lines
 
 
+def pair_lines(result: dict) -> list[str]:
+    """The pair's two coupled modes in words (a sprung mating roll), or nothing for the upper roll alone."""
+    modes = result.get("modes", [])
+    if len(modes) < 2:
+        return []
+    each = "; ".join(f"`{md['name']}` at {md['f']:.2f} Hz (predictor {md['f_predicted']:.2f} Hz), the upper roll's "
+                     f"share of its kinetic energy {md['upper_share']:.2f}: {md['shape']}" for md in modes)
+    return [f"The mating roll is on its own support: the kicked pair rings in two coupled modes, {each} (coupled when "
+            "the share is between 1/3 and 2/3). The bands of both are scanned; each speed's σ is the larger of the two "
+            "modes' with its error.", ""]
+
+
 def write_report(out: Path, result: dict, m, forced) -> None:
     """DIR/report.md and DIR/assessment.png|pdf."""
     out = Path(out)
     plot_assessment(out / "assessment", result, m, forced)
     rules = result["rules"]
+    pair = len(result.get("modes", [])) > 1
     damping = ", ".join(f"{k}: β = {v:.3g} s" if v else f"{k}: none" for k, v in rules["numerical_damping_beta"].items())
     lines = [f"# Barring assessment: {result['case']}", "", verdict_sentence(result), "",
              "![map and explicit points](assessment.png)", "",
@@ -133,13 +146,16 @@ def write_report(out: Path, result: dict, m, forced) -> None:
              f"{result['case_omega']:g} rad/s). Every band N whose resonance ω_N = 2π f_n/N lies in the range "
              f"± {rules['range_margin']:.0%} is scanned over ω_N ± {rules['scan_halfwidth']:g} rad/s at "
              f"{rules['scan_step']:g} rad/s.", "",
-             "| N | ω_N (rad/s) | scanned (rad/s) | largest σ (1/s) at ω | classes | meshes |", "|---|---|---|---|---|---|"]
+             *pair_lines(result),
+             "| N | ω_N (rad/s) | scanned (rad/s) | largest σ (1/s) at ω | classes | meshes |" + (" mode |" if pair else ""),
+             "|---|---|---|---|---|---|" + ("---|" if pair else "")]
     for b in result["bands"]:
         counts = ", ".join(f"{b['classes'].count(c)} {c}" for c in ("grows", "decays", "marginal", "unresolved")
                            if b["classes"].count(c))
         sc = "—" if b["scanned"] is None else f"{b['scanned'][0]:.2f}–{b['scanned'][1]:.2f}"
         top = "—" if b["largest_sigma"] is None else f"{b['largest_sigma']:+.3f} at {b['largest_sigma_omega']:.2f}"
-        lines.append(f"| {b['N']} | {b['omega_N']:.2f} | {sc} | {top} | {counts} | {', '.join(b['meshes'])} |")
+        lines.append(f"| {b['N']} | {b['omega_N']:.2f} | {sc} | {top} | {counts} | {', '.join(b['meshes'])} |"
+                     + (f" {b['mode']}: {b['shape']} |" if pair else ""))
     lines += ["", "## Explicit speeds", "",
               f"Each speed run for {rules['end_time']:g} s at constant speed (round mesh, kicked core, no imperfection; "
               f"numerical damping {damping}); σ estimated over [{rules['fit_start']:g} s, end] with its standard error "
@@ -147,12 +163,13 @@ def write_report(out: Path, result: dict, m, forced) -> None:
               f"{rules['fine_mesh'] or '(no finer)'} mesh and the half step run too; the class uses the finer σ. "
               f"u combines the fit's error, the step's and the mesh's changes and the damping's bias; a speed grows or "
               f"decays when |σ| > max({rules['significance']:g} u, {rules['resolution']:.3f} 1/s), else it is marginal.",
-              "", "| ω (rad/s) | N | why | σ ± u (1/s) | mesh | σ coarse | σ finer | σ Δt/2 | f (Hz) | class |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "", "| ω (rad/s) | N | why | σ ± u (1/s) | mesh | σ coarse | σ finer | σ Δt/2 | f (Hz) | class |"
+              + (" σ of each mode (1/s) |" if pair else ""), "|---|---|---|---|---|---|---|---|---|---|" + ("---|" if pair else "")]
     for r in result["speeds"]:
+        each = ", ".join(f"{d['name']} {_f(d['sigma'])} ± {_f(d['sigma_err'], '.3f')}" for d in r.get("pair_modes", []))
         lines.append(f"| {r['omega']:.2f} | {r['N']} | {r['reason']} | {_f(r['sigma'])} ± {_f(r['sigma_err'], '.3f')} | "
                      f"{r['mesh']} | {_f(r['sigma_coarse'])} | {_f(r['sigma_fine'])} | {_f(r['sigma_half_dt'])} | "
-                     f"{_f(r['freq_hz'], '.2f')} | {r['class']} |")
+                     f"{_f(r['freq_hz'], '.2f')} | {r['class']} |" + (f" {each} |" if pair else ""))
     errs = [r["energy_error"] for r in result["speeds"] if r.get("energy_error") is not None]
     if errs:
         lines += ["", f"Largest relative energy error of these runs: {max(errs):.2g}."]

@@ -3,7 +3,9 @@
 * :func:`closeness` and :func:`predicted_windows`: where the predictor calls a band unstable (it guides:
   its windows are scanned, never trusted);
 * :func:`resolution`, :func:`uncertainty`, :func:`classify`: a speed's class by the size of its rate;
-* :func:`verdict`: the roll's verdict from the classes of every scanned band.
+* :func:`verdict`: the roll's verdict from the classes of every scanned band;
+* :func:`mode_shape`: the name of one of the pair's coupled modes (a mating roll on its own support) by who
+  carries its kinetic energy.
 
 A speed *grows* or *decays* only when |σ| exceeds both twice its uncertainty u (the fit's standard
 error, the step's and the mesh's changes of σ, the numerical damping's bias on the core root, in
@@ -28,6 +30,10 @@ SIGMA_NEAR = 1.0
 RESOLUTION_GAIN = 0.03
 #: |σ| must exceed this many uncertainties for a class other than "marginal"
 SIGNIFICANCE = 2.0
+#: a pair mode is "coupled" when the body carrying less of its kinetic energy carries at least this fraction of
+#: what the other carries (the upper roll's share between 1/3 and 2/3)
+COUPLED_RATIO = 0.5
+SHAPES = ("upper-roll-dominated", "mating-roll-dominated", "coupled")
 CLASSES = ("grows", "decays", "marginal", "unresolved")
 VERDICTS = ("bars", "no barring", "unresolved")
 
@@ -37,8 +43,9 @@ def closeness(m) -> np.ndarray:
     """c[i, j] of band N = orders[j] at ω = omega[i] (-): max(σ_core/SIGMA_NEAR, (r − 1)/REGEN_NEAR); > 0 is a
     growing root of the predictor, > −1 a near one.
 
-    ``m``: :class:`fenics_barring.predict.StabilityMap` (omega, orders, regeneration, core_sigma, core_polygon).
-    NaN regenerations count as far (−inf).
+    ``m``: :class:`fenics_barring.predict.StabilityMap` (omega, orders, regeneration, core_sigma, core_polygon,
+    sigma, origin). NaN regenerations count as far (−inf). With a mating roll on its own support the band's
+    largest root, where it is the pair's other coupled mode (origin "mating"), counts as the core root does.
     """
     reg = np.where(np.isfinite(m.regeneration), (np.asarray(m.regeneration) - 1.0) / REGEN_NEAR, -np.inf)
     core = np.full(reg.shape, -np.inf)
@@ -46,6 +53,10 @@ def closeness(m) -> np.ndarray:
         j = np.flatnonzero(np.asarray(m.orders) == n)
         if j.size and np.isfinite(s):
             core[i, j[0]] = s / SIGMA_NEAR
+    for i, row in enumerate(m.origin):
+        for j, origin in enumerate(row):
+            if origin == "mating" and np.isfinite(m.sigma[i][j]):
+                core[i, j] = max(core[i, j], m.sigma[i][j] / SIGMA_NEAR)
     return np.maximum(reg, core)
 
 
@@ -103,16 +114,31 @@ def classify(sigma: float, u: float, window: float, determined: bool = True) -> 
     return "grows" if sigma > 0 else "decays"
 
 
+# ---------------------------------------------------------------------------------- a pair mode's name
+def mode_shape(upper_share: float) -> str:
+    """The name of a coupled mode of the pair from the upper roll's share of its kinetic energy,
+    q = M Y_u² / (M Y_u² + m_l Y_l²) (-; M, m_l the two masses, Y_u, Y_l the mode's amplitudes):
+    "coupled" when the smaller share is at least COUPLED_RATIO of the larger (1/3 ≤ q ≤ 2/3), else
+    "upper-roll-dominated" (q > 2/3) or "mating-roll-dominated" (q < 1/3). A fixed mating roll: q = 1."""
+    q = float(upper_share)
+    if not 0.0 <= q <= 1.0:
+        raise ValueError(f"upper_share {q:g} must be in [0, 1]")
+    if min(q, 1.0 - q) >= COUPLED_RATIO * max(q, 1.0 - q) - 1e-12:   # q = 1/3 and 2/3 in floating point
+        return "coupled"
+    return "upper-roll-dominated" if q > 0.5 else "mating-roll-dominated"
+
+
 # ---------------------------------------------------------------------------------- the verdict
 def verdict(bands: list[dict], slow_growth_bands=(), outside: dict | None = None) -> tuple[str, str]:
     """(verdict, reason in words) from the scanned bands.
 
-    ``bands``: [{"N", "classes": [class per scanned speed], "speeds": [ω ...]}]; ``outside``: the same for the
+    ``bands``: [{"N", "classes": [class per scanned speed], "speeds": [ω ...]}], named by their ``label`` if they
+    have one (a pair's bands: "band N = 11 of the mating mode"); ``outside``: the same for the
     explicit speeds in no band (the case's own speed, the range's ends), or None. "bars" when any explicit speed
     grows; "no barring" only when every explicit speed decays and no band has a slow memory root that grows
     (``slow_growth_bands``: the runs cannot see it); else "unresolved", naming the bands and why.
     """
-    groups = [(f"band N = {b['N']}", b) for b in bands]
+    groups = [(b.get("label", f"band N = {b['N']}"), b) for b in bands]
     if outside and outside["speeds"]:
         groups.append(("outside the bands", outside))
     grows = [(name, w) for name, b in groups for c, w in zip(b["classes"], b["speeds"]) if c == "grows"]

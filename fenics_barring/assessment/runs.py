@@ -121,11 +121,29 @@ class Batch:
         self.tasks = []
 
 
-def growth(run: Path) -> dict:
+def pair_frequencies(run: Path, guesses) -> list[float]:
+    """The explicit frequencies (Hz, ascending) of the pair's coupled modes in a finished run: both fitted at once
+    to the core's displacement over [FIT_START, end] (:func:`fenics_barring.analysis.free_modes.fit_free_modes`)
+    from ``guesses`` (Hz, the predictor's). Raises ValueError (OSError) for a run without a record to fit."""
+    from fenics_barring import plots
+    from fenics_barring.analysis.free_modes import fit_free_modes
+    cols = plots.read_series(run / "timeseries.h5")
+    t = np.asarray(cols["t"], float)
+    fit = fit_free_modes(t, np.asarray(cols["y"], float), guesses, FIT_START, float(t[-1]))
+    return [m.f for m in fit.modes]
+
+
+def growth(run: Path, pair: list[dict] | None = None) -> dict:
     """The growth-rate estimate of a finished run: sigma; sigma_err, the estimate's standard error (fit_err) and
     the change of σ when the window ends at WINDOW_CHECK of the record (window_change) in quadrature; freq_hz,
     r2, determined, reason, modes, energy_error (NaN and determined False for a run that did not finish or has
-    no record to fit)."""
+    no record to fit).
+
+    ``pair``: the pair's coupled modes [{"name", "f" (Hz)}, ...] ascending in f (a mating roll on its own
+    support): each is estimated (:func:`fenics_barring.assessment.growth_rate.estimate_modes`), listed in
+    ``pair_modes`` with its name and the keys above, and the run's sigma is the largest of them with its error
+    (``sigma_mode`` names it); the run is determined only where every mode is.
+    """
     from fenics_barring import plots
     from fenics_barring.assessment import growth_rate
     nan = {"sigma": math.nan, "sigma_err": math.nan, "freq_hz": math.nan, "r2": math.nan, "determined": False,
@@ -133,20 +151,42 @@ def growth(run: Path) -> dict:
     if not (run / "summary.json").exists():
         return {**nan, "reason": "the run did not finish"}
     summary = json.loads((run / "summary.json").read_text())
+    energy = summary.get("max_rel_energy_error", math.nan)
     cols = plots.read_series(run / "timeseries.h5")
     t, y = np.asarray(cols["t"], float), np.asarray(cols["y"], float)
+    t_short = FIT_START + WINDOW_CHECK * (float(t[-1]) - FIT_START)
+    if pair is None:
+        def fits(t1):
+            return [growth_rate.estimate(t, y, FIT_START, t1)]
+    else:
+        def fits(t1):
+            return growth_rate.estimate_modes(t, y, [m["f"] for m in pair], FIT_START, t1)
     try:
-        e = growth_rate.estimate(t, y, FIT_START, float(t[-1]))
+        full = fits(float(t[-1]))
     except ValueError as err:
-        return {**nan, "reason": str(err), "energy_error": summary.get("max_rel_energy_error", math.nan)}
+        return {**nan, "reason": str(err), "energy_error": energy}
     # the record's σ is one number only as far as the window does not move it (a window too short to fit: 0)
     try:
-        short = growth_rate.estimate(t, y, FIT_START, FIT_START + WINDOW_CHECK * (float(t[-1]) - FIT_START))
-        window_change = abs(short.sigma - e.sigma) if short.determined else 0.0
+        short = fits(t_short)
     except ValueError:
-        window_change = 0.0
+        short = [None] * len(full)
+    each = [_one(e, s, energy) for e, s in zip(full, short)]
+    if pair is None:
+        return each[0]
+    for m, d in zip(pair, each):
+        d["name"] = m["name"]
+    top = max(each, key=lambda d: d["sigma"])
+    bad = [f"{d['name']} mode: {d['reason']}" for d in each if not d["determined"]]
+    return {**top, "determined": not bad, "reason": "; ".join(bad), "sigma_mode": top["name"],
+            "pair_modes": [{k: d[k] for k in ("name", "sigma", "sigma_err", "fit_err", "window_change", "freq_hz",
+                                              "r2", "determined")} for d in each]}
+
+
+def _one(e, short, energy) -> dict:
+    """growth()'s keys of one estimate ``e`` beside its estimate over the shorter window (None: not fitted)."""
+    window_change = abs(short.sigma - e.sigma) if short is not None and short.determined else 0.0
     return {"sigma": e.sigma, "sigma_err": math.hypot(e.sigma_err, window_change), "fit_err": e.sigma_err,
             "window_change": window_change, "freq_hz": e.f, "r2": e.r2, "determined": e.determined,
             "reason": e.reason, "modes": [{"sigma": m.sigma, "sigma_err": m.sigma_err, "f": m.f,
                                            "amplitude": m.amplitude} for m in e.modes],
-            "window": [e.t0, e.t1], "energy_error": summary.get("max_rel_energy_error", math.nan)}
+            "window": [e.t0, e.t1], "energy_error": energy}

@@ -7,6 +7,10 @@ frequency, Hz, from the run at the case's own speed) lies within the assessed ra
 is scanned too, at the same step, widened by the predictor's calibrated error :data:`PREDICTOR_OFFSET`;
 the case's own speed and the range's ends are always run. Speeds closer than :data:`MERGE` rad/s are one.
 
+With a mating roll on its own support the kicked roll rings in the pair's two coupled vertical modes, each
+with its own explicit frequency: :func:`mode_bands` scans the bands of every mode (ω_N = 2π f/N for each f),
+each band tagged with its mode; a speed belongs to the band (of either mode) whose ω_N is nearest.
+
 :func:`deciding_speeds` names, per band, where the finer mesh must check: the largest explicit σ and the
 σ nearest zero.
 """
@@ -46,6 +50,13 @@ def bands(f_n: float, lo: float, hi: float, halfwidth: float = HALFWIDTH) -> lis
     return sorted(out, key=lambda b: b["omega_N"])
 
 
+def mode_bands(modes: list[dict], lo: float, hi: float, halfwidth: float = HALFWIDTH) -> list[dict]:
+    """:func:`bands` of every mode in ``modes`` ([{"name", "f" (Hz), ...}]: one for a fixed mating roll, the pair's
+    two coupled modes on a sprung one), each band tagged with its mode's ``name`` as "mode", sorted by ω_N."""
+    out = [{**b, "mode": m["name"]} for m in modes for b in bands(m["f"], lo, hi, halfwidth)]
+    return sorted(out, key=lambda b: b["omega_N"])
+
+
 def grid(a: float, b: float, step: float) -> np.ndarray:
     """Speeds from a to b (rad/s) at most ``step`` apart, both ends included, on multiples of the step."""
     start, stop = math.floor(a / step) * step, math.ceil(b / step) * step
@@ -54,15 +65,17 @@ def grid(a: float, b: float, step: float) -> np.ndarray:
 
 def speeds(band_list: list[dict], windows: list[dict], case_omega: float, lo: float, hi: float,
            step: float = STEP) -> list[dict]:
-    """The explicit speeds: [{"omega", "N", "reason"}] sorted by ω (module docstring).
+    """The explicit speeds: [{"omega", "N", "mode", "reason"}] sorted by ω (module docstring).
 
-    ``N`` is the band a speed belongs to: the scanned band whose ω_N is nearest.
+    ``N`` and ``mode`` are the band a speed belongs to: the scanned band whose ω_N is nearest (its "mode" if the
+    bands carry one, :func:`mode_bands`; None without bands).
     """
     if not 0 < step <= MAX_STEP:
         raise ValueError(f"scan step {step:g} rad/s must be in (0, {MAX_STEP:g}]")
     picks = [(case_omega, "the case's own speed")]
     for b in band_list:
-        picks += [(float(w), f"scan of band N = {b['N']} around ω_N = {b['omega_N']:.2f}")
+        of = f" of the {b['mode']} mode" if b.get("mode") not in (None, "core") else ""
+        picks += [(float(w), f"scan of band N = {b['N']}{of} around ω_N = {b['omega_N']:.2f}")
                   for w in grid(*b["interval"], step)]
     for w in windows:
         picks += [(float(x), f"predicted window of N = {w['N']} ({w['lo']:.2f}–{w['hi']:.2f}) ± {PREDICTOR_OFFSET:g}")
@@ -73,15 +86,18 @@ def speeds(band_list: list[dict], windows: list[dict], case_omega: float, lo: fl
         if w <= 0:
             continue
         if all(abs(w - o["omega"]) >= MERGE for o in out):
-            out.append({"omega": round(float(w), 2), "N": band_of(w, band_list), "reason": why})
+            near = nearest_band(w, band_list)
+            out.append({"omega": round(float(w), 2), "N": None if near is None else int(near["N"]),
+                        "mode": None if near is None else near.get("mode"), "reason": why})
     return sorted(out, key=lambda o: o["omega"])
 
 
-def band_of(omega: float, band_list: list[dict]) -> int | None:
+def nearest_band(omega: float, band_list: list[dict]) -> dict | None:
     """The scanned band whose ω_N is nearest ``omega`` (None without bands)."""
     if not band_list:
         return None
-    return int(min(band_list, key=lambda b: abs(b["omega_N"] - omega))["N"])
+    return min(band_list, key=lambda b: abs(b["omega_N"] - omega))
+
 
 
 def deciding_speeds(rows: list[dict]) -> list[float]:
