@@ -28,7 +28,9 @@ root that decides whether the vibration grows. It is *determined* when the fit h
 A pair (a mating roll on its own support) rings in two coupled vertical modes whose frequencies lie further
 apart than the fit's band (159 and 264 Hz for a 2000-kg mating roll on a 200-Hz support): :func:`estimate_modes`
 fits both at once (:func:`fenics_barring.analysis.free_modes.fit_free_modes`) and then estimates each one's rate
-and error as above on the record with the other's fitted vibration taken out.
+and error as above on the record with the other's fitted vibration taken out. Each mode's R² is that of the
+pair's record: its fit's residual over the variance of the whole record (the smaller mode of a pair carries a few
+per cent of the record, and the other mode's small misfit is its residual too).
 Validated on synthetic records (tests/test_growth_rate.py): σ ∈ [−2, 2] 1/s, f − N f_r ∈ [0, 5] Hz,
 1 % noise, the windows of ``assess``: error ≤ 0.05 1/s and within 3 standard errors.
 """
@@ -299,7 +301,19 @@ def estimate_modes(t, y, freqs, t0: float | None = None, t1: float | None = None
     parts = [m.amplitude * np.exp(np.clip(m.sigma * tau, -50.0, 50.0)) * np.cos(2 * np.pi * m.f * tau + m.phase)
              for m in joint.modes]
     total = np.sum(parts, axis=0)
-    return [estimate(t, y - (total - part), t0, t1, f_guess=m.f) for m, part in zip(joint.modes, parts)]
+    sel = (t >= t0) & (t <= t1)
+
+    def variance(x):
+        return float(np.sum((x[sel] - x[sel].mean()) ** 2))
+
+    out = []
+    for m, part in zip(joint.modes, parts):
+        own = y - (total - part)
+        e = estimate(t, own, t0, t1, f_guess=m.f)
+        r2 = 1.0 - (1.0 - e.r2) * variance(own) / variance(y)   # the residual over the pair's record
+        reason = _reason(r2, e.sigma_err)
+        out.append(dataclasses.replace(e, r2=float(r2), determined=not reason, reason=reason))
+    return out
 
 
 def _modes_significant(fit, tau, dt, lines) -> bool:
@@ -353,6 +367,16 @@ def _correlation_time(resid) -> float:
     return float(1.0 + 2.0 * np.sum(rho[1:m]))
 
 
+def _reason(r2: float, sigma_err: float) -> str:
+    """Why a fit of R² ``r2`` whose largest rate has the standard error ``sigma_err`` (1/s) does not determine σ
+    ('' when it does)."""
+    if not (math.isfinite(r2) and r2 >= R2_MIN):
+        return f"the fit does not hold (R² = {r2:.3g} < {R2_MIN:g})"
+    if not (math.isfinite(sigma_err) and sigma_err <= SIGMA_ERR_MAX):
+        return f"σ's standard error {sigma_err:.3g} 1/s exceeds {SIGMA_ERR_MAX:g} 1/s"
+    return ""
+
+
 def _summarise(fit, tau, y, dt, t0, t1, lines) -> GrowthRate:
     p, cov, coef = fit["p"], fit["cov"], fit["coef"]
     sst = float(np.sum((y - y.mean()) ** 2))
@@ -363,10 +387,6 @@ def _summarise(fit, tau, y, dt, t0, t1, lines) -> GrowthRate:
              for k, (s_err, f_err) in enumerate(_mode_errors(fit, dt))]
     modes.sort(key=lambda m: -m.amplitude)
     top = max(modes, key=lambda m: m.sigma)
-    reason = ""
-    if not (math.isfinite(r2) and r2 >= R2_MIN):
-        reason = f"the fit does not hold (R² = {r2:.3g} < {R2_MIN:g})"
-    elif not (math.isfinite(top.sigma_err) and top.sigma_err <= SIGMA_ERR_MAX):
-        reason = f"σ's standard error {top.sigma_err:.3g} 1/s exceeds {SIGMA_ERR_MAX:g} 1/s"
+    reason = _reason(r2, top.sigma_err)
     return GrowthRate(sigma=top.sigma, sigma_err=top.sigma_err, f=top.f, modes=tuple(modes), r2=float(r2),
                       noise_factor=float(q), determined=not reason, reason=reason, t0=t0, t1=t1, lines=lines)
