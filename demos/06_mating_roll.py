@@ -150,7 +150,8 @@ for r in explicit["speeds"]:
         predicted = float(np.interp(r["omega"], OMEGAS, sig))
         agree.append(bool(np.sign(predicted) == np.sign(d["sigma"])))
 print(f"sign agreement of the predictor with the explicit modes: {sum(agree)} of {len(agree)} (mode, speed) pairs")
-(OUT / "windows.json").write_text(json.dumps({"modes": modes, "windows": windows,
+two_mass = {"M": sprung.mass, "k": sprung.spring, "m_l": m_l, "k_l": k_l, "k_n": sprung.k_n}
+(OUT / "windows.json").write_text(json.dumps({"modes": modes, "windows": windows, "two_mass": two_mass,
                                               "sign_agreement": [sum(agree), len(agree)]}, indent=2))
 # -
 

@@ -38,6 +38,7 @@ OUTPUTS = {
                        "responses.png", "sweep_summary.json"],
     "05_cover_from_dma": ["raw_sets.png", "cover.toml", "cover.png", "predict-40C/stability_map.png", "maps.json",
                           "assess-40C/assessment.json", "assess-40C/report.md"],
+    "06_mating_roll": ["mating_roll_windows.png", "windows.json"],
 }
 
 
@@ -88,7 +89,7 @@ def _venv_kernel(root) -> str | None:
 
 #: the order the demos start in, two at a time: the longest first (demo 05 compiles the kernels of its fitted cover
 #: and runs an assessment), the others, on the default case's kernels, beside it
-ORDER = ("05_cover_from_dma", "02_default_run", "04_speed_sweep", "01_static_nip", "03_nip_waves")
+ORDER = ("05_cover_from_dma", "02_default_run", "04_speed_sweep", "01_static_nip", "03_nip_waves", "06_mating_roll")
 
 
 def _selected_demos(items) -> list[str]:
@@ -300,3 +301,15 @@ def test_demo_runs(name, executed):
         assert [f30, s30, w30] == pytest.approx([cold["core_freq_hz"], cold["core_sigma"], cold["peak_N9"]], abs=0.01)
         assert [f40, s40, w40] == pytest.approx([warm["core_freq_hz"], warm["core_sigma"], warm["peak_N9"]], abs=0.01)
         assert json.loads((out / "assess-40C" / "assessment.json").read_text())["verdict"] == "no barring"
+    elif name == "06_mating_roll":
+        res = json.loads((out / "windows.json").read_text())
+        # the pair's modes: two masses on their supports joined by the static nip stiffness (closed form)
+        M, k, m_l, k_l, k_n = (res["two_mass"][key] for key in ("M", "k", "m_l", "k_l", "k_n"))
+        tr, det = (k + k_n) / M + (k_l + k_n) / m_l, ((k + k_n) * (k_l + k_n) - k_n ** 2) / (M * m_l)
+        w2 = sorted([0.5 * tr - math.sqrt(0.25 * tr ** 2 - det), 0.5 * tr + math.sqrt(0.25 * tr ** 2 - det)])
+        assert [m["f_hz"] for m in res["modes"]] == pytest.approx([math.sqrt(w) / (2 * math.pi) for w in w2], rel=1e-9)
+        assert [m["shape"] for m in res["modes"]] == ["coupled", "coupled"]
+        # the fixed roll's N = 9 window is gone on the support; the mating mode opens N = 12 near 140 rad/s
+        assert any(w["N"] == 9 for w in res["windows"]["fixed core"])
+        assert not any(w["N"] == 9 for key in ("sprung core", "sprung mating") for w in res["windows"][key])
+        assert any(w["N"] == 12 and w["lo"] <= 141.0 <= w["hi"] for w in res["windows"]["sprung mating"])

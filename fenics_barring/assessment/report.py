@@ -1,6 +1,7 @@
 """report.md and assessment.png|pdf of ``assess`` (:mod:`fenics_barring.assessment.command`).
 
-The figure: the predictor's core root per polygon band N, the explicit rates of the scan (σ on the mesh
+The figure: the predictor's core root per polygon band N (with a mating roll on its own support also the
+pair's other coupled root, "mating", dashed, where it is its band's largest root), the explicit rates of the scan (σ on the mesh
 that decides it, with its uncertainty as error bar; filled red: grows, open blue: decays, orange:
 marginal; grey crosses at σ = 0: unresolved, no σ drawn); the memory roots' regeneration r_N of the
 same bands (instability at r = 1); and, where the case states imperfections, the predicted forced
@@ -44,6 +45,10 @@ def plot_assessment(out_stem: Path, result: dict, m, forced, formats=("png", "pd
         core = np.where(np.asarray(m.core_polygon) == N, m.core_sigma, np.nan)
         ax.plot(m.omega, core, "-", lw=1.4, color=color, label=f"predictor core root in band N = {N}")
         axr.plot(m.omega, m.regeneration[:, N - 1], "-", lw=1.0, color=color, label=f"N = {N}")
+    mating = np.array([[o == "mating" for o in row] for row in m.origin], bool)
+    for k, j in enumerate(np.flatnonzero(mating.any(axis=0))):
+        ax.plot(m.omega, np.where(mating[:, j], np.asarray(m.sigma)[:, j], np.nan), "--", lw=1.4,
+                color=plt.get_cmap("autumn")(k / 4 % 1), label=f"predictor mating root in band N = {m.orders[j]}")
     for cls, style in CLASS_STYLE.items():
         sel = [r for r in rows if r["class"] == cls and r["sigma"] is not None and math.isfinite(r["sigma"])]
         if not sel:
