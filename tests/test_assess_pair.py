@@ -108,3 +108,21 @@ def test_each_mode_of_a_two_mode_record_has_its_own_rate(s_core, s_mating, a_mat
     for e, truth in zip(est, (s_core, s_mating)):
         assert e.determined
         assert abs(e.sigma - truth) <= max(3 * e.sigma_err, 0.02)
+
+
+def test_each_speed_is_classed_for_each_mode_in_its_own_band():
+    """The pair: every speed has one row per mode, in that mode's nearest band (N = 12 of the mating mode, N = 7
+    of the core mode over 137–144 rad/s); the speed grows where either mode grows, decays where both decay."""
+    from fenics_barring.assessment.command import _mode_speeds, _per_speed
+    modes = [{"name": "core", "f": 158.66}, {"name": "mating", "f": 264.0}]
+    b = scan.mode_bands(modes, 139.0, 142.0, 1.0)
+    speeds = scan.speeds(b, [], 140.5, 139.0, 142.0)
+    rows = _mode_speeds(speeds, b, modes, pair=True)
+    assert len(rows) == 2 * len(speeds)
+    assert {(r["N"], r["mode"]) for r in rows} == {(7, "core"), (12, "mating")}
+    assert _mode_speeds(speeds, b, modes, pair=False) == speeds
+    classes = [{"omega": 140.0, "class": "decays"}, {"omega": 140.0, "class": "grows"},
+               {"omega": 141.0, "class": "decays"}, {"omega": 141.0, "class": "decays"},
+               {"omega": 142.0, "class": "marginal"}, {"omega": 142.0, "class": "decays"}]
+    assert _per_speed(classes) == [{"omega": 140.0, "class": "grows"}, {"omega": 141.0, "class": "decays"},
+                                   {"omega": 142.0, "class": "marginal"}]

@@ -138,17 +138,42 @@ def _scan_speeds(plan, m, modes, lo, hi) -> tuple[list, list, list]:
     return band_list, speeds, pw
 
 
-def _rows(plan, speeds, fits, checks, model) -> list[dict]:
-    """One row per speed: the rates, the uncertainty and the class (:mod:`.rules`)."""
-    window = plan["end_time"] - runs.FIT_START
-    mesh_term = {}
-    for w, c in checks.items():
-        if c["fine"] is not None and math.isfinite(c["fine"]["sigma"]) and math.isfinite(fits[w]["sigma"]):
-            key = next((s["N"], s["mode"]) for s in speeds if s["omega"] == w)
-            mesh_term[key] = max(mesh_term.get(key, 0.0), abs(c["fine"]["sigma"] - fits[w]["sigma"]))
-    rows = []
+def _mode_speeds(speeds, band_list, modes, pair: bool) -> list[dict]:
+    """What is classed: each speed (the upper roll alone), or each speed of each pair mode, in that mode's band
+    whose ω_N is nearest (N None where the mode has no band in the range)."""
+    if not pair:
+        return speeds
+    out = []
     for s in speeds:
-        a, c = fits[s["omega"]], checks.get(s["omega"])
+        for md in modes:
+            near = scan.nearest_band(s["omega"], [b for b in band_list if b["mode"] == md["name"]])
+            out.append({**s, "N": None if near is None else int(near["N"]), "mode": md["name"]})
+    return out
+
+
+def _of_mode(g: dict | None, name) -> dict | None:
+    """The estimate of pair mode ``name`` of a run's :func:`.runs.growth` ``g`` (``g`` itself without pair modes)."""
+    if g is None or not g.get("pair_modes"):
+        return g
+    return {**g, **next(d for d in g["pair_modes"] if d["name"] == name)}
+
+
+def _rows(plan, speeds, fits, checks, model) -> list[dict]:
+    """One row per entry of ``speeds`` (:func:`_mode_speeds`): the rates of its mode, the uncertainty and the class
+    (:mod:`.rules`)."""
+    window = plan["end_time"] - runs.FIT_START
+    views = []
+    for s in speeds:
+        c = checks.get(s["omega"])
+        views.append((s, _of_mode(fits[s["omega"]], s["mode"]),
+                      None if c is None else {k: _of_mode(v, s["mode"]) for k, v in c.items()}))
+    mesh_term = {}
+    for s, a, c in views:
+        if c is not None and c["fine"] is not None and math.isfinite(c["fine"]["sigma"]) and math.isfinite(a["sigma"]):
+            key = (s["N"], s["mode"])
+            mesh_term[key] = max(mesh_term.get(key, 0.0), abs(c["fine"]["sigma"] - a["sigma"]))
+    rows = []
+    for s, a, c in views:
         use, mesh = a, plan["mesh"]
         dt_change = mesh_change = math.nan
         if c is not None:
@@ -164,8 +189,7 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
         u = rules.uncertainty(use["sigma_err"], dt_change, mesh_change, bias) if math.isfinite(use["sigma_err"]) \
             else math.nan
         cls = rules.classify(use["sigma"], u, window, use["determined"])
-        pair = {"sigma_mode": use.get("sigma_mode"), "pair_modes": use.get("pair_modes", [])} if plan["pair"] else {}
-        rows.append({**s, **pair, "sigma": use["sigma"], "sigma_err": u, "fit_err": use.get("fit_err", math.nan),
+        rows.append({**s, "sigma": use["sigma"], "sigma_err": u, "fit_err": use.get("fit_err", math.nan),
                      "window_change": use.get("window_change", math.nan), "mesh": mesh,
                      "class": cls, "freq_hz": use["freq_hz"], "r2": use["r2"],
                      "sigma_coarse": a["sigma"],
@@ -175,6 +199,21 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
                      "reason_unresolved": use["reason"] if cls == "unresolved" else "",
                      "energy_error": a["energy_error"]})
     return rows
+
+
+def _per_speed(rows) -> list[dict]:
+    """One {"omega", "class"} per speed: "grows" if any of its rows (a pair's two modes) grows, "decays" if all
+    decay, else the class of a row that does not decay."""
+    classes = {}
+    for r in rows:
+        classes.setdefault(r["omega"], []).append(r["class"])
+
+    def one(cs):
+        if "grows" in cs:
+            return "grows"
+        return next((c for c in cs if c != "decays"), "decays")
+    out = {w: one(cs) for w, cs in classes.items()}
+    return [{"omega": w, "class": c} for w, c in sorted(out.items())]
 
 
 def _band_summary(band_list, rows, plan) -> list[dict]:
@@ -300,6 +339,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     pair = [{"name": md["name"], "f": md["f"]} for md in modes] if plan["pair"] else None
     f_n = next((md["f"] for md in modes if md["name"] == "core"), modes[-1]["f"])
     band_list, speeds, pw = _scan_speeds(plan, m, modes, lo, hi)
+    classed = _mode_speeds(speeds, band_list, modes, plan["pair"])
     log.info("explicit modes %s: bands %s; %d speeds",
              ", ".join(f"{md['name']} {md['f']:.2f} Hz ({md['shape']})" for md in modes),
              ", ".join(f"N = {b['N']} {b['mode']} (ω_N = {b['omega_N']:.2f})" for b in band_list) or "none",
@@ -310,8 +350,8 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
 
     # 3. the mesh check (and the half step) at every band's deciding speeds
     checks = {}
-    for b in band_list + [{"N": None, "mode": None}]:
-        mine = [{"omega": s["omega"], "sigma": fits[s["omega"]]["sigma"]} for s in speeds
+    for b in band_list + [{"N": None, "mode": md["name"]} for md in modes] + [{"N": None, "mode": None}]:
+        mine = [{"omega": s["omega"], "sigma": _of_mode(fits[s["omega"]], s["mode"])["sigma"]} for s in classed
                 if (s["N"], s["mode"]) == (b["N"], b["mode"])]
         for w in scan.deciding_speeds(mine):
             checks[w] = {"fine": batch.add(_run(plan, w, plan["fine"])) if plan["fine"] else None,
@@ -323,9 +363,9 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     checks = {w: {k: None if d is None else runs.growth(d, pair) for k, d in c.items()} for w, c in checks.items()}
 
     # 4. classes by size, bands, verdict
-    rows = _rows(plan, speeds, fits, checks, model)
+    rows = _rows(plan, classed, fits, checks, model)
     for r in rows:
-        log.info("omega %.2f rad/s (N = %s): sigma %+.3f +- %.3f 1/s (%s) -> %s", r["omega"], r["N"], r["sigma"],
+        log.info("omega %.2f rad/s (N = %s, %s): sigma %+.3f +- %.3f 1/s (%s) -> %s", r["omega"], r["N"], r["mode"], r["sigma"],
                  r["sigma_err"], r["mesh"], r["class"])
     bands = _band_summary(band_list, rows, plan)
     outside = [r for r in rows if r["N"] is None]
@@ -349,7 +389,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     else:
         loss["confirmed"] = False
     loss["confirming_runs"] = confirm
-    margin = {"speed": margins.speed_margin(rows, plan["case_omega"], case.geometry.outer_radius, step),
+    margin = {"speed": margins.speed_margin(_per_speed(rows), plan["case_omega"], case.geometry.outer_radius, step),
               "temperature": margins.temperature_margin(model, plan["xcase"].material, plan["case_omega"]),
               "loss": loss}
     if forced_check is not None:

@@ -133,8 +133,8 @@ def pair_lines(result: dict) -> list[str]:
     each = "; ".join(f"`{md['name']}` at {md['f']:.2f} Hz (predictor {md['f_predicted']:.2f} Hz), the upper roll's "
                      f"share of its kinetic energy {md['upper_share']:.2f}: {md['shape']}" for md in modes)
     return [f"The mating roll is on its own support: the kicked pair rings in two coupled modes, {each} (coupled when "
-            "the share is between 1/3 and 2/3). The bands of both are scanned; each speed's σ is the larger of the two "
-            "modes' with its error.", ""]
+            "the share is between 1/3 and 2/3). The bands of both are scanned; each speed has a σ of each mode, with its "
+            "error, in that mode's nearest band; the roll bars where either grows.", ""]
 
 
 def write_report(out: Path, result: dict, m, forced) -> None:
@@ -169,12 +169,11 @@ def write_report(out: Path, result: dict, m, forced) -> None:
               f"u combines the fit's error, the step's and the mesh's changes and the damping's bias; a speed grows or "
               f"decays when |σ| > max({rules['significance']:g} u, {rules['resolution']:.3f} 1/s), else it is marginal.",
               "", "| ω (rad/s) | N | why | σ ± u (1/s) | mesh | σ coarse | σ finer | σ Δt/2 | f (Hz) | class |"
-              + (" σ of each mode (1/s) |" if pair else ""), "|---|---|---|---|---|---|---|---|---|---|" + ("---|" if pair else "")]
+              + (" mode |" if pair else ""), "|---|---|---|---|---|---|---|---|---|---|" + ("---|" if pair else "")]
     for r in result["speeds"]:
-        each = ", ".join(f"{d['name']} {_f(d['sigma'])} ± {_f(d['sigma_err'], '.3f')}" for d in r.get("pair_modes", []))
         lines.append(f"| {r['omega']:.2f} | {r['N']} | {r['reason']} | {_f(r['sigma'])} ± {_f(r['sigma_err'], '.3f')} | "
                      f"{r['mesh']} | {_f(r['sigma_coarse'])} | {_f(r['sigma_fine'])} | {_f(r['sigma_half_dt'])} | "
-                     f"{_f(r['freq_hz'], '.2f')} | {r['class']} |" + (f" {each} |" if pair else ""))
+                     f"{_f(r['freq_hz'], '.2f')} | {r['class']} |" + (f" {r['mode']} |" if pair else ""))
     errs = [r["energy_error"] for r in result["speeds"] if r.get("energy_error") is not None]
     if errs:
         lines += ["", f"Largest relative energy error of these runs: {max(errs):.2g}."]

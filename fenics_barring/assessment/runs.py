@@ -179,7 +179,7 @@ def growth(run: Path, pair: list[dict] | None = None) -> dict:
     bad = [f"{d['name']} mode: {d['reason']}" for d in each if not d["determined"]]
     return {**top, "determined": not bad, "reason": "; ".join(bad), "sigma_mode": top["name"],
             "pair_modes": [{k: d[k] for k in ("name", "sigma", "sigma_err", "fit_err", "window_change", "freq_hz",
-                                              "r2", "determined")} for d in each]}
+                                              "r2", "determined", "reason")} for d in each]}
 
 
 def _one(e, short, energy) -> dict:
