@@ -116,8 +116,8 @@ for (roll, origin), (sig, band) in curves.items():
 #
 # The committed summary of one `assess` of the sprung case at 140.5 rad/s over 139–142 rad/s (round coarse
 # mesh, 0.2-s kicked runs, its deciding speeds on the medium mesh and at half the step): each speed's σ of both
-# coupled modes, fitted at once from the core's record (`assessment.growth_rate.estimate_modes`), beside the
-# predictor's roots.
+# coupled modes with its uncertainty, fitted at once from the core's record (`assessment.growth_rate.estimate_modes`),
+# beside the predictor's roots.
 
 # +
 explicit = json.loads(EXPLICIT.read_text())
@@ -132,8 +132,7 @@ for key, (sig, band) in curves.items():
     color, ls = style[key]
     ax.plot(OMEGAS, sig, ls, color=color, label=f"predictor, {key[0]} mating roll: {key[1]} root")
 for name, color in (("core", "C0"), ("mating", "C3")):
-    pts = [(r["omega"], d["sigma"], d["sigma_err"]) for r in explicit["speeds"] for d in r["pair_modes"]
-           if d["name"] == name]
+    pts = [(r["omega"], r["sigma"], r["sigma_err"]) for r in explicit["speeds"] if r["mode"] == name]
     w, s, e = (np.array(v) for v in zip(*pts))
     ax.errorbar(w, s, yerr=e, fmt="o", ms=4, color=color, label=f"explicit, sprung: {name} mode")
 ax.axhline(0.0, color="k", lw=0.8)
@@ -144,12 +143,12 @@ fig.savefig(OUT / "mating_roll_windows.png", dpi=110)
 plt.close(fig)
 display(Image(filename=str(OUT / "mating_roll_windows.png"), width=900))
 agree = []
-for r in explicit["speeds"]:
-    for d in r["pair_modes"]:
-        sig, _ = curves[("sprung", d["name"])]
-        predicted = float(np.interp(r["omega"], OMEGAS, sig))
-        agree.append(bool(np.sign(predicted) == np.sign(d["sigma"])))
-print(f"sign agreement of the predictor with the explicit modes: {sum(agree)} of {len(agree)} (mode, speed) pairs")
+for r in explicit["speeds"]:   # one row per speed and mode; marginal rows have no sign to agree with
+    if r["class"] in ("grows", "decays"):
+        sig, _ = curves[("sprung", r["mode"])]
+        agree.append(bool((np.interp(r["omega"], OMEGAS, sig) > 0) == (r["class"] == "grows")))
+print(f"the predictor's sign agrees with the explicit class at {sum(agree)} of the {len(agree)} (mode, speed) pairs "
+      "that grow or decay")
 two_mass = {"M": sprung.mass, "k": sprung.spring, "m_l": m_l, "k_l": k_l, "k_n": sprung.k_n}
 (OUT / "windows.json").write_text(json.dumps({"modes": modes, "windows": windows, "two_mass": two_mass,
                                               "sign_agreement": [sum(agree), len(agree)]}, indent=2))
@@ -157,4 +156,20 @@ two_mass = {"M": sprung.mass, "k": sprung.spring, "m_l": m_l, "k_l": k_l, "k_n":
 
 # ## What the mating roll did
 #
-# (filled in from the measured run)
+# On the fixed mating roll the upper roll's nipped mode (213.0 Hz on the elastic nip) has its predicted
+# windows at N = 10, 9, 8 (132.0–136.0, 147.0–151.5 and 165.0–171.0 rad/s). On its support the
+# mating roll (alone: 200.0 Hz) and the upper roll share both coupled modes, 159.7 Hz and 268.1 Hz, the
+# upper roll carrying 0.58 and 0.42 of their kinetic energy: both are coupled, neither roll's alone. Each
+# mode has its own bands: the N = 9 window is gone, the `mating` mode opens N = 12 at 139.5–142.0 rad/s
+# (and N = 13, 11, 10 at 130–131, 152.0–155.5, 167.0–171.0 rad/s), the `core` mode N = 7 at 143.0–148.0
+# and N = 6 at 167.0–173.0 rad/s (weak, σ ≤ +0.16 1/s). At 140 rad/s, where the predictor has no window on
+# the fixed mating roll, it has one on this one.
+#
+# The explicit check agrees: the assessment at 140.5 rad/s (explicit modes 158.61 and 263.96 Hz) bars, the
+# `mating` mode growing at 139.0–141.0 rad/s (σ = +0.76 … +1.15 1/s, ± 0.29–0.42 on the coarse and medium
+# meshes) in its band N = 12 (ω_12 = 2π · 263.96/12 = 138.21 rad/s) while the `core` mode decays
+# (−0.25 … −0.59 1/s) up to 142.5 rad/s. Of the (mode, speed) pairs that grow or decay beyond their
+# uncertainty, the predictor's sign agrees at 16 of 17; the one that differs is the `mating` mode at
+# 139.0 rad/s, which grows 0.5 rad/s below the predicted window's edge: the explicit mode's frequency is
+# 1.6 % below the elastic nip's 268.1 Hz, which moves its band's resonance down, and its rate lies above
+# the predictor's (as in docs/validation.md, "A mating roll on its own support").
