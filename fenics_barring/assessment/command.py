@@ -6,8 +6,9 @@ so that a rerun with others is refused), ``prediction_map.json``, ``runs/*`` (:m
 
 With a mating roll on its own support the kicked roll rings in the pair's two coupled vertical modes: the run
 at the case's speed gives both explicit frequencies (:func:`.runs.pair_frequencies`, from the predictor's),
-the bands of both are scanned (:func:`.scan.mode_bands`), every run's σ is the larger of the two modes'
-(:func:`.runs.growth`) and each band is named by its mode's shape (:func:`.rules.mode_shape`, from the
+the bands of both are scanned (:func:`.scan.mode_bands`), every run gives both modes' σ (:func:`.runs.growth`),
+each classed in its own mode's nearest band (a speed grows if either mode grows), and each band is named by its
+mode's shape (:func:`.rules.mode_shape`, from the
 predictor's eigenvector on the elastic nip). A fixed mating roll has one mode, ``core``, the upper roll's.
 """
 
