@@ -114,6 +114,8 @@ def measure(solver, t_from: float, t_to: float, every: int = 4) -> dict:
                         np.sum(f[:, 1] * xc[:, 0] ** 2), on.sum(), ext])
         sums[0 if solver.n <= n_mid else 1] += comm.allreduce(row, op=MPI.SUM) if comm.size > 1 else row
     work1 = _works(solver)
+    if not (np.all(np.isfinite(sums)) and math.isfinite(work1[0])):
+        raise RuntimeError(f"the run went unstable before t = {solver.t:.6g} s (non-finite contact forces)")
     halves = [_means(s) for s in sums]
     out = _means(sums.sum(axis=0))
     span = (n_to - n_from) * dt
@@ -195,6 +197,16 @@ def compare(geo: Geometry, points: list[dict], floor: float = 0.0, cells: int = 
     return rows
 
 
+def sampled_peak(zeta: np.ndarray, value: np.ndarray) -> tuple[float, float]:
+    """(ζ, value) at the maximum of the parabola in ln ζ through the largest sample and its two neighbours."""
+    order = np.argsort(zeta)
+    z, v = np.log(np.asarray(zeta, float)[order]), np.asarray(value, float)[order]
+    i = int(np.clip(np.argmax(v), 1, len(v) - 2))
+    c2, c1, c0 = np.polyfit(z[i - 1:i + 2], v[i - 1:i + 2], 2)
+    zp = -c1 / (2 * c2)
+    return math.exp(zp), c0 + c1 * zp + c2 * zp**2
+
+
 def figure(geo: Geometry, rows: list[dict], out: Path, cells: int = 400) -> None:
     """F R*/(P a∞) against ζ: Hunter's curve and the model's points."""
     from fenics_barring.plots.common import pyplot, save_figure
@@ -258,6 +270,16 @@ def main(argv=None) -> int:
             print(f"zeta={r['zeta']} {r['elastic'] or ''}: model {r['model']:.4f} (raw {r['model_raw']:.4f}, "
                   f"dissipation {r['model_dissipation']:.4f}) hunter {r['hunter']:.4f}; a_sigma/a_inf model "
                   f"{r['model_spread']:.4f} hunter {r['hunter_spread']:.4f}")
+        pts = [r for r in rows if r["zeta"] is not None]
+        if len(pts) >= 3:
+            z = np.array([r["zeta"] for r in pts])
+            zm, vm = sampled_peak(z, np.array([r["model"] for r in pts]))
+            zh, vh = sampled_peak(z, np.array([r["hunter"] for r in pts]))
+            zc, vc = rr.curve_peak(geo.g)
+            print(f"peak: model {vm:.4f} at zeta {zm:.4f}; Hunter on the same points {vh:.4f} at {zh:.4f}, "
+                  f"continuous {vc:.4f} at {zc:.4f}")
+            worst = max(pts, key=lambda r: abs(r["model"] / r["hunter"] - 1))
+            print(f"largest relative difference {worst['model'] / worst['hunter'] - 1:+.4f} at zeta {worst['zeta']}")
         figure(geo, rows, args.figure or args.out / "hunter-rolling-resistance")
     return 0
 
