@@ -54,12 +54,13 @@ def test_resistance_scales_with_the_hertz_width():
 
 @pytest.mark.slow
 def test_model_rolling_resistance_at_unit_speed_parameter():
-    """Coarse mesh (0.4 mm at the surface: 5 elements across 2 a∞), ζ = 1: within 15 % of the half-space
-    solution (the fine mesh of docs/validation.md comes within the issue's 10 %), power balance within 5 %."""
+    """Coarse mesh (0.4 mm at the surface: 5 elements across 2 a∞, 4393 cells), ζ = 1: the contact torque over
+    R_u within 5 % of the half-space solution (measured −0.5 %; the fine mesh of docs/validation.md +0.8 %),
+    the cover's dissipation over V equal to it within 1 % (steady power balance), the load carried within 1 %."""
     coarse = ["mesh.size_outer=4e-4", "mesh.size_inner=4e-3", "output.progress=false"]
     p = hunter.run_point("docs/cases/hunter-sls.toml", coarse, zeta=1.0, elastic=None, window=3e-3)
     geo = hunter.nip_geometry(hunter.load_case("docs/cases/hunter-sls.toml", coarse))
-    assert p["P"] == pytest.approx(geo.load, rel=3e-2)
+    assert p["P"] == pytest.approx(geo.load, rel=1e-2)
     row = hunter.compare(geo, [p], cells=200)[0]
-    assert row["model"] == pytest.approx(row["hunter"], rel=0.15)
-    assert p["resistance_dissipation"] == pytest.approx(p["resistance"], rel=0.05)
+    assert row["model"] == pytest.approx(row["hunter"], rel=0.05)
+    assert p["resistance_dissipation"] == pytest.approx(p["resistance"], rel=0.01)

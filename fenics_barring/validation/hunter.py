@@ -3,8 +3,9 @@
 ``python -m fenics_barring.validation.hunter --case docs/cases/hunter-sls.toml --zeta 0.1,1,10 --out DIR``
 runs the case once per speed parameter ζ = V τ/a∞ (τ set from it: ``material.tau = [ζ a∞/V]``) and once
 per elastic limit (``--elastic``: no Prony term, E0 and E∞ = E0 (1 − g)), measures the steady contact
-and writes ``hunter.json`` and the figure ``hunter-rolling-resistance.png`` beside the independent
-solution (:mod:`fenics_barring.validation.rolling_resistance`).
+and writes ``hunter.json`` (the measured points, added to those already there), ``comparison.json`` (each
+point beside the independent solution, :mod:`fenics_barring.validation.rolling_resistance`) and the
+figure ``hunter-rolling-resistance.png``.
 
 What the model yields and how
 -----------------------------
@@ -68,6 +69,9 @@ def nip_geometry(case) -> Geometry:
     m, g = case.material, case.material.g
     if len(g) > 1 or tuple(m.k) != tuple(g):
         raise InputError(f"material.g = {list(g)} must be one weight equal to material.k for Hunter's solid")
+    if case.mating_roll.support != "fixed":
+        raise InputError(f'mating_roll.support = "{case.mating_roll.support}" must be "fixed": the torque is read '
+                         "as a fixed roll's reaction")
     if case.rotation.schedule != "constant":
         raise InputError(f'rotation.schedule = "{case.rotation.schedule}" must be "constant" for a steady rolling')
     geo = case.geometry
@@ -109,10 +113,14 @@ def measure(solver, t_from: float, t_to: float, every: int = 4) -> dict:
         f, xc = f[on], x0[on]
         # torque about the core centre (0, y) of the contact forces on the cover
         torque = float(np.sum(xc[:, 0] * f[:, 1] - (xc[:, 1] - yc) * f[:, 0]))
-        ext = (xc[:, 0].max() - xc[:, 0].min()) / 2 if on.any() else 0.0
+        lo, hi = (xc[:, 0].min(), xc[:, 0].max()) if on.any() else (math.inf, -math.inf)
         row = np.array([1.0, f[:, 1].sum(), torque, f[:, 0].sum(), np.sum(f[:, 1] * xc[:, 0]),
-                        np.sum(f[:, 1] * xc[:, 0] ** 2), on.sum(), ext])
-        sums[0 if solver.n <= n_mid else 1] += comm.allreduce(row, op=MPI.SUM) if comm.size > 1 else row
+                        np.sum(f[:, 1] * xc[:, 0] ** 2), on.sum(), 0.0])
+        if comm.size > 1:
+            row = comm.allreduce(row, op=MPI.SUM)
+            lo, hi = comm.allreduce(lo, op=MPI.MIN), comm.allreduce(hi, op=MPI.MAX)
+        row[7] = (hi - lo) / 2 if hi >= lo else 0.0
+        sums[0 if solver.n <= n_mid else 1] += row
     work1 = _works(solver)
     if not (np.all(np.isfinite(sums)) and math.isfinite(work1[0])):
         raise RuntimeError(f"the run went unstable before t = {solver.t:.6g} s (non-finite contact forces)")
@@ -198,10 +206,13 @@ def compare(geo: Geometry, points: list[dict], floor: float = 0.0, cells: int = 
 
 
 def sampled_peak(zeta: np.ndarray, value: np.ndarray) -> tuple[float, float]:
-    """(ζ, value) at the maximum of the parabola in ln ζ through the largest sample and its two neighbours."""
+    """(ζ, value) at the maximum of the parabola in ln ζ through the largest sample and its two neighbours;
+    (nan, nan) when the largest sample is an end point."""
     order = np.argsort(zeta)
     z, v = np.log(np.asarray(zeta, float)[order]), np.asarray(value, float)[order]
-    i = int(np.clip(np.argmax(v), 1, len(v) - 2))
+    i = int(np.argmax(v))
+    if not 0 < i < len(v) - 1:
+        return math.nan, math.nan
     c2, c1, c0 = np.polyfit(z[i - 1:i + 2], v[i - 1:i + 2], 2)
     zp = -c1 / (2 * c2)
     return math.exp(zp), c0 + c1 * zp + c2 * zp**2
@@ -233,6 +244,8 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     ap.add_argument("--zeta", default="", help="comma-separated V τ/a∞ values")
     ap.add_argument("--elastic", action="store_true", help="also the two elastic limits (E0 and E∞)")
+    ap.add_argument("--settle", type=float, default=7e-3,
+                    help="least settling time after the load ramp, s (default 7e-3; also 3 retardation times)")
     ap.add_argument("--out", type=Path, required=True, help="directory for hunter.json (points are appended)")
     ap.add_argument("--figure", type=Path, default=None, help="figure stem (default OUT/hunter-rolling-resistance)")
     args = ap.parse_args(argv)
@@ -244,6 +257,9 @@ def main(argv=None) -> int:
     if any(not z > 0 for z in zetas):
         print(f"--zeta = {args.zeta!r} must be comma-separated numbers > 0", file=sys.stderr)
         return 2
+    if not args.settle >= 0:
+        print(f"--settle = {args.settle!r} must be >= 0 (s)", file=sys.stderr)
+        return 2
     comm = MPI.COMM_WORLD
     try:
         geo = nip_geometry(load_case(args.case, args.set))
@@ -252,7 +268,7 @@ def main(argv=None) -> int:
         points = json.loads(store.read_text())["points"] if store.exists() else []
         todo = [(None, e) for e in (("instantaneous", "relaxed") if args.elastic else ())] + [(z, None) for z in zetas]
         for zeta, elastic in todo:
-            p = run_point(args.case, args.set, zeta, elastic, comm=comm)
+            p = run_point(args.case, args.set, zeta, elastic, settle_min=args.settle, comm=comm)
             points = [q for q in points if (q["zeta"], q["elastic"]) != (zeta, elastic)] + [p]
             if comm.rank == 0:
                 print(f"zeta={zeta} elastic={elastic}: F={p['resistance']:.5g} N/m, P={p['P']:.5g} N/m, "
