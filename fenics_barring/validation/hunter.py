@@ -119,6 +119,7 @@ def measure(solver, t_from: float, t_to: float, every: int = 4) -> dict:
         if comm.size > 1:
             row = comm.allreduce(row, op=MPI.SUM)
             lo, hi = comm.allreduce(lo, op=MPI.MIN), comm.allreduce(hi, op=MPI.MAX)
+        row[0] = 1.0   # one sample, whatever the ranks
         row[7] = (hi - lo) / 2 if hi >= lo else 0.0
         sums[0 if solver.n <= n_mid else 1] += row
     work1 = _works(solver)
