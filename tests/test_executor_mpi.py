@@ -29,10 +29,11 @@ from fenics_barring.assessment import runs
 from fenics_barring.io import read_time_series
 from tests.conftest import MPI_ENV
 
-ARGV = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--omega", "150",
-        "--end-time", "0.045", "--executor", "mpi", "--workers", "2"]
-#: the run at the case's speed (146.1 rad/s) runs alone first; the scan's other run (150 rad/s) is the one killed
-FIRST, KILLED = "coarse-omega-146.10", "coarse-omega-150.00"
+ARGV = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--set",
+        "rotation.omega=[0.0, 150.0]", "--omega", "150", "--end-time", "0.045", "--executor", "mpi", "--workers", "2"]
+#: the run at the case's own speed (150 rad/s, the range) runs alone first; its half-step check, run beside its
+#: medium-mesh check, is the one killed
+FIRST, KILLED = "coarse-omega-150.00", "coarse-omega-150.00-half"
 
 
 def session_pids(sid: int) -> list[int]:
@@ -123,7 +124,7 @@ def test_assess_through_a_pool_world_killed_and_resumed(tmp_path):
 
     # the assessment is what its runs measured: every rate read again from its run's own record
     a = json.loads((out / "assessment.json").read_text())
-    assert sorted(r["omega"] for r in a["speeds"]) == [146.1, 150.0]
+    assert [r["omega"] for r in a["speeds"]] == [150.0]
     for r in a["speeds"]:
         base = f"coarse-omega-{r['omega']:.2f}"
         assert r["sigma_coarse"] == runs.growth(out / "runs" / base)["sigma"]
