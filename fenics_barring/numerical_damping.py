@@ -154,15 +154,16 @@ def needs_damping(material, omega_max: float) -> bool:
     return cover_decay_rate(material, omega_max) < MIN_DECAY_RATE
 
 
-def undamped_warning(case, omega_max: float) -> str | None:
+def undamped_warning(case, omega_max: float, material=None) -> str | None:
     """One line if the cover has nothing damping its highest modes (ω_max, rad/s), else None.
 
     Nothing damps them if the case has no numerical damping and the Prony series makes a shear or a
-    dilatational mode of ω_max decay slower than MIN_DECAY_RATE (:func:`cover_decay_rate`).
+    dilatational mode of ω_max decay slower than MIN_DECAY_RATE (:func:`cover_decay_rate`). ``material``: the
+    cover's (default the case's ``[material]``; a covered mating roll's is ``case.mating_material``).
     """
     if is_on(case.solver):
         return None
-    rate = cover_decay_rate(case.material, omega_max)
+    rate = cover_decay_rate(material if material is not None else case.material, omega_max)
     if rate >= MIN_DECAY_RATE:
         return None
     return (f"the cover's highest modes (ω_max = {omega_max:.4g} rad/s) are undamped: its Prony series makes "

@@ -272,6 +272,8 @@ def run(start: restart.Start, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
             kept), or a failed write (earlier results kept); every rank raises it.
     """
     case, out_dir = start.case, start.out_dir
+    # the checkpoint, the fields and the profiles hold one cover: two covered rolls run through the Solver alone
+    case.require_rigid_mating_roll("the run command (its checkpoints and fields hold one cover)")
     on_root(comm, lambda: _prepare_dir(out_dir))
     restart.begin(comm, start)
     t_start = time.perf_counter()

@@ -13,6 +13,8 @@
 * :mod:`~fenics_barring.kernels.nodes` — :func:`advance_nodes`, the node part of the
   central-difference step (paper Eqs. 3-5) with kinematic contact (docs/model.md, "Contact"), over the node runs of
   :func:`node_sets`; :mod:`fenics_barring.contact` holds the formulas;
+* :mod:`~fenics_barring.kernels.surfaces` — :func:`balanced_correction`, the contact of two covered rolls'
+  surfaces (docs/model.md, "Two covered rolls"); :mod:`fenics_barring.surface_contact` holds the formulas;
 * :mod:`~fenics_barring.kernels.energies` — :func:`free_energy`,
   :func:`fenics_barring.material.free_energy_density` summed over the cells, and :func:`kinetic_energy`;
 * :mod:`~fenics_barring.kernels.jit` — the decorators (strict floating point) and the LLVM options,
@@ -29,7 +31,8 @@ from fenics_barring.kernels.forces import (FORCE_BLOCK, FORCE_ROWS, body_displac
                                            pack_strain_operator, tied_force_y)
 from fenics_barring.kernels.nodes import advance_nodes, node_sets
 from fenics_barring.kernels.slow_terms import SLOW_BLOCK, slow_update
+from fenics_barring.kernels.surfaces import balanced_correction
 
-__all__ = ["FORCE_BLOCK", "FORCE_ROWS", "SLOW_BLOCK", "advance_nodes", "body_displacement", "cover_forces",
+__all__ = ["FORCE_BLOCK", "FORCE_ROWS", "SLOW_BLOCK", "advance_nodes", "balanced_correction", "body_displacement", "cover_forces",
            "cover_step", "free_energy", "kinetic_energy", "node_sets", "pack_strain_operator", "slow_update",
            "tied_force_y"]

@@ -59,19 +59,28 @@ class MaterialState:
 
 
 class Cover:
-    """The discrete cover, built once per run: mesh, spaces, operators, node sets, mass, dt."""
+    """The discrete cover, built once per run: mesh, spaces, operators, node sets, mass, dt.
 
-    def __init__(self, case, comm: MPI.Comm = MPI.COMM_WORLD):
+    Args:
+        case: the case.
+        mating: build the covered mating roll's cover (``[mating_roll]`` inner_radius, its
+            ``[mating_roll.material]`` and ``[mating_roll.mesh]``: :meth:`~fenics_barring.config.case.Case.
+            mating_mesh_params`), round (the case's imperfections are the upper cover's), in the frame of
+            the mating roll's own centre; default the upper roll's cover.
+    """
+
+    def __init__(self, case, comm: MPI.Comm = MPI.COMM_WORLD, mating: bool = False):
         self.case, self.comm = case, comm
-        self.mesh_data = load_mesh(case.mesh_params(), comm)
-        # the stress-free reference geometry of the imperfect cover (docs/model.md, "Roundness and
-        # imperfections"), before any operator
-        g = case.geometry
-        x = self.mesh_data.mesh.geometry.x
-        x[:] = imperfections.reference_geometry(x, case.imperfection, g.inner_radius, g.outer_radius)
+        self.mesh_data = load_mesh(case.mating_mesh_params() if mating else case.mesh_params(), comm)
+        if not mating:
+            # the stress-free reference geometry of the imperfect cover (docs/model.md, "Roundness and
+            # imperfections"), before any operator
+            g = case.geometry
+            x = self.mesh_data.mesh.geometry.x
+            x[:] = imperfections.reference_geometry(x, case.imperfection, g.inner_radius, g.outer_radius)
         self.stats = mesh_stats(self.mesh_data)
         self.spaces = sp = Spaces(self.mesh_data.mesh)
-        mat = case.material
+        self.material = mat = case.mating_material if mating else case.material
         self.prony = material.Prony.from_material(mat)
         self.X = sp.node_coordinates()
         self.mass = lumped_mass(sp, mat.density)
@@ -123,7 +132,7 @@ class Cover:
             log.info("numerical damping: bulk viscosity [%g, %g], stiffness damping %g s: ξ = %.4g of critical at "
                      "ω_max = %.5g rad/s, stable step reduced by %.4f to %.4g s", *self.bulk_viscosity,
                      self.stiffness_damping, xi, omega_top, numerical_damping.step_factor(xi), self.dt_bound)
-        self.undamped = numerical_damping.undamped_warning(case, omega_top)
+        self.undamped = numerical_damping.undamped_warning(case, omega_top, mat)
         if self.undamped:
             log.warning(self.undamped)
         self.dt = stability.round_down(case.solver.safety_factor * self.dt_bound)

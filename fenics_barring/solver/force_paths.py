@@ -20,7 +20,7 @@ class ReferenceForce:
         self.form = InternalForceForm(cover.spaces)
         self.prony, self.area, self.kind = cover.prony, cover.area, cover.kinematics
         self.damped, self.L_e, self.c_d = cover.damped, cover.char_length, cover.c_d
-        self.density = cover.case.material.density
+        self.density = cover.material.density
         self.bulk_viscosity, self.stiffness_damping = cover.bulk_viscosity, cover.stiffness_damping
 
     def __call__(self, u_flat: np.ndarray, state: MaterialState, dt: float) -> tuple[np.ndarray, float]:
@@ -144,7 +144,7 @@ class FastForce:
         self.Hp = self.Z[self.prow:self.prow + 4].reshape(2, 2, n) if self.rate else None
         self.frame = self.Z[self.prow + 4:self.prow + 6] if self.rate else None
         self.visc = self.Z[self.brow + 2:self.brow + 5] if self.damped else None
-        self._L_e, self._c_d, self._density = cover.char_length, cover.c_d, cover.case.material.density
+        self._L_e, self._c_d, self._density = cover.char_length, cover.c_d, cover.material.density
         self.bulk_viscosity, self.stiffness_damping = cover.bulk_viscosity, cover.stiffness_damping
         self._bs = 0.0
         self.dS = np.zeros((3, n))  # the held stress's change by this call's slow update

@@ -9,10 +9,13 @@ import math
 import numpy as np
 from mpi4py import MPI
 
-from fenics_barring import energy, imperfections, kernels
+from fenics_barring import energy, imperfections, kernels, surface_contact
+from fenics_barring.config import CaseError
+from fenics_barring.errors import InputError
 from fenics_barring.roll import RigidBody
 from fenics_barring.solver.cover import Cover, MaterialState
 from fenics_barring.solver.force_paths import FastForce, ReferenceForce
+from fenics_barring.solver.mating_cover import CoveredRoll
 from fenics_barring.solver.records import Record
 
 
@@ -20,7 +23,10 @@ class Solver:
     """State and time loop. ``step()`` advances one Δt; ``run(until)`` loops with output."""
 
     def __init__(self, case, comm: MPI.Comm = MPI.COMM_WORLD, path: str | None = None, cover: Cover | None = None):
-        case.require_rigid_mating_roll("the explicit model")
+        mr = case.mating_roll
+        if mr.covered and comm.size > 1:
+            raise InputError(f"mating_roll.inner_radius = {mr.inner_radius:g}: two covered rolls run on one MPI rank "
+                             f"only (this run has {comm.size}): run without mpirun")
         self.case, self.comm = case, comm
         self.cover = cv = cover if cover is not None else Cover(case, comm)
         self.path = path or case.solver.path
@@ -30,12 +36,11 @@ class Solver:
         self.m_total, self.k, self.c = case.core_per_width()
         self.m_core = float(self.m_total - cv.cover_mass)  # Python floats: the step's scalar arithmetic
         if self.m_core <= 0:
-            from fenics_barring.errors import InputError
             raise InputError(f"core.total_mass = {case.core.total_mass} must exceed the cover's mass "
                              f"{cv.cover_mass * case.geometry.width:.4g} kg")
         self.core = RigidBody(self.m_core, self.k, self.c, carried=cv.tied_mass)  # with the tied nodes
         sprung = case.mating_per_width()  # the mating roll's body; None: fixed in the lab
-        self.mating = RigidBody(*sprung) if sprung is not None else None
+        self.mating = RigidBody(*sprung) if sprung is not None and not case.mating_roll.covered else None
         ct = case.contact   # contact is on at t while t < this (-inf: never; inf: to the end)
         self._contact_until = (-math.inf if not ct.enabled else math.inf if ct.removal_time is None
                                else float(ct.removal_time))
@@ -47,7 +52,11 @@ class Solver:
         self.drop = comm.allreduce(imperfections.touching_drop(cv.X[cv.is_outer], c0, g.lower_radius), op=MPI.MAX)
         self.centre = np.array(imperfections.lower_centre(0.0, imp, g.outer_radius, g.lower_radius, self.drop,
                                                           speed_ratio=self._speed_ratio))
+        #: a covered mating roll (:class:`CoveredRoll`: its cover on its core), None for a rigid one
+        self.pair = None
         self.dt = cv.dt
+        if case.mating_roll.covered:
+            self._start_pair()
         n = cv.spaces.n_local
         self.u = np.zeros((n, 2))
         self.f_lab = np.zeros((n, 2))
@@ -89,6 +98,31 @@ class Solver:
         self.work = energy.WorkAccumulators()
         self.E0 = None
         self.records = []
+        if self.pair is not None:
+            self.pair.reset(self.dt, self.theta_prev)
+            #: the last step's nip seen from each surface, upper then mating: (nodes in contact, half-width m,
+            #: vertical contact resultant on that cover N/m)
+            self.nip_sides = ((0, 0.0, 0.0), (0, 0.0, 0.0))
+
+    def _start_pair(self) -> None:
+        """A covered mating roll (:class:`CoveredRoll`): its cover, core and nip surface, and the step both covers
+        take, the smaller of their stable steps. One MPI rank only (the nip search is serial)."""
+        case = self.case
+        if case.imperfection.lower_eccentricity != 0.0:
+            raise CaseError(f"imperfection.lower_eccentricity = {case.imperfection.lower_eccentricity:g} needs a rigid "
+                            "mating roll (a covered one is round: leave mating_roll.inner_radius unset or the "
+                            "eccentricity 0)")
+        self.pair = CoveredRoll(case, self.comm, self.path, self.centre.copy())
+        self.mating = self.pair.body
+        self.dt = min(self.cover.dt, self.pair.cover.dt)
+        self._ring = surface_contact.surface_ring(self.cover.X, self.cover.is_outer)
+        # the nip search's reach: two outer segments of the coarser surface beyond the other roll's radius
+        seg = [float(np.linalg.norm(np.diff(X[r], axis=0), axis=1).max())
+               for X, r in ((self.cover.X, self._ring), (self.pair.cover.X, self.pair.ring))]
+        self._nip_margin = 2.0 * max(seg)
+        # the compiled nip's buffers: corrections of each cover's nodes, each surface's run and touching nodes
+        self._nip = (np.zeros_like(self.cover.X), np.zeros_like(self.pair.cover.X),
+                     *(np.zeros(r.size, dtype=np.int64) for r in (self._ring, self.pair.ring) * 2))
 
     @property
     def y(self) -> float:
@@ -189,6 +223,9 @@ class Solver:
         books close by its own central-difference identity, whatever the lag. On several ranks F_y is
         summed over the ranks by one more reduction per step.
         """
+        if self.pair is not None:
+            self._step_pair(record)
+            return
         cv, dt, comm = self.cover, self.dt, self.comm
         th0, th1, F, cx, cy = self._schedule_at(self.n)
         c0, s0, c1, s1 = math.cos(th0), math.sin(th0), math.cos(th1), math.sin(th1)
@@ -253,6 +290,105 @@ class Solver:
             self.nip_force = comm.allreduce(fy, op=MPI.SUM) if comm.size > 1 else fy
         self.n += 1
 
+    def _step_pair(self, record: bool) -> None:
+        """One step of two covered rolls (:meth:`step`'s scheme for each roll, the nip between their surfaces).
+
+        Each cover's cells give its internal forces and its core's pull; each core takes its central-difference
+        step; each cover's nodes are predicted without contact (:func:`kernels.advance_nodes`), tied nodes on their
+        cores at t^{n+1}; then the balanced node-to-segment correction of :mod:`fenics_barring.surface_contact`
+        moves both surfaces' nodes and their velocities. The books: each cover's dissipation in ECD, each core's
+        dashpot in EV, each roll's drive and core share in EW_drive (the node pass's rotation share W_rot with the
+        correction's part, ½ f_body·(R_nᵀ - R_{n+1}ᵀ) Δx, added), the correction's work Σ f_c·v̄ Δt over both
+        covers in EPW; the mating roll's kinetic and stored energies join EKE and EE in the record.
+        """
+        cv, pr, dt = self.cover, self.pair, self.dt
+        th0, th1, F, _, _ = self._schedule_at(self.n)
+        q = pr.angle_factor
+        angles_u = (th0, th1, self.theta_prev)
+        angles_l = (q * th0, q * th1, q * self.theta_prev)
+        c0, s0 = math.cos(th0), math.sin(th0)
+        step_dt = dt if self.n > 0 else 0.0
+        if self.path == "fast":
+            f_body, diss, fy_tied = self.force.step_forces(self.x, c0, s0, self.u, self._tied, self.material, step_dt)
+        else:
+            f_body, diss = self.internal_force()
+            fy_tied = kernels.tied_force_y(f_body, self._tied_owned, c0, s0)
+        f_l, diss_l, fy_l = pr.cell_forces(angles_l[0], step_dt)
+        Sx, Sy = self._tied_moment
+        cm, sm = math.cos(self.theta_prev), math.sin(self.theta_prev)
+        c1, s1 = math.cos(th1), math.sin(th1)
+        rot = ((s1 - 2 * s0 + sm) * Sx + (c1 - 2 * c0 + cm) * Sy) / dt**2
+        core = self.core
+        vm = core.v
+        vp = core.velocity(-F - core.k * core.y - fy_tied - rot, dt)
+        y_new = core.y + dt * vp
+        vml, vpl, yl_new = pr.core_step(fy_l, *angles_l)
+        x_start, v_start, vl_start = self.x.copy(), self.v.copy(), pr.v.copy()
+        kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass,
+                              *self._node_sets, cv.X, dt, c1, s1, y_new, False, 0.0, 0.0, 1.0, False, cm, sm,
+                              self.out)
+        pr.advance_nodes(f_l, *angles_l, yl_new)
+        o = self.out
+        w_rot = o.item(8) + pr.out.item(8)
+        w_contact, sides = 0.0, ((0, 0.0, 0.0), (0, 0.0, 0.0))
+        o[1:8] = 0.0
+        if self.contact_active((self.n + 1) * dt):
+            centre_l = pr.rest_centre + np.array([0.0, yl_new])
+            du, dl, tu, tl, depth = self._nip_correction(y_new, centre_l)
+            sides = []
+            for x, v, v0, d, mass, fb, angles, touch in ((self.x, self.v, v_start, du, cv.mass, f_body, angles_u, tu),
+                                                         (pr.x, pr.v, vl_start, dl, pr.cover.mass, f_l, angles_l, tl)):
+                work, fy, d_rot = _apply_correction(x, v, v0, d, mass, fb, angles, dt)
+                w_contact += work
+                w_rot += d_rot
+                xs = x[touch, 0]
+                sides.append((int(touch.size), 0.5 * float(xs.max() - xs.min()) if touch.size else 0.0, fy))
+            o[1], o[2], o[3], o[7] = w_contact, sides[0][2], sides[0][0], depth
+            if tu.size:
+                o[4], o[5] = x_start[tu, 0].min(), x_start[tu, 0].max()
+        w_load, ev, drive = energy.core_increments(F, core.k, core.c, core.y, vm, vp, self.m_core, dt)
+        drive += o.item(0) + pr.out.item(0) - w_rot
+        body = pr.body
+        if body is not None:
+            _, ev_l, drive_l = energy.core_increments(0.0, body.k, body.c, body.y, vml, vpl, body.mass, dt)
+            ev += ev_l
+            drive += drive_l
+        inc = (diss + diss_l, drive, w_contact, w_load, ev)
+        if record:
+            self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new, pr.energies(f_l, angles_l[1], vpl, yl_new))
+        wk = self.work
+        wk.ECD += inc[0]
+        wk.EW_drive += inc[1]
+        wk.EPW += inc[2]
+        wk.EW_load += inc[3]
+        wk.EV += inc[4]
+        self.theta_prev = th0
+        core.y, core.v = y_new, vp
+        if body is not None:
+            body.y, body.v = yl_new, vpl
+        self.centre[:] = pr.rest_centre + np.array([0.0, pr.y])
+        self.nip_sides = tuple(sides)
+        self.nip_force = sides[0][2]
+        self.n += 1
+
+    def _nip_correction(self, y_new: float, centre_l: np.ndarray):
+        """The balanced correction of the two surfaces with the cores at t^{n+1} (upper y_new, the mating roll's
+        lab centre ``centre_l``): :func:`fenics_barring.surface_contact.balanced_correction` (reference path) or
+        its compiled twin :func:`kernels.balanced_correction` (fast path, into the buffers of ``_nip``)."""
+        cv, pr = self.cover, self.pair
+        R_u = float(self.case.geometry.outer_radius)
+        x_l = pr.x + pr.rest_centre
+        if self.path != "fast":
+            return surface_contact.balanced_correction(self.x, cv.mass, self._ring, np.array([0.0, y_new]), R_u,
+                                                       x_l, pr.cover.mass, pr.ring, centre_l, pr.radius,
+                                                       self._nip_margin)
+        du, dl, run_u, run_l, touch_u, touch_l = self._nip
+        nu, nl, depth = kernels.balanced_correction(self.x, cv.mass, self._ring, 0.0, y_new, R_u, x_l, pr.cover.mass,
+                                                    pr.ring, float(centre_l[0]), float(centre_l[1]), pr.radius,
+                                                    self._nip_margin, surface_contact.BALANCE, du, dl, run_u, run_l,
+                                                    touch_u, touch_l)
+        return du, dl, touch_u[:nu], touch_l[:nl], depth
+
     def _record(self, f_body, inc, vm, vp, th0, th1, y_new, mating_energy=None) -> None:
         """Sample the state of step n: y, forces at t^n; the energies at t^{n+½}, the step's midpoint.
 
@@ -303,3 +439,20 @@ class Solver:
             self.step(record=rec)
             if rec and callback is not None:
                 callback(self)
+
+
+def _apply_correction(x, v, v_start, d, mass, f_body, angles, dt):
+    """Move one cover's nodes by the contact correction d (n, 2) (m) and their velocities by d/Δt.
+
+    Returns the correction's work Σ f_c·(v⁻ + v⁺) Δt/2 with f_c = m d/Δt² (J/m; v⁻ = ``v_start``), its vertical
+    resultant Σ f_c,y (N/m) and its share of the rotation's work W_rot (J/m; :func:`kernels.advance_nodes`),
+    ½ [(c_n - c_{n+1}) Σ f_body·d + (s_n - s_{n+1}) Σ f_body × d] for the cover's angles (θ^n, θ^{n+1}, θ^{n-1})."""
+    th0, th1, _ = angles
+    x += d
+    v += d / dt
+    f = mass[:, None] * d / dt**2
+    work = 0.5 * dt * float(np.sum(f * (v_start + v)))
+    cross = float(np.sum(f_body[:, 0] * d[:, 1] - f_body[:, 1] * d[:, 0]))
+    d_rot = 0.5 * ((math.cos(th0) - math.cos(th1)) * float(np.sum(f_body * d))
+                   + (math.sin(th0) - math.sin(th1)) * cross)
+    return work, float(f[:, 1].sum()), d_rot
