@@ -146,7 +146,9 @@ def save(path: Path, solver, series: dict, extra: dict) -> None:
 
     Raises:
         OSError on every rank if rank 0 cannot write the file (the previous checkpoint is kept).
+        CaseError for two covered rolls: the checkpoint holds one cover.
     """
+    solver.case.require_rigid_mating_roll("checkpoint.save (a checkpoint holds one cover)")
     comm = solver.comm
     gathered = comm.gather((_rank_arrays(solver), partition_keys(solver)), root=0)
     on_root(comm, lambda: _write(Path(path), solver, gathered, series, extra), catch=OSError)

@@ -31,7 +31,7 @@ def cover_of(msh, kind: str = "linear", **extra) -> SimpleNamespace:
                  X=sp.node_coordinates(), damped=False, bulk_viscosity=(0.0, 0.0), stiffness_damping=0.0,
                  char_length=numerical_damping.characteristic_length(geo),
                  c_d=material.dilatational_speed(prony.G0, prony.K0, DENSITY),
-                 case=SimpleNamespace(material=SimpleNamespace(density=DENSITY)))
+                 material=SimpleNamespace(density=DENSITY))
     attrs.update(extra)
     return SimpleNamespace(**attrs)
 

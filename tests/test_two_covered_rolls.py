@@ -1,7 +1,7 @@
 """Two covered rolls in the explicit model: the mating roll's own cover on its core, the balanced node-to-segment
 contact of the two surfaces (fenics_barring.surface_contact and its compiled twin), the static nip and the
 vertical modes of two identical covers against independent values, the energy books with the contact work,
-and the one-line refusals (several MPI ranks, an eccentric covered mating roll).
+and the one-line refusals (several MPI ranks, a checkpoint, an eccentric covered mating roll).
 
 The pair: two identical rolls, R = 0.1 m with a 5 mm cover (the coarse 64-sector mesh, 1216 nodes each),
 10 kg each on the same support (k = 2e8 N/m, c = 100 N s/m), so that the two rolls differ only in the load,
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from fenics_barring import config, energy, kernels, nip, surface_contact
+from fenics_barring import checkpoint, config, energy, kernels, nip, surface_contact
 from fenics_barring.config import CaseError
 from fenics_barring.errors import InputError
 from fenics_barring.solver import Cover, MaterialState, Solver
@@ -66,7 +66,8 @@ def test_the_compiled_nip_is_the_readable_one_and_conserves_momentum(covers, shi
     """Overlapping surfaces, node on node (shift 0) and staggered (0.7 mm, a third of a node spacing): the
     compiled correction is the numpy one to round-off, the two covers' momentum changes Σ m Δx cancel to
     round-off (the pair's forces are equal and opposite), and node on node one correction closes a 20 µm
-    overlap to 1e-6 of it (the mesh places its nodes to ~1e-13 m); staggered, it leaves less than 5 % of it (the halves of the balanced passes)."""
+    overlap to 1e-6 of it (the mesh places its nodes to ~1e-13 m); staggered, it leaves less than 5 % of it
+    (the halves of the balanced passes)."""
     upper, lower, rings = covers
     overlap = 20e-6
     xu, xl, ref, fast = corrections(covers, shift, overlap)
@@ -85,12 +86,16 @@ def test_the_compiled_nip_is_the_readable_one_and_conserves_momentum(covers, shi
     assert after < (1e-6 if shift == 0.0 else 0.05) * ref[4]
 
 
-def test_two_covered_rolls_refuse_several_ranks_and_an_eccentric_mating_roll():
+def test_two_covered_rolls_refuse_several_ranks_a_checkpoint_and_an_eccentric_mating_roll(tmp_path):
     case = config.load_case("default", [*QUIET, *ROLL, *MATE])
     with pytest.raises(InputError) as err:
         Solver(case, types.SimpleNamespace(size=2))
     assert str(err.value) == ("mating_roll.inner_radius = 0.095: two covered rolls run on one MPI rank only (this run "
                               "has 2): run without mpirun")
+    with pytest.raises(CaseError) as err:
+        checkpoint.save(tmp_path / "checkpoint.h5", Solver(case, MPI.COMM_SELF), {}, {})
+    assert str(err.value) == ("mating_roll.inner_radius = 0.095: checkpoint.save (a checkpoint holds one cover) runs "
+                              "a rigid mating roll only (leave mating_roll.inner_radius unset)")
     eccentric = config.load_case("default", [*QUIET, *ROLL, *MATE, "imperfection.lower_eccentricity=1e-6"])
     with pytest.raises(CaseError) as err:
         Solver(eccentric, MPI.COMM_SELF)

@@ -444,9 +444,10 @@ class Solver:
 def _apply_correction(x, v, v_start, d, mass, f_body, angles, dt):
     """Move one cover's nodes by the contact correction d (n, 2) (m) and their velocities by d/Δt.
 
-    Returns the correction's work Σ f_c·(v⁻ + v⁺) Δt/2 with f_c = m d/Δt² (J/m; v⁻ = ``v_start``), its vertical
-    resultant Σ f_c,y (N/m) and its share of the rotation's work W_rot (J/m; :func:`kernels.advance_nodes`),
-    ½ [(c_n - c_{n+1}) Σ f_body·d + (s_n - s_{n+1}) Σ f_body × d] for the cover's angles (θ^n, θ^{n+1}, θ^{n-1})."""
+    Returns the correction's work Σ f_c·(v⁻ + v⁺) Δt/2 with f_c = m d/Δt² (J/m; v⁻ = ``v_start``), its
+    vertical resultant Σ f_c,y (N/m) and its share of the rotation's work W_rot (J/m;
+    :func:`kernels.advance_nodes`), ½ [(c_n - c_{n+1}) Σ f_body·d + (s_n - s_{n+1}) Σ f_body × d] for the
+    cover's angles ``angles`` = (θ^n, θ^{n+1}, θ^{n-1}) (rad)."""
     th0, th1, _ = angles
     x += d
     v += d / dt
