@@ -1,8 +1,9 @@
 """Kinematic contact between two deformable surfaces: the nip of two covered rolls (docs/model.md, "Two covered rolls").
 
 Each roll's outer surface is the closed polygon of its outer-surface nodes in the order of their angle
-(:func:`surface_ring`: counter-clockwise, so a segment a → b with unit tangent t has the outward normal
-n = (t_y, -t_x)). After every node has been predicted to x* without contact (the central difference of
+(counter-clockwise, so a segment a → b with unit tangent t has the outward normal n = (t_y, -t_x); the run
+near the nip, gathered from every MPI rank: :class:`fenics_barring.solver.nip_surfaces.NipSurface`). After
+every node has been predicted to x* without contact (the central difference of
 the internal forces, the tied nodes on their core), the contact is corrected on the predicted geometry,
 frictionless, node to segment in both directions with equal weight (a balanced master-slave treatment, as
 ABAQUS/Explicit's kinematic contact of two deformable surfaces):
@@ -34,12 +35,6 @@ import numpy as np
 
 #: each pass's share of the impulse that closes its gaps (½: both surfaces are treated alike)
 BALANCE = 0.5
-
-
-def surface_ring(X: np.ndarray, is_outer: np.ndarray) -> np.ndarray:
-    """The outer-surface nodes (local indices, int64) ordered counter-clockwise by the angle of X (n, 2)."""
-    nodes = np.flatnonzero(is_outer)
-    return nodes[np.argsort(np.arctan2(X[nodes, 1], X[nodes, 0]), kind="stable")].astype(np.int64)
 
 
 def nearest_segments(points: np.ndarray, run_x: np.ndarray):
@@ -111,8 +106,9 @@ def nip_candidates(x: np.ndarray, ring: np.ndarray, centre: np.ndarray, reach: f
 def balanced_correction(xu, mu, ring_u, centre_u, radius_u, xl, ml, ring_l, centre_l, radius_l, margin):
     """Both passes of the balanced correction (module docstring) on the predicted positions xu, xl (n, 2).
 
-    ``ring_u``, ``ring_l``: the two surfaces' rings (:func:`surface_ring`); centres (lab, m) and outer radii (m)
-    of the two rolls select the nodes within ``margin`` (m) of the other roll (:func:`nip_candidates`).
+    ``ring_u``, ``ring_l``: each surface's nodes in their counter-clockwise order (indices into xu, xl); the
+    centres (lab, m) and outer radii (m) of the two rolls select the nodes within ``margin`` (m) of the other
+    roll (:func:`nip_candidates`).
 
     Returns:
         (du, dl, touch_u, touch_l, depth): the corrections (n, 2) of each cover's nodes (m), the nodes of each

@@ -40,11 +40,17 @@ LOAD = 144e3
 R = 0.1
 
 
+def surface_ring(X, is_outer):
+    """A serial cover's outer nodes in the order of their angle (counter-clockwise)."""
+    nodes = np.flatnonzero(is_outer)
+    return nodes[np.argsort(np.arctan2(X[nodes, 1], X[nodes, 0]), kind="stable")].astype(np.int64)
+
+
 @pytest.fixture(scope="module")
 def covers():
     case = config.load_case("default", [*QUIET, *ROLL, *MATE])
     upper, lower = Cover(case, MPI.COMM_SELF), Cover(case, MPI.COMM_SELF, mating=True)
-    rings = [surface_contact.surface_ring(c.X, c.is_outer) for c in (upper, lower)]
+    rings = [surface_ring(c.X, c.is_outer) for c in (upper, lower)]
     return upper, lower, rings
 
 
@@ -198,17 +204,18 @@ def test_energy_books_close_with_the_contact_work_between_two_rolling_covers():
 @pytest.mark.parametrize("ratio", [1.0, 1.2])
 def test_the_mating_roll_turns_clockwise_at_its_surface_speed(ratio):
     """Rolls of 0.1 and 0.15 m at 100 rad/s, unloaded (no contact), 20 steps: every surface node of each roll moves
-    as its rigid rotation, ω ẑ × r for the upper roll and ω_l ẑ × r for the mating one with ω_l = -speed_ratio ω
-    R_u/R_l (clockwise: the surfaces at the nip move the same way, +x, the mating one at speed_ratio × ω R_u),
-    within 1e-3 (the centrifugal expansion and the half-step's O(ωΔt))."""
+    as its rigid rotation, ω ẑ × r for the upper roll and ω_l ẑ × r for the mating one with
+    ω_l = -speed_ratio ω R_u/R_l (clockwise: the surfaces at the nip move the same way, +x, the mating one at
+    speed_ratio × ω R_u), within 1e-3 (the centrifugal expansion and the half-step's O(ωΔt))."""
     sets = [*QUIET, *ROLL, *MATE, "mating_roll.radius=0.15", "mating_roll.inner_radius=0.145",
             f"mating_roll.speed_ratio={ratio}", "rotation.schedule=constant", "rotation.omega=100.0", "load.force=0"]
     s = Solver(config.load_case("default", sets), MPI.COMM_SELF)
     for _ in range(20):
         s.step()
     omega_l = -ratio * 100.0 * R / 0.15
-    for x, v, ring, w in ((s.x, s.v, s._ring, 100.0), (s.pair.x, s.pair.v, s.pair.ring, omega_l)):
+    rings = [np.flatnonzero(c.is_outer) for c in (s.cover, s.pair.cover)]
+    for x, v, ring, w in ((s.x, s.v, rings[0], 100.0), (s.pair.x, s.pair.v, rings[1], omega_l)):
         rigid = w * np.column_stack([-x[ring, 1], x[ring, 0]])
         np.testing.assert_allclose(v[ring], rigid, rtol=0, atol=1e-3 * abs(w) * R)
-    top = s.pair.ring[np.argmax(s.pair.x[s.pair.ring, 1])]
+    top = rings[1][np.argmax(s.pair.x[rings[1], 1])]
     assert s.pair.v[top, 0] == pytest.approx(ratio * 100.0 * R, rel=1e-3)

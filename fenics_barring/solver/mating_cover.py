@@ -21,7 +21,7 @@ import math
 import numpy as np
 from mpi4py import MPI
 
-from fenics_barring import kernels, surface_contact
+from fenics_barring import kernels
 from fenics_barring.errors import InputError
 from fenics_barring.roll import RigidBody
 from fenics_barring.solver.cover import Cover, MaterialState
@@ -56,7 +56,6 @@ class CoveredRoll:
                 raise InputError(f"mating_roll.mass = {mr.mass} must exceed its cover's mass "
                                  f"{cv.cover_mass * g.width:.4g} kg")
             self.body = RigidBody(m_core, k, c, carried=cv.tied_mass)
-        self.ring = surface_contact.surface_ring(cv.X, cv.is_outer)
         self._node_sets = kernels.node_sets(cv.free, cv.is_outer, cv.tied, cv.spaces.n_owned)
         self._tied, self._tied_owned = (a.astype(np.uint32) for a in (cv.tied, cv.tied_owned))
         self._tied_moment = tuple(float(m) for m in cv.tied_moment)
@@ -64,6 +63,7 @@ class CoveredRoll:
         self.u = np.zeros((n, 2))
         self.f_lab = np.zeros((n, 2))
         self.out = np.zeros(9)
+        self._reduce_buf = np.zeros(1)
         self.dt = None
 
     def reset(self, dt: float, theta_prev: float) -> None:
@@ -86,15 +86,19 @@ class CoveredRoll:
         return self.body.y if self.body is not None else 0.0
 
     def cell_forces(self, theta: float, dt: float) -> tuple[np.ndarray, float, float]:
-        """(f_body (n_local, 2) N/m, dissipation J/m, the tied nodes' vertical lab force N/m) at the roll's angle
-        θ_l (rad); advances the Prony state over dt (s; 0: evaluate only)."""
+        """(f_body (n_local, 2) N/m, dissipation J/m of this rank's cells, the tied nodes' vertical lab force N/m
+        summed over the ranks) at the roll's angle θ_l (rad); advances the Prony state over dt (s; 0: evaluate
+        only)."""
         c, s = math.cos(theta), math.sin(theta)
+        several = self.comm.size > 1
         if isinstance(self.force, FastForce):
-            return self.force.step_forces(self.x, c, s, self.u, self._tied, self.material, dt)
+            return self.force.step_forces(self.x, c, s, self.u, self._tied, self.material, dt,
+                                          self._reduce_buf if several else None)
         kernels.body_displacement(self.x, self.cover.X, c, s, self.u)
         f, diss = self.force(self.u.reshape(-1), self.material, dt)
         f = f.reshape(-1, 2)
-        return f, diss, kernels.tied_force_y(f, self._tied_owned, c, s)
+        fy = kernels.tied_force_y(f, self._tied_owned, c, s)
+        return f, diss, self.comm.allreduce(fy, op=MPI.SUM) if several else fy
 
     def core_step(self, fy_tied: float, th0: float, th1: float, thm: float) -> tuple[float, float, float]:
         """(v_l^{n-½}, v_l^{n+½}, y_l^{n+1}) of the core under its spring and the cover's pull ``fy_tied`` (N/m),
@@ -117,8 +121,8 @@ class CoveredRoll:
                               0.0, 0.0, 1.0, False, math.cos(thm), math.sin(thm), self.out)
 
     def energies(self, f_body: np.ndarray, th1: float, vp: float, y_new: float) -> tuple[float, float]:
-        """(kinetic, stored) energy of the roll at the step's midpoint (J/m), as the upper roll's
-        (:meth:`fenics_barring.solver.Solver._record`): its nodes' ½ m |v^{n+½}|² and its core's, Ψ(u^n) +
+        """(kinetic, stored) energy of the roll at the step's midpoint (J/m, the sum over the ranks), as the upper
+        roll's (:meth:`fenics_barring.solver.Solver._record`): its nodes' ½ m |v^{n+½}|² and its core's, Ψ(u^n) +
         ½ f^n·(u^{n+1} - u^n) and ½ k y^n y^{n+1}."""
         cv = self.cover
         own = cv.spaces.n_owned
@@ -127,6 +131,8 @@ class CoveredRoll:
         kernels.body_displacement(self.x, cv.X, math.cos(th1), math.sin(th1), u_next)
         ee = (self.material.free_energy(cv.prony, cv.area)
               + 0.5 * float(np.sum(f_body[:own] * (u_next[:own] - self.u[:own]))))
+        if self.comm.size > 1:
+            ke, ee = self.comm.allreduce(np.array([ke, ee]), op=MPI.SUM)
         if self.body is not None:
             ke += self.body.kinetic(vp)
             ee += self.body.spring_energy(y_new)

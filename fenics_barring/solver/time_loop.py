@@ -16,6 +16,7 @@ from fenics_barring.roll import RigidBody
 from fenics_barring.solver.cover import Cover, MaterialState
 from fenics_barring.solver.force_paths import FastForce, ReferenceForce
 from fenics_barring.solver.mating_cover import CoveredRoll
+from fenics_barring.solver.nip_surfaces import NipSurface
 from fenics_barring.solver.records import Record
 
 
@@ -115,14 +116,10 @@ class Solver:
         self.pair = CoveredRoll(case, self.comm, self.path, self.centre.copy())
         self.mating = self.pair.body
         self.dt = min(self.cover.dt, self.pair.cover.dt)
-        self._ring = surface_contact.surface_ring(self.cover.X, self.cover.is_outer)
-        # the nip search's reach: two outer segments of the coarser surface beyond the other roll's radius
-        seg = [float(np.linalg.norm(np.diff(X[r], axis=0), axis=1).max())
-               for X, r in ((self.cover.X, self._ring), (self.pair.cover.X, self.pair.ring))]
-        self._nip_margin = 2.0 * max(seg)
-        # the compiled nip's buffers: corrections of each cover's nodes, each surface's run and touching nodes
-        self._nip = (np.zeros_like(self.cover.X), np.zeros_like(self.pair.cover.X),
-                     *(np.zeros(r.size, dtype=np.int64) for r in (self._ring, self.pair.ring) * 2))
+        self._surfaces = (NipSurface(self.cover, self.comm), NipSurface(self.pair.cover, self.comm))
+        # the nip search's reach: two node spacings of the coarser surface beyond the other roll's radius
+        radii = (case.geometry.outer_radius, case.geometry.lower_radius)
+        self._nip_margin = 2.0 * max(2 * math.pi * r / sf.size for r, sf in zip(radii, self._surfaces))
 
     @property
     def y(self) -> float:
@@ -323,7 +320,7 @@ class Solver:
         vp = core.velocity(-F - core.k * core.y - fy_tied - rot, dt)
         y_new = core.y + dt * vp
         vml, vpl, yl_new = pr.core_step(fy_l, *angles_l)
-        x_start, v_start, vl_start = self.x.copy(), self.v.copy(), pr.v.copy()
+        v_start, vl_start = self.v.copy(), pr.v.copy()
         kernels.advance_nodes(self.x, self.v, f_body, c0, s0, self.f_lab, self._dt_over_mass, cv.mass,
                               *self._node_sets, cv.X, dt, c1, s1, y_new, False, 0.0, 0.0, 1.0, False, cm, sm,
                               self.out)
@@ -331,28 +328,33 @@ class Solver:
         o = self.out
         w_rot = o.item(8) + pr.out.item(8)
         w_contact, sides = 0.0, ((0, 0.0, 0.0), (0, 0.0, 0.0))
+        root = self.comm.rank == 0
         o[1:8] = 0.0
         if self.contact_active((self.n + 1) * dt):
-            centre_l = pr.rest_centre + np.array([0.0, yl_new])
-            du, dl, tu, tl, depth = self._nip_correction(y_new, centre_l)
-            sides = []
-            for x, v, v0, d, mass, fb, angles, touch in ((self.x, self.v, v_start, du, cv.mass, f_body, angles_u, tu),
-                                                         (pr.x, pr.v, vl_start, dl, pr.cover.mass, f_l, angles_l, tl)):
-                work, fy, d_rot = _apply_correction(x, v, v0, d, mass, fb, angles, dt)
+            du, dl, xs_u, xs_l, depth = self._nip_correction(y_new, pr.rest_centre + np.array([0.0, yl_new]))
+            fy = np.zeros(2)
+            for k, (x, v, v0, d, mass, fb, angles, own) in enumerate((
+                    (self.x, self.v, v_start, du, cv.mass, f_body, angles_u, cv.spaces.n_owned),
+                    (pr.x, pr.v, vl_start, dl, pr.cover.mass, f_l, angles_l, pr.cover.spaces.n_owned))):
+                work, fy[k], d_rot = _apply_correction(x, v, v0, d, mass, fb, angles, dt, own)
                 w_contact += work
                 w_rot += d_rot
-                xs = x[touch, 0]
-                sides.append((int(touch.size), 0.5 * float(xs.max() - xs.min()) if touch.size else 0.0, fy))
-            o[1], o[2], o[3], o[7] = w_contact, sides[0][2], sides[0][0], depth
-            if tu.size:
-                o[4], o[5] = x_start[tu, 0].min(), x_start[tu, 0].max()
+            o[1], o[2], o[3], o[7] = w_contact, fy[0], xs_u.size if root else 0, depth
+            if xs_u.size:
+                o[4], o[5] = xs_u.min(), xs_u.max()
+            if self.comm.size > 1:
+                self.comm.Allreduce(MPI.IN_PLACE, fy, op=MPI.SUM)
+            sides = tuple((xs.size, 0.5 * float(xs.max() - xs.min()) if xs.size else 0.0, float(f))
+                          for xs, f in ((xs_u, fy[0]), (xs_l, fy[1])))
         w_load, ev, drive = energy.core_increments(F, core.k, core.c, core.y, vm, vp, self.m_core, dt)
-        drive += o.item(0) + pr.out.item(0) - w_rot
         body = pr.body
         if body is not None:
             _, ev_l, drive_l = energy.core_increments(0.0, body.k, body.c, body.y, vml, vpl, body.mass, dt)
             ev += ev_l
             drive += drive_l
+        if not root:   # the cores' shares once, the nodes' sums (owned nodes) on every rank
+            w_load = ev = drive = 0.0
+        drive += o.item(0) + pr.out.item(0) - w_rot
         inc = (diss + diss_l, drive, w_contact, w_load, ev)
         if record:
             self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new, pr.energies(f_l, angles_l[1], vpl, yl_new))
@@ -367,27 +369,40 @@ class Solver:
         if body is not None:
             body.y, body.v = yl_new, vpl
         self.centre[:] = pr.rest_centre + np.array([0.0, pr.y])
-        self.nip_sides = tuple(sides)
+        self.nip_sides = sides
         self.nip_force = sides[0][2]
         self.n += 1
 
     def _nip_correction(self, y_new: float, centre_l: np.ndarray):
         """The balanced correction of the two surfaces with the cores at t^{n+1} (upper y_new, the mating roll's
-        lab centre ``centre_l``): :func:`fenics_barring.surface_contact.balanced_correction` (reference path) or
-        its compiled twin :func:`kernels.balanced_correction` (fast path, into the buffers of ``_nip``)."""
+        lab centre ``centre_l``) on the surface nodes near the nip gathered from every rank (:class:`NipSurface`):
+        :func:`fenics_barring.surface_contact.balanced_correction` (reference path) or its compiled twin
+        :func:`kernels.balanced_correction` (fast path).
+
+        Returns:
+            (du, dl, xu, xl, depth): the corrections (n_local, 2) of each cover's nodes (m), the lab x of each
+            surface's touching nodes after the correction (all ranks', m) and the deepest penetration (m).
+        """
         cv, pr = self.cover, self.pair
-        R_u = float(self.case.geometry.outer_radius)
-        x_l = pr.x + pr.rest_centre
+        su, sl = self._surfaces
+        R_u, margin = float(self.case.geometry.outer_radius), self._nip_margin
+        centre_u = np.array([0.0, y_new])
+        pu, xu, mu = su.gather(self.x, cv.mass, centre_l, pr.radius + margin)
+        pl, xl, ml = sl.gather(pr.x + pr.rest_centre, pr.cover.mass, centre_u, R_u + margin)
+        ru, rl = np.arange(pu.size), np.arange(pl.size)
         if self.path != "fast":
-            return surface_contact.balanced_correction(self.x, cv.mass, self._ring, np.array([0.0, y_new]), R_u,
-                                                       x_l, pr.cover.mass, pr.ring, centre_l, pr.radius,
-                                                       self._nip_margin)
-        du, dl, run_u, run_l, touch_u, touch_l = self._nip
-        nu, nl, depth = kernels.balanced_correction(self.x, cv.mass, self._ring, 0.0, y_new, R_u, x_l, pr.cover.mass,
-                                                    pr.ring, float(centre_l[0]), float(centre_l[1]), pr.radius,
-                                                    self._nip_margin, surface_contact.BALANCE, du, dl, run_u, run_l,
-                                                    touch_u, touch_l)
-        return du, dl, touch_u[:nu], touch_l[:nl], depth
+            du, dl, tu, tl, depth = surface_contact.balanced_correction(xu, mu, ru, centre_u, R_u, xl, ml, rl,
+                                                                         centre_l, pr.radius, margin)
+        else:
+            du, dl = np.zeros_like(xu), np.zeros_like(xl)
+            touch_u, touch_l = np.zeros(pu.size, dtype=np.int64), np.zeros(pl.size, dtype=np.int64)
+            nu, nl, depth = kernels.balanced_correction(xu, mu, ru, 0.0, y_new, R_u, xl, ml, rl, float(centre_l[0]),
+                                                        float(centre_l[1]), pr.radius, margin,
+                                                        surface_contact.BALANCE, du, dl, ru.copy(), rl.copy(),
+                                                        touch_u, touch_l)
+            tu, tl = touch_u[:nu], touch_l[:nl]
+        return (su.scatter(pu, du, cv.spaces.n_local), sl.scatter(pl, dl, pr.cover.spaces.n_local),
+                (xu + du)[tu, 0], (xl + dl)[tl, 0], depth)
 
     def _record(self, f_body, inc, vm, vp, th0, th1, y_new, mating_energy=None) -> None:
         """Sample the state of step n: y, forces at t^n; the energies at t^{n+½}, the step's midpoint.
@@ -441,19 +456,22 @@ class Solver:
                 callback(self)
 
 
-def _apply_correction(x, v, v_start, d, mass, f_body, angles, dt):
+def _apply_correction(x, v, v_start, d, mass, f_body, angles, dt, n_owned):
     """Move one cover's nodes by the contact correction d (n, 2) (m) and their velocities by d/Δt.
 
     Returns the correction's work Σ f_c·(v⁻ + v⁺) Δt/2 with f_c = m d/Δt² (J/m; v⁻ = ``v_start``), its
     vertical resultant Σ f_c,y (N/m) and its share of the rotation's work W_rot (J/m;
     :func:`kernels.advance_nodes`), ½ [(c_n - c_{n+1}) Σ f_body·d + (s_n - s_{n+1}) Σ f_body × d] for the
-    cover's angles ``angles`` = (θ^n, θ^{n+1}, θ^{n-1}) (rad)."""
+    cover's angles ``angles`` = (θ^n, θ^{n+1}, θ^{n-1}) (rad). The sums run over the ``n_owned`` owned nodes;
+    every local node (ghosts too) moves."""
     th0, th1, _ = angles
     x += d
     v += d / dt
-    f = mass[:, None] * d / dt**2
-    work = 0.5 * dt * float(np.sum(f * (v_start + v)))
-    cross = float(np.sum(f_body[:, 0] * d[:, 1] - f_body[:, 1] * d[:, 0]))
-    d_rot = 0.5 * ((math.cos(th0) - math.cos(th1)) * float(np.sum(f_body * d))
+    o = slice(0, n_owned)
+    f = mass[o, None] * d[o] / dt**2
+    work = 0.5 * dt * float(np.sum(f * (v_start[o] + v[o])))
+    fb, do = f_body[o], d[o]
+    cross = float(np.sum(fb[:, 0] * do[:, 1] - fb[:, 1] * do[:, 0]))
+    d_rot = 0.5 * ((math.cos(th0) - math.cos(th1)) * float(np.sum(fb * do))
                    + (math.sin(th0) - math.sin(th1)) * cross)
     return work, float(f[:, 1].sum()), d_rot
