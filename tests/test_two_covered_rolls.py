@@ -1,7 +1,8 @@
 """Two covered rolls in the explicit model: the mating roll's own cover on its core, the balanced node-to-segment
 contact of the two surfaces (fenics_barring.surface_contact and its compiled twin), the static nip and the
 vertical modes of two identical covers against independent values, the energy books with the contact work,
-and the one-line refusals (several MPI ranks, a checkpoint, an eccentric covered mating roll).
+partition invariance (1 vs 2 ranks, the two surfaces' nip regions on different ranks), and the one-line
+refusals (a checkpoint, an eccentric covered mating roll).
 
 The pair: two identical rolls, R = 0.1 m with a 5 mm cover (the coarse 64-sector mesh, 1216 nodes each),
 10 kg each on the same support (k = 2e8 N/m, c = 100 N s/m), so that the two rolls differ only in the load,
@@ -10,8 +11,12 @@ same case: what a swap could change is which surface the contact treats as the m
 that the nip seen from either surface is the same, and that the two rolls' motions are the closed-form
 two-mass modes."""
 
+import json
 import math
-import types
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +24,9 @@ from mpi4py import MPI
 
 from fenics_barring import checkpoint, config, energy, kernels, nip, surface_contact
 from fenics_barring.config import CaseError
-from fenics_barring.errors import InputError
 from fenics_barring.solver import Cover, MaterialState, Solver
+from tests import two_covers_mpi
+from tests.conftest import MPI_ENV
 from tests.test_mating_roll import fft_peaks
 
 QUIET = ["output.progress=false", "output.xdmf_interval=0", "output.profile_interval=0",
@@ -92,12 +98,8 @@ def test_the_compiled_nip_is_the_readable_one_and_conserves_momentum(covers, shi
     assert after < (1e-6 if shift == 0.0 else 0.05) * ref[4]
 
 
-def test_two_covered_rolls_refuse_several_ranks_a_checkpoint_and_an_eccentric_mating_roll(tmp_path):
+def test_two_covered_rolls_refuse_a_checkpoint_and_an_eccentric_mating_roll(tmp_path):
     case = config.load_case("default", [*QUIET, *ROLL, *MATE])
-    with pytest.raises(InputError) as err:
-        Solver(case, types.SimpleNamespace(size=2))
-    assert str(err.value) == ("mating_roll.inner_radius = 0.095: two covered rolls run on one MPI rank only (this run "
-                              "has 2): run without mpirun")
     with pytest.raises(CaseError) as err:
         checkpoint.save(tmp_path / "checkpoint.h5", Solver(case, MPI.COMM_SELF), {}, {})
     assert str(err.value) == ("mating_roll.inner_radius = 0.095: checkpoint.save (a checkpoint holds one cover) runs "
@@ -219,3 +221,27 @@ def test_the_mating_roll_turns_clockwise_at_its_surface_speed(ratio):
         np.testing.assert_allclose(v[ring], rigid, rtol=0, atol=1e-3 * abs(w) * R)
     top = rings[1][np.argmax(s.pair.x[rings[1], 1])]
     assert s.pair.v[top, 0] == pytest.approx(ratio * 100.0 * R, rel=1e-3)
+
+
+@pytest.mark.mpi
+@pytest.mark.slow
+def test_two_covered_rolls_are_partition_invariant():
+    """The rolling pair (tests/two_covers_mpi.py, 1000 steps) on 2 ranks, where the upper surface's nip region is
+    owned by one rank and the mating surface's by the other, follows the serial run to round-off: the cores'
+    displacements, the nip's force, nodes and half-widths (1e-10) and the energies (1e-10 of the books' scale).
+    (8 ranks, each nip region over 2 ranks, gave the same to 4e-14 in the displacements, 85 s on 2 cores.)"""
+    here = Path(__file__).parent
+    path = os.pathsep.join(p for p in (str(here.parent), os.environ.get("PYTHONPATH")) if p)
+    proc = subprocess.run(["mpirun", "-n", "2", sys.executable, str(here / "two_covers_mpi.py")], capture_output=True,
+                          text=True, timeout=600, env={**os.environ, **MPI_ENV, "PYTHONPATH": path})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    two = json.loads(proc.stdout.strip().splitlines()[-1])
+    one = two_covers_mpi.history(MPI.COMM_SELF)
+    assert two["ranks"] == 2 and len(two["nip_ranks"][0]) == len(two["nip_ranks"][1]) == 1
+    assert two["nip_ranks"][0] != two["nip_ranks"][1]
+    assert one["n_contact"] == two["n_contact"] and max(one["n_contact"]) >= 3
+    books = max(max(np.abs(one[key])) for key in ("EE", "EKE"))
+    for key in ("y", "y_l", "contact_force", "half_widths", "EE", "EKE", "ECD", "EPW", "EW", "ETOT"):
+        a, b = np.array(one[key]), np.array(two[key])
+        scale = books if key.startswith("E") else np.abs(a).max()
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-10 * scale, err_msg=key)

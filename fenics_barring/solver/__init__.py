@@ -22,7 +22,7 @@ energy and angular momentum exactly for impulsive forces such as kinematic conta
 * The core translates vertically (y_c positive up) on a spring-damper, under the load
   -F(t) (pushing down), with the cover's internal force on the tied nodes.
 * Outer-surface nodes contact the rigid lower cylinder (contact.py), or, for a covered mating roll, that
-  roll's cover, each surface's nodes against the other's segments (surface_contact.py; one MPI rank).
+  roll's cover, each surface's nodes against the other's segments (surface_contact.py).
 
 Everything is per unit axial width inside (see Case.core_per_width); outputs are
 multiplied by the width (N, J).
@@ -42,6 +42,7 @@ highest modes nothing damps is named in a warning at start-up.
 * :mod:`~fenics_barring.solver.force_paths` — the internal force: :class:`ReferenceForce`, :class:`FastForce`;
 * :mod:`~fenics_barring.solver.time_loop` — :class:`Solver`: the state, the schedule, the step, the run;
 * :mod:`~fenics_barring.solver.mating_cover` — :class:`CoveredRoll`: a covered mating roll's cover, core and state;
+* :mod:`~fenics_barring.solver.nip_surfaces` — :class:`NipSurface`: a cover's surface near the nip on every rank;
 * :mod:`~fenics_barring.solver.records` — the time series (:class:`Record`, :func:`series`,
   :func:`records_from_series`) and the run's summary (:func:`summarize`).
 

@@ -24,10 +24,6 @@ class Solver:
     """State and time loop. ``step()`` advances one Δt; ``run(until)`` loops with output."""
 
     def __init__(self, case, comm: MPI.Comm = MPI.COMM_WORLD, path: str | None = None, cover: Cover | None = None):
-        mr = case.mating_roll
-        if mr.covered and comm.size > 1:
-            raise InputError(f"mating_roll.inner_radius = {mr.inner_radius:g}: two covered rolls run on one MPI rank "
-                             f"only (this run has {comm.size}): run without mpirun")
         self.case, self.comm = case, comm
         self.cover = cv = cover if cover is not None else Cover(case, comm)
         self.path = path or case.solver.path
@@ -107,7 +103,7 @@ class Solver:
 
     def _start_pair(self) -> None:
         """A covered mating roll (:class:`CoveredRoll`): its cover, core and nip surface, and the step both covers
-        take, the smaller of their stable steps. One MPI rank only (the nip search is serial)."""
+        take, the smaller of their stable steps."""
         case = self.case
         if case.imperfection.lower_eccentricity != 0.0:
             raise CaseError(f"imperfection.lower_eccentricity = {case.imperfection.lower_eccentricity:g} needs a rigid "
@@ -305,11 +301,15 @@ class Solver:
         angles_l = (q * th0, q * th1, q * self.theta_prev)
         c0, s0 = math.cos(th0), math.sin(th0)
         step_dt = dt if self.n > 0 else 0.0
+        several = self.comm.size > 1
         if self.path == "fast":
-            f_body, diss, fy_tied = self.force.step_forces(self.x, c0, s0, self.u, self._tied, self.material, step_dt)
+            f_body, diss, fy_tied = self.force.step_forces(self.x, c0, s0, self.u, self._tied, self.material, step_dt,
+                                                           self._reduce_buf if several else None)
         else:
             f_body, diss = self.internal_force()
             fy_tied = kernels.tied_force_y(f_body, self._tied_owned, c0, s0)
+            if several:
+                fy_tied = self.comm.allreduce(fy_tied, op=MPI.SUM)
         f_l, diss_l, fy_l = pr.cell_forces(angles_l[0], step_dt)
         Sx, Sy = self._tied_moment
         cm, sm = math.cos(self.theta_prev), math.sin(self.theta_prev)
