@@ -170,7 +170,8 @@ class FastForce:
         (1 without multi-rate). A term with m_i < MIN_INTERVAL is advanced inline with the
         force pass instead: every step, or, if the same rule with SHORT_RATE_FACTOR gives it
         an interval of 2 or more, in the short-interval group, whose interval is the smallest
-        such interval of its terms.
+        such interval of its terms, halved until the group is stable (:func:`held_growth` of the
+        shear and of the bulk series > 0 halves it; at 1 the group's terms are every-step terms).
         """
         def m_of(tau, factor, cap):
             m = np.ones(len(tau), dtype=np.int64)
@@ -188,8 +189,13 @@ class FastForce:
         mg, mk = out
         short = np.concatenate([m[(m > 1) & (m < self.MIN_INTERVAL)] for m in out])
         if short.size:
+            m1 = int(short.min())
+            p = self.prony
+            while m1 > 1 and any(held_growth(w, t / dt, m, m1) > 0.0
+                                 for w, t, m in ((p.g, p.tau_g, mg), (p.k, p.tau_k, mk))):
+                m1 //= 2
             for m in out:
-                m[(m > 1) & (m < self.MIN_INTERVAL)] = short.min()
+                m[(m > 1) & (m < self.MIN_INTERVAL)] = m1
         return mg, mk
 
     def _configure(self, dt: float) -> None:
@@ -378,3 +384,53 @@ class FastForce:
         """Bytes of the per-cell and per-node arrays this path keeps (kernel data, Prony state, forces)."""
         return sum(a.nbytes for a in (self.nodes, self.geo, self.Z, self.El, self.Ei, self.IL, self.dS, self.f,
                                       self._W))
+
+
+#: the mode frequencies ωΔt at which :func:`held_growth` checks the short-interval group: every mode of a
+#: stable step, 0 < ωΔt < 2
+HELD_OMEGAS = np.linspace(0.005, 1.995, 399)
+
+
+def held_growth(weight: np.ndarray, tau_steps: np.ndarray, m: np.ndarray, m1: int,
+                omegas: np.ndarray = HELD_OMEGAS) -> float:
+    """Largest growth per step (1/step; ≤ 0 stable) of a mode of the central-difference scheme with the
+    Prony terms ``weight`` (relaxation times ``tau_steps`` in steps) on the schedule m (1: every step, m1:
+    the short-interval group; the slow terms, m ≥ MIN_INTERVAL, are left out), over the ωΔt ``omegas``.
+
+    The model: one mode of a cover of this series (shear or bulk alone; a mixed mode's growth is, to
+    first order in the weights, the energy-weighted mean of the two), x'' = -ω² (x - Σ g_i h_i),
+    ḣ_i = (x - h_i)/τ_i, x advanced by central differences, h_i by the exact update for x linear over
+    its interval: the every-step terms from x^{n-1} to x^n before the force at step n, the short group
+    from x^{n-m1} to x^n at the steps n = j m1, its h held in between (as :class:`FastForce`). The
+    growth is ln ρ / m1 of the spectral radius ρ of the map over m1 steps.
+
+    Why a held term can destabilise: the short group sees the strain only at every m1-th step, so a
+    mode with ωΔt above 2 sin(π/(2 m1)) (its phase per step above π/m1) is aliased to a slow oscillation
+    that its h follows and that, held m1 steps, feeds the mode with a lagging force — an anti-damping
+    of about g/τ per step, linear in the weight; the every-step terms damp those modes by a like amount
+    of their own weights. One term with g = k = 0.5 at τ = 133 Δt (the short group at m1 = 2) grows at
+    +1.1e-3 per step at ωΔt = 1.8 (the every-step update: -0.16e-3, -18.7e-4 at low ωΔt); the paper
+    cover's short term (g = 0.029 at τ = 182 Δt) is outweighed by its every-step term (g = 0.029 at
+    τ = 18 Δt). The slow terms take their interval's mean strain (:func:`kernels.slow_update`), which
+    averages the aliased oscillation out: one term with g = k = 0.5 at m = 16 did not grow on the
+    coarse mesh in 20 000 steps (tests/test_multirate.py).
+    """
+    W = np.asarray(omegas, dtype=float)
+    every, held = m == 1, (m > 1) & (m < FastForce.MIN_INTERVAL)
+    gs = np.concatenate([weight[every], weight[held]])
+    if not held.any():
+        return -np.inf
+    n_e, n = int(every.sum()), 2 + len(gs)
+    a1, b1 = material.exponential_weights(1.0, tau_steps[every])
+    am, bm = material.exponential_weights(float(m1), tau_steps[held])
+    X = np.broadcast_to(np.eye(n), (len(W), n, n)).copy()  # X[:, :, j]: the state from the basis vector j
+    x0 = X[:, 0].copy()  # the strain at the short group's last update
+    for _ in range(m1):
+        x, xp, h = X[:, 0], X[:, 1], X[:, 2:]
+        xn = 2.0 * x - xp - (W**2)[:, None] * (x - np.einsum("i,wij->wj", gs, h))
+        h[:, :n_e] = a1[:, None] * h[:, :n_e] + (b1 - a1)[:, None] * x[:, None] + (1.0 - b1)[:, None] * xn[:, None]
+        X[:, 1], X[:, 0] = x, xn
+    h = X[:, 2 + n_e:]
+    h[:] = am[:, None] * h + (bm - am)[:, None] * x0[:, None] + (1.0 - bm)[:, None] * X[:, 0][:, None]
+    rho = np.abs(np.linalg.eigvals(X)).max()
+    return float(np.log(rho) / m1)
