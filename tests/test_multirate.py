@@ -20,6 +20,7 @@ from mpi4py import MPI
 
 from fenics_barring import config, material
 from fenics_barring.solver import Cover, FastForce, MaterialState, ReferenceForce, Solver, series
+from fenics_barring.solver.force_paths import held_growth
 from tests.blocks import cover_of
 from tests.test_material import PAPER_TAU
 
@@ -129,3 +130,50 @@ def test_rolling_run_energy_error_and_history():
     y_scale = np.abs(every["y"]).max()
     assert np.abs(multi["y"] - every["y"]).max() < 1e-3 * y_scale
     assert multi["ECD"][-1] == pytest.approx(every["ECD"][-1], rel=1e-2)
+
+
+def test_held_growth_is_the_aliasing_band_of_the_short_interval():
+    """One held term (no every-step term): a mode with ωΔt below 2 sin(π/(2 m1)) (phase per step below π/m1) is
+    damped, one just above it is aliased to a slow oscillation and grows, at about g/τ per step (linear in g)."""
+    g, tau = np.array([0.5]), np.array([133.0])
+    for m1 in (2, 4):
+        edge = 2.0 * np.sin(np.pi / (2 * m1))
+        below = np.linspace(0.05, edge - 0.02, 40)
+        assert held_growth(g, tau, np.array([m1]), m1, below) < 0.0
+        grow = held_growth(g, tau, np.array([m1]), m1, [edge + 0.05])
+        assert grow > 0.0
+        half = held_growth(0.5 * g, tau, np.array([m1]), m1, [edge + 0.05])
+        assert half == pytest.approx(0.5 * grow, rel=0.05)
+        assert 0.1 * g[0] / tau[0] < held_growth(g, tau, np.array([m1]), m1) < 2.0 * g[0] / tau[0]
+
+
+def test_heavy_short_interval_term_is_advanced_every_step(block):
+    """g = k = 0.5 at τ = 133 Δt would be the short group at m1 = 2 (unstable: held_growth > 0): it is advanced
+    every step; the paper cover's light short term keeps m1 = 2 (test_intervals_follow_the_stated_rule)."""
+    sls = material.Prony(G0=block.prony.G0, K0=block.prony.K0, g=np.array([0.5]), tau_g=np.array([133 * DT]),
+                         k=np.array([0.5]), tau_k=np.array([133 * DT]))
+    assert held_growth(sls.g, sls.tau_g / DT, np.array([2]), 2) > 0.0
+    ff = FastForce(cover_of(block.spaces.V.mesh, prony=sls, dt=DT), multirate=True)
+    assert ff.m1 == 0 and list(ff.intervals(DT)[0]) == [1]
+
+
+@pytest.mark.slow
+def test_heavy_sls_cover_free_vibration_stays_bounded():
+    """The smallest unstable setup before the fix: the coarse mesh's free vibration from a 1 nm random start with
+    one term g = k = 0.5 at τ = 133 Δt, multi-rate on. Held at m1 = 2 its highest modes grew at 1.1e-3 per
+    step (a factor ~ 1e3 in 6000 steps, NaN by 9000); advanced every step they decay at 1.9e-3 per step."""
+    sets = ["mesh.preset=coarse", "material.g=[0.5]", "material.k=[0.5]"]
+    dt = Cover(config.load_case("default", [*sets, "material.tau=[1.0]"])).dt
+    cv = Cover(config.load_case("default", [*sets, f"material.tau=[{133 * dt}]"]))
+    force = FastForce(cv, multirate=True)
+    state = MaterialState.zeros(cv.n_cells, cv.prony)
+    u = np.random.default_rng(11).normal(scale=1e-9, size=(cv.spaces.n_local, 2))
+    u[cv.tied] = 0.0
+    start = np.abs(u).max()
+    v, m = np.zeros_like(u), cv.mass[:, None]
+    for _ in range(6000):
+        f, _ = force(u.ravel(), state, cv.dt)
+        v -= cv.dt * f.reshape(-1, 2) / m
+        v[cv.tied] = 0.0
+        u += cv.dt * v
+    assert np.abs(u).max() < start

@@ -409,11 +409,12 @@ def held_growth(weight: np.ndarray, tau_steps: np.ndarray, m: np.ndarray, m1: in
     that its h follows and that, held m1 steps, feeds the mode with a lagging force — an anti-damping
     of about g/τ per step, linear in the weight; the every-step terms damp those modes by a like amount
     of their own weights. One term with g = k = 0.5 at τ = 133 Δt (the short group at m1 = 2) grows at
-    +1.1e-3 per step at ωΔt = 1.8 (the every-step update: -0.16e-3, -18.7e-4 at low ωΔt); the paper
-    cover's short term (g = 0.029 at τ = 182 Δt) is outweighed by its every-step term (g = 0.029 at
-    τ = 18 Δt). The slow terms take their interval's mean strain (:func:`kernels.slow_update`), which
-    averages the aliased oscillation out: one term with g = k = 0.5 at m = 16 did not grow on the
-    coarse mesh in 20 000 steps (tests/test_multirate.py).
+    +1.14e-3 per step at ωΔt = 1.8 (every step: -1.88e-3 at all ωΔt), measured +1.13e-3 per step on the
+    coarse mesh's highest modes (ωΔt = 1.8, /work/runs/multirate/probe.py 0.5 133: NaN in 9000 steps);
+    the paper cover's short term (g = 0.029 at τ = 182 Δt) is outweighed by its every-step term (g =
+    0.029 at τ = 18 Δt): -4.4e-5. The slow terms take their interval's mean strain
+    (:func:`kernels.slow_update`), which averages the aliased oscillation out: one term with g = k = 0.5
+    at m = 16 (τ = 1536 Δt) did not grow on the coarse mesh in 20 000 steps.
     """
     W = np.asarray(omegas, dtype=float)
     every, held = m == 1, (m > 1) & (m < FastForce.MIN_INTERVAL)
