@@ -157,19 +157,19 @@ two_mass = {"M": sprung.mass, "k": sprung.spring, "m_l": m_l, "k_l": k_l, "k_n":
 # ## What the mating roll did
 #
 # On the fixed mating roll the upper roll's nipped mode (213.0 Hz on the elastic nip) has its predicted
-# windows at N = 10, 9, 8 (132.0–136.0, 147.0–151.5 and 165.0–171.0 rad/s). On its support the
+# windows at N = 10, 9, 8 (132.0–136.0, 146.5–151.5 and 165.0–171.0 rad/s). On its support the
 # mating roll (alone: 200.0 Hz) and the upper roll share both coupled modes, 159.7 Hz and 268.1 Hz, the
 # upper roll carrying 0.58 and 0.42 of their kinetic energy: both are coupled, neither roll's alone. Each
-# mode has its own bands: the N = 9 window is gone, the `mating` mode opens N = 12 at 139.5–142.0 rad/s
-# (and N = 13, 11, 10 at 130–131, 152.0–155.5, 167.0–171.0 rad/s), the `core` mode N = 7 at 143.0–148.0
-# and N = 6 at 167.0–173.0 rad/s (weak, σ ≤ +0.16 1/s). At 140 rad/s, where the predictor has no window on
-# the fixed mating roll, it has one on this one.
+# mode has its own bands: the N = 9 window is gone, the `mating` mode opens N = 12 at 139.0–142.5 rad/s
+# (and N = 13, 11, 10 at 130.0–131.0, 151.5–155.5, 167.0–171.5 rad/s; σ up to +1.6 1/s), the `core` mode
+# N = 7 at 143.0–148.0 and N = 6 at 166.5–173.0 rad/s (weaker, σ up to +0.5 1/s). At 140 rad/s, where the
+# predictor has no window on the fixed mating roll, it has one on this one.
 #
 # The explicit check agrees: the assessment at 140.5 rad/s (explicit modes 158.61 and 263.96 Hz) bars, the
 # `mating` mode growing at 139.0–141.0 rad/s (σ = +0.76 … +1.15 1/s, ± 0.29–0.42 on the coarse and medium
 # meshes) in its band N = 12 (ω_12 = 2π · 263.96/12 = 138.21 rad/s) while the `core` mode decays
 # (−0.25 … −0.59 1/s) up to 142.5 rad/s. Of the (mode, speed) pairs that grow or decay beyond their
-# uncertainty, the predictor's sign agrees at 16 of 17; the one that differs is the `mating` mode at
-# 139.0 rad/s, which grows 0.5 rad/s below the predicted window's edge: the explicit mode's frequency is
-# 1.6 % below the elastic nip's 268.1 Hz, which moves its band's resonance down, and its rate lies above
-# the predictor's (as in docs/validation.md, "A mating roll on its own support").
+# uncertainty, the predictor's sign agrees at all 17. Its N = 12 window, 139.0–142.5 rad/s, holds the
+# explicit growth at 139.0–141.0 rad/s, though the explicit mode's frequency is 1.6 % below the elastic
+# nip's 268.1 Hz, which moves its band's resonance down; the predictor's peak rate, +1.55 1/s, lies above
+# the explicit +1.15 1/s (as in docs/validation.md, "A mating roll on its own support").
