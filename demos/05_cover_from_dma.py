@@ -192,19 +192,19 @@ display(Markdown((assess_dir / "report.md").read_text()))
 #
 # At 40 °C every relaxation time is 0.16 of its 30 °C value: the cover's loss moves to higher
 # frequencies, nearer the nipped vertical mode. In the measured run the predictor's core root
-# at 146 rad/s (the map's speed nearest 146.1) went from 207.72 Hz, σ = −1.470 1/s (30 °C) to
-# 205.14 Hz, σ = −1.613 1/s (40 °C): softer and better damped at f_n, and its N = 9 resonance
-# peak ω*_9 moved from 144.93 to 142.93 rad/s. Every root decays at both temperatures, and the
+# at 146 rad/s (the map's speed nearest 146.1) went from 207.72 Hz, σ = −1.465 1/s (30 °C) to
+# 205.14 Hz, σ = −1.609 1/s (40 °C): softer and better damped at f_n, and its N = 9 resonance
+# peak ω*_9 moved from 144.93 to 142.92 rad/s. Every root decays at both temperatures, and the
 # explicit runs agree: in the measured run the explicit nipped frequency was 204.47 Hz (ω_9 =
 # 142.75 rad/s), the five scanned speeds 142–144 rad/s decayed at σ = −1.83 … −1.88 1/s (± 0.21,
 # coarse mesh) and the case's 146.1 rad/s at −1.62 ± 0.20 1/s (medium mesh), so the verdict for
 # this cover at 40 °C is "no barring" (checked on the coarse and medium meshes). The forced N = 9
 # line of the default roll's 0.1 µm out-of-roundness at the explicit resonance, 142.66 rad/s, is
-# 19.1 µm in the 1-s explicit check, against the predictor's 35.4 µm at its own, sharp peak
+# 19.1 µm in the 1-s explicit check, against the predictor's 35.3 µm at its own, sharp peak
 # 0.4 rad/s away: the predicted forced amplitude is twice the explicit one here, which does not
 # touch the verdict (self-excitation and forced response are separate answers). The verdict
 # rests on the fitted series; the figure and the case file of step 2 are where to see whether the fit can carry it (its error over the
 # data, the shifts' uncertainty, the WLF law's RMS in decades, the terms that are
 # extrapolated). It rests on the bulk weights too, which a DMA sweep does not measure: with
-# `--bulk elastic` (K∞ = K0) the core root at 40 °C and 146 rad/s is 208.55 Hz, σ = −0.538 1/s
+# `--bulk elastic` (K∞ = K0) the core root at 40 °C and 146 rad/s is 208.55 Hz, σ = −0.537 1/s
 # and ω*_9 145.60 rad/s (docs/materials.md).
