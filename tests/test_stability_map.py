@@ -15,12 +15,12 @@ decays and the memory's window shows: the predictor calls 148 rad/s unstable and
 stable; the explicit growth rate must agree in sign at the three, and the elastic cover with
 the same fast term and the same seed must decay at the unstable speed. Green-Lagrange strain
 (the default) at safety factor 0.7. Measured (1 rank, 0.3 s): seeded +0.69 / −0.57 /
-−0.98 1/s against the predictor's +0.73 / −0.23 / −0.78; elastic at 148 rad/s −0.44 (to 0.4 s:
+−0.98 1/s against the predictor's +1.30 / −0.22 / −0.80; elastic at 148 rad/s −0.44 (to 0.4 s:
 +0.50 / −0.57 / −1.14 and −0.55; kicked instead of seeded, to 0.4 s: +0.45 / −0.56 / −1.19 and −0.56:
 the seed and the kick start the same free vibration). A 1 µm seed forces 18 µm at 148 rad/s, where the
 nip is no longer linear (f 207.1 against 208.4 Hz) and the fitted σ depends on the window (−0.005 … +0.25): the seed
 stays at 0.1 µm. The explicit window (growth at 146 and 148, −0.14 at 150) lies ≈ 1–2 rad/s
-below the predicted one (147–151.5) as its frequency lies 0.7 % below (208.4 against 210.0 Hz),
+below the predicted one (146.5–151.5) as its frequency lies 0.7 % below (208.4 against 210.0 Hz),
 so the speeds at its edges are not used.
 """
 
