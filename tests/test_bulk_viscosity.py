@@ -66,7 +66,9 @@ def _analytic_dissipation(cover, eps0, gam0, omega):
 @pytest.mark.parametrize("damping", [["solver.bulk_viscosity=[0.06, 0]", "solver.stiffness_damping=2e-8"],
                                      ["solver.bulk_viscosity=[0, 1.2]"]], ids=["b1-beta", "b2"])
 def test_homogeneous_strain_cycle_dissipates_the_analytic_energy(damping):
-    case = config.load_case("default", [*COARSE, *ELASTIC, *damping, "solver.kinematics=linear"])
+    # the default (Green–Lagrange) strain at 1e-5: its quadratic part changes the dissipation by ~1e-5, below the
+    # tolerance, and the kernel is the one every elastic run with numerical damping compiles
+    case = config.load_case("default", [*COARSE, *ELASTIC, *damping])
     cover = Cover(case)
     # L_e, the smallest altitude from the packed operator, against the mesh's own from the coordinates
     assert cover.char_length.min() == pytest.approx(cover.stats["min_altitude"], rel=1e-9)
@@ -74,7 +76,7 @@ def test_homogeneous_strain_cycle_dissipates_the_analytic_energy(damping):
     state = MaterialState.zeros(cover.n_cells, cover.prony)
     n, dt = 1000, cover.dt
     omega = 2 * math.pi / (n * dt)
-    eps0, gam0 = 1e-3, 4e-4
+    eps0, gam0 = 1e-5, 4e-6
     total = 0.0
     for k in range(1, n + 1):
         a = 1.0 - math.cos(omega * k * dt)

@@ -11,6 +11,9 @@ before PETSc was initialised on COMM_SELF (``cli._petsc_on_this_rank_only``).
 The kill is the batch scheduler's: SIGTERM to every process of the job (mpirun, the three ranks, the runs the
 workers started), the kill escalated to SIGKILL only after 30 s (Open MPI's ``odls_base_sigkill_timeout``, set to
 SLURM's default KillWait; mpirun's own 1 s would kill a run while it writes its checkpoint).
+
+Not marked ``mpi``: the pool's ranks do not step a model together (each explicit run is a process of its own), so
+the test runs beside the test run's background work instead of alone (tests/conftest.py).
 """
 
 import json
@@ -76,7 +79,6 @@ def stepping(run: Path) -> bool:
     return not (run / "summary.json").exists() and log.exists() and "stable step L_min" in log.read_text()
 
 
-@pytest.mark.mpi
 @pytest.mark.slow
 def test_assess_through_a_pool_world_killed_and_resumed(tmp_path):
     out = tmp_path / "a"
