@@ -41,6 +41,14 @@ class WorkAccumulators:
     EW_drive: float = 0.0
     EPW: float = 0.0
 
+    def add(self, dissipation: float, drive: float, contact: float, load: float, dashpot: float) -> None:
+        """Book one step's increments (J/m): ECD, EW_drive, EPW, EW_load, EV."""
+        self.ECD += dissipation
+        self.EW_drive += drive
+        self.EPW += contact
+        self.EW_load += load
+        self.EV += dashpot
+
     def as_dict(self) -> dict:
         return asdict(self)
 

@@ -268,12 +268,7 @@ class Solver:
                w_load if root else 0.0, ev if root else 0.0)
         if record:
             self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new, mating_energy)
-        wk = self.work
-        wk.ECD += inc[0]
-        wk.EW_drive += inc[1]
-        wk.EPW += inc[2]
-        wk.EW_load += inc[3]
-        wk.EV += inc[4]
+        self.work.add(*inc)
         self.theta_prev = th0
         self.centre[0], self.centre[1] = cx, cy
         core.y, core.v = y_new, vp
@@ -358,12 +353,7 @@ class Solver:
         inc = (diss + diss_l, drive, w_contact, w_load, ev)
         if record:
             self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new, pr.energies(f_l, angles_l[1], vpl, yl_new))
-        wk = self.work
-        wk.ECD += inc[0]
-        wk.EW_drive += inc[1]
-        wk.EPW += inc[2]
-        wk.EW_load += inc[3]
-        wk.EV += inc[4]
+        self.work.add(*inc)
         self.theta_prev = th0
         core.y, core.v = y_new, vp
         if body is not None:
