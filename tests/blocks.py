@@ -1,5 +1,6 @@
 """Small homogeneous test bodies with the attributes the force paths read from a Cover."""
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -56,3 +57,10 @@ def elastic_free_vibration(dt: float, steps: int = 600, sets=()):
         v[cv.tied] = 0.0
         u += dt * v
     return np.abs(u).max(), cv
+
+
+def stepping(run: Path) -> bool:
+    """Whether the run directory ``run`` is in its time loop: past the model build (its log's step line), not
+    finished."""
+    log = run / "run.log"
+    return not (run / "summary.json").exists() and log.exists() and "stable step L_min" in log.read_text()

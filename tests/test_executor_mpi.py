@@ -30,6 +30,7 @@ import pytest
 
 from fenics_barring.assessment import runs
 from fenics_barring.io import read_time_series
+from tests.blocks import stepping
 from tests.conftest import MPI_ENV
 
 ARGV = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--set",
@@ -71,12 +72,6 @@ def signal_session(sid: int, signum: int, timeout: float) -> bool:
         seen.update(pids)
         time.sleep(0.2)
     return False
-
-
-def stepping(run: Path) -> bool:
-    """Whether ``run`` is in its time loop: past the model build (its log's step line), not finished."""
-    log = run / "run.log"
-    return not (run / "summary.json").exists() and log.exists() and "stable step L_min" in log.read_text()
 
 
 @pytest.mark.slow

@@ -12,6 +12,7 @@ import pytest
 
 from fenics_barring import analysis, config
 from fenics_barring.io import read_time_series
+from tests.blocks import stepping
 from fenics_barring.sweep import rotation_overrides
 from tests.conftest import MPI_ENV
 
@@ -36,10 +37,6 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
     env = {**os.environ, **MPI_ENV}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
-    def stepping(run):  # in its time loop: past the model build, not finished
-        log = run / "run.log"
-        return not (run / "summary.json").exists() and log.exists() and "stable step L_min" in log.read_text()
-
     # the first two speeds run side by side; interrupt the third, alone, in its time loop
     t0 = time.time()
     while not (len(list(out.glob("omega-*/summary.json"))) >= 2 and stepping(out / "omega-150.00")):
