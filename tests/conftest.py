@@ -38,6 +38,8 @@ _DEFAULT_RUN_SPECS = pytest.StashKey[dict]()
 _DEFAULT_RUNS = pytest.StashKey["DefaultRuns"]()
 #: whether the background work (the default runs, the demos) has been started
 _BACKGROUND_STARTED = pytest.StashKey[bool]()
+#: whether the kernels of tests/prewarm.py have been compiled
+_PREWARMED = pytest.StashKey[bool]()
 #: an item's place in the test run: FIRST 0, the tests under mpirun (marked ``mpi``) 1, the others 2, the readers
 #: of the background work (the default runs, the demos) 3
 _RANK = pytest.StashKey[int]()
@@ -202,11 +204,30 @@ def _default_runs(config) -> DefaultRuns:
     return runs
 
 
+def _prewarm(config) -> None:
+    """Compile the kernels of tests/prewarm.py's shapes, two processes side by side (each once: not again by
+    every process that reaches them before numba's cache has them); a failure is the test's error."""
+    config.stash[_PREWARMED] = True
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    from tests import prewarm
+    procs = {name: subprocess.Popen([sys.executable, "-m", "tests.prewarm", name], cwd=root, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True) for name in prewarm.SHAPES}
+    output = {name: proc.communicate()[0] for name, proc in procs.items()}
+    failed = {name: output[name][-2000:] for name, proc in procs.items() if proc.returncode != 0}
+    if failed:
+        raise RuntimeError(f"tests/prewarm.py failed: {failed}")
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
-    """Before the first test that runs beside the background work (rank 2 or 3, :func:`pytest_collection_modifyitems`),
-    start the long work that later tests only read: the ``default_runs`` and the demos (tests/test_demos.py)."""
+    """Before the first test after FIRST (rank 1 or more, :func:`pytest_collection_modifyitems`) of a test run that
+    has tests under mpirun, compile the kernels of tests/prewarm.py; before the first test that runs beside the
+    background work (rank 2 or 3), start the long work that later tests only read: the ``default_runs`` and the
+    demos (tests/test_demos.py)."""
     config = item.config
+    if (not config.stash.get(_PREWARMED, False) and item.stash.get(_RANK, 2) >= 1
+            and any(i.stash.get(_RANK, 2) == 1 for i in item.session.items)):
+        _prewarm(config)
     if config.stash.get(_BACKGROUND_STARTED, False) or item.stash.get(_RANK, 2) < 2:
         return
     config.stash[_BACKGROUND_STARTED] = True

@@ -1,0 +1,40 @@
+"""Compile the time loop's kernels for one group shape of the Prony terms, once, before the tests that use it.
+
+numba compiles :func:`fenics_barring.kernels.cover_step` (and the cell loops under it) once per type signature, and
+the signature holds the number of Prony terms advanced in the force pass (:class:`~fenics_barring.solver.FastForce`:
+the every-step and the short-interval groups, tuples). The suite steps four such shapes: the paper's cover with
+multi-rate (2 every-step terms), without it (10), a cover of one every-step term (an elastic cover's no-op term, the
+over-viscous test cover, the medium mesh at half the step) and demo 05's fitted cover (3). Each costs about a minute
+of one core to compile, and on a fresh clone every process that reaches a shape before the first has written numba's
+cache compiles it again. tests/conftest.py therefore runs this module for the second and the third shape, two
+processes side by side, after the first test (which compiles the first shape: it checks numba's compile paths) and
+before the tests under mpirun; the other processes then load the kernels from the cache.
+
+``python -m tests.prewarm NAME`` (from the repository's root): the case ``SHAPES[NAME]`` stepped a few steps on the
+coarse mesh, one rank, records included (the energy kernels)."""
+
+import sys
+
+#: the shapes prewarmed: name -> overrides of the ``default`` case
+SHAPES = {
+    "every-term": ["solver.prony_multirate=false"],
+    "one-term": ["material.g=[]", "material.k=[]", "material.tau=[]", "solver.stiffness_damping=5e-8"],
+}
+COARSE = ["mesh.preset=coarse", "output.progress=false"]
+
+
+def prewarm(name: str, steps: int = 3) -> None:
+    """Step the case ``SHAPES[name]`` ``steps`` steps, each recorded: every kernel its time loop calls is compiled
+    (or loaded from numba's cache)."""
+    from mpi4py import MPI
+
+    from fenics_barring import config
+    from fenics_barring.solver import Solver
+
+    solver = Solver(config.load_case("default", [*COARSE, *SHAPES[name]]), MPI.COMM_SELF)
+    for _ in range(steps):
+        solver.step(record=True)
+
+
+if __name__ == "__main__":
+    prewarm(sys.argv[1])
