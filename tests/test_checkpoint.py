@@ -205,6 +205,7 @@ def test_kill9_then_restart_has_no_gap_or_duplicate(reference, tmp_path):
     assert len(expected) >= 10 and times == expected            # every 0.005 s, as the uninterrupted run
 
 
+@pytest.mark.slow     # a reference run on 2 ranks
 def test_bad_checkpoints_and_mismatches_are_one_line_errors(reference, tmp_path):
     from mpi4py import MPI
 
