@@ -21,11 +21,14 @@ Commands::
 
     python -m fenics_barring.predict.ratio_check run --case CASE --ratio R --omega W --out RUN_DIR [--set K=V ...]
     python -m fenics_barring.predict.ratio_check compare RUN_DIR [RUN_DIR ...] --json FILE
-    python -m fenics_barring.predict.ratio_check plot --map two_covers.json --checks FILE --out STEM
+    python -m fenics_barring.predict.ratio_check plot --map MAP_JSON --checks FILE --out STEM
+    python -m fenics_barring.predict.ratio_check digest two_covers.json --command "predict ..." --out FILE
 
 ``run`` makes one run (a finished one, with its summary.json, is left alone); ``compare`` sets every run beside
-the predictor and writes the table as JSON; ``plot`` draws the map of ``predict --ratio`` with the explicit points
-on it (filled: the explicit run grows, open: it decays; red: the predictor says grow, blue: decay).
+the predictor and writes the table as JSON; ``plot`` draws the map of ``predict --ratio`` (its two_covers.json or
+its digest) with the explicit points on it (filled: the explicit run grows, open: it decays; red: the predictor
+says grow, blue: decay); ``digest`` keeps of a two_covers.json what a reader of the map needs (:func:`map_digest`),
+small enough to commit.
 Units: SI; ω rad/s, σ 1/s, f Hz.
 """
 
@@ -119,13 +122,14 @@ def compare_run(run: Path, models: dict) -> dict:
     from fenics_barring.predict.two_covers import TwoCovers
     summary = json.loads((Path(run) / "summary.json").read_text())
     case = plots.read_case(Path(run) / "timeseries.h5")
-    ratio, omega = float(summary["diameter_ratio"]), float(case.rotation.omega)
+    ratio, omega, record = float(summary["diameter_ratio"]), float(case.rotation.omega), float(case.end_time)
     g = growth(Path(run))
     if ratio not in models:
         models[ratio] = TwoCovers.from_case(case)
-    at_speed = predicted(models[ratio], omega)
-    shifted = predicted(models[ratio], omega * at_speed["core_f"] / g["freq_hz"]) if g["determined"] else None
-    row = {"run": Path(run).name, "ratio": ratio, "omega": omega, "explicit_sigma": g["sigma"],
+    at_speed = predicted(models[ratio], omega, record)
+    shifted = (predicted(models[ratio], omega * at_speed["core_f"] / g["freq_hz"], record) if g["determined"]
+               else None)
+    row = {"run": Path(run).name, "ratio": ratio, "omega": omega, "record_s": record, "explicit_sigma": g["sigma"],
            "explicit_err": g["sigma_err"], "explicit_f": g["freq_hz"], "r2": g["r2"], "determined": g["determined"],
            "reason": g["reason"], "energy_error": summary["max_rel_energy_error"], "wall_s": summary["wall_s"],
            "steps": summary["steps"], "nodes": [summary["nodes"], summary["mating_nodes"]], "predicted": at_speed,
@@ -150,10 +154,23 @@ def summary_lines(rows) -> list[str]:
     return out
 
 
+def map_digest(result: dict, command: str) -> dict:
+    """Of ``predict --ratio``'s two_covers.json content: the speeds and ratios, σ of every root (1/s, to 1e-4) and
+    its band N, the windows, the core root's frequency per ratio (Hz, the median over the speeds) and the two nips'
+    stiffnesses (N/m); with the ``command`` that made it."""
+    m = result["map"]
+    freq = [float(np.nanmedian([np.nan if v is None else v for v in row])) for row in m["core_freq_hz"]]
+    sigma = [[None if v is None else round(v, 4) for v in row] for row in m["sigma"]]
+    keep = {k: m[k] for k in ("omega", "ratio", "speed_ratio", "polygon", "windows", "k_upper", "k_mating")}
+    return {"case": result["case"], "kind": result["kind"], "command": command,
+            "map": {**keep, "sigma": sigma, "core_freq_hz": freq}}
+
+
 def plot_checks(map_json: Path, rows, out_stem: Path, formats=("png", "pdf")) -> list[Path]:
-    """The map of ``predict --ratio`` (its two_covers.json: σ of every root, the windows' contour σ = 0) with each
-    explicit check on it: filled where the run grows, open where it decays, red where the predictor says grow, blue
-    where it says decay (at ω f_pred/f_expl); the runs' σ ± error beside each point."""
+    """The map of ``predict --ratio`` (its two_covers.json or digest: σ of every root, the windows' contour σ = 0)
+    with each explicit check on it at ω f_pred/f_expl, the speed on the map where the predictor's resonances sit as
+    the run's do (a grey tick at the run's own ω, joined to it): filled where the run grows, open where it decays,
+    red where the predictor says grow there, blue decay; the runs' σ ± error beside each point."""
     from matplotlib.colors import TwoSlopeNorm
 
     from fenics_barring import plots
@@ -173,14 +190,17 @@ def plot_checks(map_json: Path, rows, out_stem: Path, formats=("png", "pdf")) ->
         q = row["predicted_at_f_expl"] or row["predicted"]
         grows = row["explicit_sigma"] > 0
         color = "tab:red" if q["sigma"] > 0 else "tab:blue"
-        ax.plot(row["omega"], row["ratio"], "o", ms=8, mec="k", mfc=color if grows else "white", mew=1.2)
-        ax.annotate(f"{row['explicit_sigma']:+.2f}±{row['explicit_err']:.2f}", (row["omega"], row["ratio"]),
-                    xytext=(5, 4), textcoords="offset points", fontsize=7)
-    ax.set_xlabel("ω (rad/s), upper roll")
+        ax.plot([row["omega"], q["omega"]], [row["ratio"]] * 2, "-", color="0.5", lw=0.8)
+        ax.plot(row["omega"], row["ratio"], "|", color="0.4", ms=8)
+        ax.plot(q["omega"], row["ratio"], "o", ms=8, mec="k", mfc=color if grows else "white", mew=1.2)
+        ax.annotate(f"{row['explicit_sigma']:+.2f}±{row['explicit_err']:.2f}", (q["omega"], row["ratio"]),
+                    xytext=(-20, 7), textcoords="offset points", fontsize=7)
+    ax.set_xlim(w.min(), w.max())
+    ax.set_xlabel("ω (rad/s), upper roll: the predictor's speed (explicit runs at ω f_pred/f_expl)")
     ax.set_ylabel("diameter ratio D_l/D_u (-)")
-    ax.set_title("two covered rolls: the predictor's windows (black contour) and kicked explicit runs\n"
-                 "filled: explicit grows, open: decays; red/blue: predictor grows/decays (at ω f_pred/f_expl)",
-                 fontsize=9)
+    ax.set_title("two covered rolls: the predictor's windows (black contour) and kicked explicit runs (grey tick: "
+                 "the run's ω)\nfilled: explicit grows, open: decays; red/blue: predictor grows/decays at "
+                 "ω f_pred/f_expl", fontsize=9)
     fig.tight_layout()
     return save_figure(fig, Path(out_stem), formats)
 
@@ -203,6 +223,10 @@ def main(argv=None) -> int:
     plot.add_argument("--map", type=Path, required=True, help="two_covers.json of predict --ratio")
     plot.add_argument("--checks", type=Path, required=True, help="the JSON of compare")
     plot.add_argument("--out", type=Path, required=True, help="figure stem (writes .png and .pdf)")
+    dig = sub.add_parser("digest", help="the part of a two_covers.json a reader of the map needs")
+    dig.add_argument("map", type=Path, help="two_covers.json of predict --ratio")
+    dig.add_argument("--command", dest="command_line", required=True, help="the predict command that made it")
+    dig.add_argument("--out", type=Path, required=True, help="write the digest here")
     args = parser.parse_args(argv)
     from fenics_barring.errors import InputError
     try:
@@ -220,7 +244,11 @@ def main(argv=None) -> int:
             from fenics_barring import io
             io.write_json(args.json, io.jsonable({"command": "python -m fenics_barring.predict.ratio_check "
                                                              + " ".join(argv if argv is not None else sys.argv[1:]),
-                                                  "end_time_s": END_TIME, "rows": rows}))
+                                                  "rows": rows}))
+        elif args.command == "digest":
+            from fenics_barring import io
+            digest = io.jsonable(map_digest(json.loads(args.map.read_text()), args.command_line))
+            args.out.write_text(json.dumps(digest, separators=(",", ":")) + "\n")  # one line: the map is 10^4 numbers
         else:
             rows = json.loads(args.checks.read_text())["rows"]
             print(", ".join(str(p) for p in plot_checks(args.map, rows, args.out)))

@@ -184,8 +184,7 @@ def run_ratio_map(case, omegas, ratios, out_dir: Path, kind: str = "fe", placeme
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = plot_ratio_map(m, out_dir / "two_covers_map", formats,
-                           title=f"case {case.name}, two covered rolls ({kind} kernel): the predictor's map "
-                                 "(no explicit check)")
+                           title=f"case {case.name}, two covered rolls ({kind} kernel): the predictor's map")
     result = {"case": case.name, "kind": kind, "map": m.to_dict(), "timing_s": {"map": wall}}
     write_json(out_dir / "two_covers.json", jsonable(result))
     log.info("%d ratios x %d speeds in %.1f s; wrote %s and %s", m.ratio.size, m.omega.size, wall,
