@@ -39,6 +39,7 @@ OUTPUTS = {
     "05_cover_from_dma": ["raw_sets.png", "cover.toml", "cover.png", "predict-40C/stability_map.png", "maps.json",
                           "assess-40C/assessment.json", "assess-40C/report.md"],
     "06_mating_roll": ["mating_roll_windows.png", "windows.json"],
+    "07_diameter_ratio": ["ratio_map.png", "checks.png", "ratio_choice.json"],
 }
 
 
@@ -89,7 +90,8 @@ def _venv_kernel(root) -> str | None:
 
 #: the order the demos start in, two at a time: the longest first (demo 05 compiles the kernels of its fitted cover
 #: and runs an assessment), the others, on the default case's kernels, beside it
-ORDER = ("05_cover_from_dma", "02_default_run", "04_speed_sweep", "01_static_nip", "03_nip_waves", "06_mating_roll")
+ORDER = ("05_cover_from_dma", "02_default_run", "04_speed_sweep", "01_static_nip", "03_nip_waves", "06_mating_roll",
+         "07_diameter_ratio")
 
 
 def _selected_demos(items) -> list[str]:
@@ -313,3 +315,11 @@ def test_demo_runs(name, executed):
         assert any(w["N"] == 9 for w in res["windows"]["fixed core"])
         assert not any(w["N"] == 9 for key in ("sprung core", "sprung mating") for w in res["windows"][key])
         assert any(w["N"] == 12 and w["lo"] <= 141.0 <= w["hi"] for w in res["windows"]["sprung mating"])
+    elif name == "07_diameter_ratio":
+        res = json.loads((out / "ratio_choice.json").read_text())
+        # the lever: no ratio's nearest window lies further from the operating speed; the predictor decays there
+        assert res["clearance"] == max(res["clearances"]) > 0
+        assert all(p["sigma"] < 0 for p in res["predicted_at_best"])
+        # the explicit confirmation at the operating speed: equal rolls bar, the best ratio does not
+        runs = res["explicit_at_op"]
+        assert runs["1.000"]["explicit_sigma"] > 0 > runs[f"{res['best_ratio']:.3f}"]["explicit_sigma"]

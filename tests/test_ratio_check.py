@@ -1,5 +1,6 @@
 """The diameter ratio as a design lever (fenics_barring.predict.ratio_lever), the explicit checks of the two-delay
-predictor (fenics_barring.predict.ratio_check) and their committed results (docs/figures/two-covers-checks.json).
+predictor (fenics_barring.predict.ratio_check) and their committed results (docs/data/two-covers-checks.json,
+docs/data/two-covers-overviscous-coarse.json).
 
 Cheap tests only: no static nip, no explicit run (the runs are docs/predictor.md §6's)."""
 
@@ -16,7 +17,11 @@ from fenics_barring.predict import ratio_check, ratio_lever
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE = str(ROOT / "docs" / "cases" / "two-covers-overviscous.toml")
-CHECKS = ROOT / "docs" / "figures" / "two-covers-checks.json"
+CHECKS = ROOT / "docs" / "data" / "two-covers-checks.json"
+MAP = ROOT / "docs" / "data" / "two-covers-overviscous-coarse.json"
+#: the predictor's calibrated error at the frequency-corrected speed (1/s; docs/predictor.md, "The predictor's
+#: error, measured": within 0.3 1/s of the explicit σ)
+CALIBRATED = 0.3
 
 
 def tent_map(centres, half_width, omegas):
@@ -72,3 +77,38 @@ def test_the_decisive_roots_are_those_a_record_shows_as_vibrations():
     roots = [Root(-1.0 + 900j, 150.0, "core"), Root(0.5 + 900j, 150.0, "memory tau=0.1", 0.1, 0.1 / 0.382),
              Root(-1e-4 + 900j, 150.0, "mating memory tau=10000", 1e4, 1e4 / 0.97)]
     assert [r.origin for r in ratio_check.decisive_roots(roots, 0.3)] == ["core", "memory tau=0.1"]
+
+
+def test_the_explicit_common_contact_of_two_covers_is_the_thin_layer_factor_stiffer_than_their_series():
+    """Two thin layers (Winkler, F ∝ δ^(3/2) at one relative curvature) in one contact carry the force at 2^(2/3)
+    times one layer's approach, where the predictor's series of two rigid-circle nips has twice it: the common
+    contact is 2^(1/3) times as stiff as the series. The explicit runs' frequency against the predictor's core
+    root, with the support spring k in parallel, (f_expl/f_pred)² = (k + X k_s)/(k + k_s), gives X within 3 % of
+    2^(1/3) at every ratio (the Green–Lagrange nip's own 1–2 % softening included)."""
+    checks = json.loads(CHECKS.read_text())["rows"]
+    m = json.loads(MAP.read_text())["map"]
+    k = config.load_case(CASE).core.stiffness
+    assert len({r["ratio"] for r in checks}) >= 3
+    for r in checks:
+        i = int(np.argmin(np.abs(np.array(m["ratio"]) - r["ratio"])))
+        assert m["ratio"][i] == pytest.approx(r["ratio"])
+        ks = m["k_upper"][i] * m["k_mating"][i] / (m["k_upper"][i] + m["k_mating"][i])
+        x = ((r["explicit_f"] / r["predicted"]["core_f"]) ** 2 * (k + ks) - k) / ks
+        assert x == pytest.approx(2 ** (1 / 3), rel=0.03), r["run"]
+
+
+def test_the_committed_checks_meet_the_issues_criterion():
+    """≥ 3 diameter ratios × ≥ 3 speeds, every run determined, its energy books closed; at ω f_pred/f_expl the
+    predictor's σ within the calibrated 0.3 1/s (plus the run's own error) of the explicit σ, and the same sign
+    wherever the predictor's σ is clear of zero by the calibrated error."""
+    rows = json.loads(CHECKS.read_text())["rows"]
+    per_ratio = {}
+    for r in rows:
+        per_ratio.setdefault(r["ratio"], set()).add(r["omega"])
+    assert len(per_ratio) >= 3 and sum(len(w) >= 3 for w in per_ratio.values()) >= 3
+    for r in rows:
+        assert r["determined"] and r["energy_error"] < 1e-5, r["run"]
+        pred, expl, err = r["predicted_at_f_expl"]["sigma"], r["explicit_sigma"], r["explicit_err"]
+        assert abs(pred - expl) <= CALIBRATED + err, r["run"]
+        if abs(pred) > CALIBRATED:
+            assert np.sign(pred) == np.sign(expl), r["run"]

@@ -43,8 +43,9 @@ from pathlib import Path
 
 import numpy as np
 
-#: simulated time of every kicked run (s): the single-cover checks' record (docs/predictor.md, §5)
-END_TIME = 0.3
+#: simulated time of a kicked run (s): shorter than the single-cover checks' 0.3 s (docs/predictor.md, §5), and
+#: long enough for the estimator's error to stay below the predictor's calibrated 0.3 1/s (§6, "The explicit check")
+END_TIME = 0.2
 #: the explicit runs' safety factor on the stable step: the over-viscous cover's (docs/cases/map-overviscous-coarse)
 SAFETY_FACTOR = 0.7
 #: the mating cover's round mesh, as the upper cover's (assessment.runs.explicit_base)
