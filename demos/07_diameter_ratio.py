@@ -89,7 +89,8 @@ for r in (0.5, 1.0, 1.5, 2.0):
 # thin layers (a Winkler foundation each, F ∝ δ^(3/2) at the same relative curvature) the common contact is
 # 2^(1/3) times as stiff as the series of the two rigid-circle nips; with the support spring k in parallel the
 # frequency rises by sqrt((k + 2^(1/3) k_s)/(k + k_s)). Every window of the map moves with the frequency, so an
-# explicit speed ω sits on the map at ω f_pred/f_expl.
+# explicit speed ω sits on the map at ω f_pred/f_expl. The factor is taken per checked ratio (the median over its
+# runs: a resonance pulls one run's frequency a little) and interpolated between them.
 
 # +
 checks = json.loads(CHECKS.read_text())
@@ -103,9 +104,11 @@ for r, s in zip(rows, shift):
     thin = np.sqrt((k + 2 ** (1 / 3) * ks) / (k + ks))
     print(f"D_l/D_u = {r['ratio']:.2f}, ω = {r['omega']:6.2f} rad/s: f_expl = {r['explicit_f']:.2f} Hz, f_pred = "
           f"{r['predicted']['core_f']:.2f} Hz, f_expl/f_pred = {1 / s:.4f} (thin layers: {thin:.4f})")
-SHIFT = float(np.mean(shift))
-print(f"the map's speed of an explicit speed ω: ω × {SHIFT:.4f} (the mean over the {len(rows)} runs, "
-      f"spread {np.ptp(shift):.4f})")
+checked = sorted({r["ratio"] for r in rows})
+per_ratio = [float(np.median([s for r, s in zip(rows, shift) if r["ratio"] == c])) for c in checked]
+SHIFT = np.interp(ratio, checked, per_ratio)   # f_pred/f_expl at every ratio of the map
+print("the map's speed of an explicit speed ω: ω × " +
+      ", ".join(f"{s:.4f} (D_l/D_u = {c:.2f})" for c, s in zip(checked, per_ratio)) + ", interpolated between")
 # -
 
 # ## 3 · The ratio that clears the operating speed
@@ -118,19 +121,19 @@ print(f"the map's speed of an explicit speed ω: ω × {SHIFT:.4f} (the mean ove
 w_op = OMEGA_OP * SHIFT
 gap = ratio_lever.clearances(windows, w_op)
 best, best_gap = ratio_lever.best_ratio(ratio, windows, w_op)
-equal = float(ratio[np.argmin(np.abs(ratio - 1.0))])
-print(f"operating speed {OMEGA_OP:g} rad/s, on the map {w_op:.2f} rad/s: inside a window at "
-      f"{np.mean(gap == 0) * 100:.0f} % of the ratios")
+i_best, equal = int(np.flatnonzero(ratio == best)[0]), float(ratio[np.argmin(np.abs(ratio - 1.0))])
+print(f"operating speed {OMEGA_OP:g} rad/s, on the map {w_op.min():.2f}–{w_op.max():.2f} rad/s: inside a window "
+      f"at {np.mean(gap == 0) * 100:.0f} % of the ratios")
 print(f"equal rolls D_l/D_u = {equal:.2f}: clearance {gap[ratio == equal][0]:.2f} rad/s")
 print(f"best ratio D_l/D_u = {best:.2f}: nearest window {best_gap:.2f} rad/s away on the map, "
-      f"{best_gap / SHIFT:.2f} rad/s in the explicit speed")
+      f"{best_gap / SHIFT[i_best]:.2f} rad/s in the explicit speed")
 plt = plots.pyplot()
 fig, (ax, axc) = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True, gridspec_kw={"width_ratios": [3, 1]})
 pc = ax.pcolormesh(omega, ratio, np.clip(sigma, -3, None), cmap="RdBu_r", shading="nearest",
                    norm=TwoSlopeNorm(vmin=-3.0, vcenter=0.0, vmax=max(float(np.nanmax(sigma)), 1e-3)))
 fig.colorbar(pc, ax=ax, label="predictor: max Re s (1/s)")
 ax.contour(omega, ratio, sigma, levels=[0.0], colors="k", linewidths=0.8)
-ax.axvline(w_op, color="k", ls="--", lw=1, label=f"ω_op f_pred/f_expl = {w_op:.1f} rad/s")
+ax.plot(w_op, ratio, "k--", lw=1, label=f"ω_op f_pred/f_expl (ω_op = {OMEGA_OP:g} rad/s)")
 ax.axhline(best, color="tab:green", lw=1.5, label=f"best ratio {best:.2f}")
 ax.set_xlabel("ω (rad/s), upper roll, the predictor's speed"), ax.set_ylabel("D_l/D_u (-)")
 ax.legend(fontsize=8, loc="upper left")
@@ -152,7 +155,7 @@ display(Image(filename=str(OUT / "ratio_map.png"), width=1000))
 model = TwoCovers.from_case(case, diameter_ratio=best, cache_dir=OUT / "nip-cache")
 print(f"k_u = {model.upper.k_n:.4g} N/m, k_l = {model.lower.k_n:.4g} N/m, in series {model.k_series:.4g} N/m")
 live = []
-for w in (w_op - 2.0, w_op, w_op + 2.0):
+for w in (w_op[i_best] - 2.0, w_op[i_best], w_op[i_best] + 2.0):
     p = ratio_check.predicted(model, w)
     live.append(p)
     print(f"ω = {w:.2f} rad/s: largest σ = {p['sigma']:+.3f} 1/s ({p['origin']}, N = {p['N']}), core root "
@@ -183,7 +186,7 @@ for label, rr in (("equal rolls", equal), ("best ratio", best)):
 paths = ratio_check.plot_checks(MAP, rows, OUT / "checks", formats=("png",))
 display(Image(filename=str(paths[0]), width=800))
 (OUT / "ratio_choice.json").write_text(json.dumps(io.jsonable({
-    "omega_op": OMEGA_OP, "map_speed_factor": SHIFT, "best_ratio": best, "clearance": best_gap, "clearances": gap,
+    "omega_op": OMEGA_OP, "map_speed_factor": dict(zip(checked, per_ratio)), "best_ratio": best, "clearance": best_gap, "clearances": gap,
     "ratios": ratio, "predicted_at_best": live, "explicit_at_op": {f"{k:.3f}": v for k, v in at_op.items()},
     "sign_agreement": [sum(agree), len(agree)]}), indent=2))
 # -

@@ -26,9 +26,11 @@ Commands::
 
 ``run`` makes one run (a finished one, with its summary.json, is left alone); ``compare`` sets every run beside
 the predictor and writes the table as JSON; ``plot`` draws the map of ``predict --ratio`` (its two_covers.json or
-its digest) with the explicit points on it (filled: the explicit run grows, open: it decays; red: the predictor
-says grow, blue: decay); ``digest`` keeps of a two_covers.json what a reader of the map needs (:func:`map_digest`),
-small enough to commit.
+its digest) with the explicit points on it at ω f_pred/f_expl (filled: the explicit run grows, open: it decays;
+red: the predictor says grow, blue: decay); ``digest`` keeps of a two_covers.json what a reader of the map needs
+(:func:`map_digest`), small enough to commit. The explicit runs vibrate ≈ 11 % above the predictor's core root
+(its series of two rigid-circle nips is softer than the covers' common contact: docs/predictor.md §6), so the
+comparison that counts is the one at ω f_pred/f_expl.
 Units: SI; ω rad/s, σ 1/s, f Hz.
 """
 
@@ -141,7 +143,8 @@ def compare_run(run: Path, models: dict) -> dict:
 
 
 def summary_lines(rows) -> list[str]:
-    """The comparison as a table, one line per run, and the sign agreement and the offsets Δ = predictor − explicit."""
+    """The comparison as a table, one line per run, with the sign agreement and the offsets Δ = predictor −
+    explicit."""
     out = ["ratio   omega   explicit σ ± err    f_expl   pred σ (N, origin)        f_pred   Δ      at f_expl   Δ"]
     for r in rows:
         p, q = r["predicted"], r["predicted_at_f_expl"] or {"sigma": math.nan}
@@ -187,7 +190,7 @@ def plot_checks(map_json: Path, rows, out_stem: Path, formats=("png", "pdf")) ->
     fig.colorbar(pc, ax=ax, label="predictor: max Re s over the roots (1/s)")
     if np.nanmax(sigma) > 0:
         ax.contour(w, r, sigma, levels=[0.0], colors="k", linewidths=0.8)
-    for row in rows:
+    for k, row in enumerate(sorted(rows, key=lambda row: (row["ratio"], row["omega"]))):
         q = row["predicted_at_f_expl"] or row["predicted"]
         grows = row["explicit_sigma"] > 0
         color = "tab:red" if q["sigma"] > 0 else "tab:blue"
@@ -195,7 +198,7 @@ def plot_checks(map_json: Path, rows, out_stem: Path, formats=("png", "pdf")) ->
         ax.plot(row["omega"], row["ratio"], "|", color="0.4", ms=8)
         ax.plot(q["omega"], row["ratio"], "o", ms=8, mec="k", mfc=color if grows else "white", mew=1.2)
         ax.annotate(f"{row['explicit_sigma']:+.2f}±{row['explicit_err']:.2f}", (q["omega"], row["ratio"]),
-                    xytext=(-20, 7), textcoords="offset points", fontsize=7)
+                    xytext=(-20, 7 if k % 2 == 0 else -14), textcoords="offset points", fontsize=7)  # alternate
     ax.set_xlim(w.min(), w.max())
     ax.set_xlabel("ω (rad/s), upper roll: the predictor's speed (explicit runs at ω f_pred/f_expl)")
     ax.set_ylabel("diameter ratio D_l/D_u (-)")
