@@ -193,4 +193,11 @@ display(Image(filename=str(paths[0]), width=800))
 
 # ## What the ratio did
 #
-# (numbers to come from the committed runs)
+# At 146 rad/s, near the paper's speed, a pair of equal rolls bars: on the map the operating speed falls inside a
+# window of D_l/D_u = 1.0, and the kicked explicit run grows (this run's table: σ = +0.65 ± 0.18 1/s, the predictor
+# +0.53 1/s at ω f_pred/f_expl). Over D_l/D_u = 0.5–2.0 the best ratio is 0.50, the smallest the map holds: its
+# nearest window lies 6.4 rad/s away on the map, ≈ 7 rad/s in explicit speed, and the explicit run there decays
+# (σ = −0.45 ± 0.02 1/s, the predictor −0.32 1/s). The lever is sharp: the clearance jumps between 0 and 3 rad/s
+# within 0.05 of the ratio, because the mating cover's windows move along their lines ω = ratio · ω_c/M. And the
+# map has to be read at ω f_pred/f_expl: at the operating speed itself, without the correction, the predictor
+# puts equal rolls outside every window (σ = −0.57 1/s) — the 11 % offset of its series nip moves every window.
