@@ -6,9 +6,11 @@
 * Hertz for two cylinders against the numbers CONTACT's user guide states (4.48 mm, 85.3 N/mm² with G_g;
   6.33 mm, 60.3 N/mm² with G_r) and against CONTACT's own elastic cases (its PMAX, its ends ± half an element);
 * the half-space solution the centroid is taken from against CONTACT's output for the viscoelastic cases:
-  PMAX and both ends;
-* the explicit model, two covered rolls on a coarse mesh, elastic: the spread half-width and peak pressure
-  against Hertz.
+  PMAX and both ends; its elastic limits against Hertz;
+* the ends fitted to a sampled pressure profile: exact on a semi-ellipse, within the sampling on the half-space
+  solution's skewed viscoelastic profile;
+* the correction of a measured point to the reference load: Hertz at another load, corrected, is Hertz at 600 N/mm.
+The explicit model's runs themselves are docs/validation.md's (minutes each), not a test.
 """
 
 import math
@@ -72,3 +74,54 @@ def test_the_half_space_solution_is_contacts(number):
         assert abs(mine - theirs) <= wk.GRID_DX      # CONTACT's ends ± half an element, the BEM's cell 0.04 mm
     if number in (2, 3):
         assert hs["centroid_shift"] > 0.1e-3       # toward the inlet
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.37])
+def test_the_fitted_ends_of_a_sampled_semi_ellipse_are_its_ends(offset):
+    """A semi-ellipse on [−a + c, a + c] sampled at the 0.3-mm spacing of the case's surface mesh (at an offset of
+    the grid): the ends within 1e-6 a (p² is a quadratic), though the samples are 0.3 mm apart."""
+    a, c, h = 4.478e-3, 0.8e-3, 0.3e-3
+    x = np.arange(-8e-3, 8e-3, h) + offset * h
+    p = 85e6 * np.sqrt(np.clip(1 - ((x - c) / a) ** 2, 0, None))
+    lo, hi = wk.fitted_ends(x, p)
+    assert lo == pytest.approx(c - a, abs=1e-6 * a) and hi == pytest.approx(c + a, abs=1e-6 * a)
+
+
+@pytest.mark.parametrize("number", [5, 6])
+def test_the_half_space_solutions_elastic_limits_are_hertz(number):
+    ref = wk.reference(number)
+    E = wk.elastic_moduli(ref)[0]
+    a, p0 = wk.hertz(wk.LOAD, wk.RADIUS, wk.RADIUS, E, wk.NU, E, wk.NU)
+    hs = wk.half_space_summary(ref, cells=400)
+    assert hs["pmax"] == pytest.approx(p0, rel=2e-3)
+    assert hs["spread_half_width"] == pytest.approx(a, rel=1e-3)
+    assert hs["fitted_half_width"] == pytest.approx(a, rel=2e-3)
+    assert abs(hs["centroid_shift"]) < 1e-6 * a and abs(hs["fitted_centre_shift"]) < 1e-3 * a
+
+
+@pytest.mark.parametrize("number", [2, 3])
+def test_the_fitted_ends_of_a_skewed_viscoelastic_profile_are_its_ends(number):
+    """The half-space solution's profile (τ_c = 9, 45 ms: steep at the inlet, long at the outlet) sampled every
+    0.15 mm: the fitted ends within one BEM cell (0.02 mm) of the solution's own."""
+    s = wk.half_space(wk.reference(number), cells=800)
+    x, p = -s.x[::-1], s.pressure[::-1]          # + toward the inlet, increasing
+    lo_true, hi_true = -s.ends[1], -s.ends[0]
+    sel = np.arange(0, x.size, 7)                # 7 cells of 0.02 mm
+    lo, hi = wk.fitted_ends(x[sel], p[sel])
+    h = x[1] - x[0]
+    assert abs(lo - lo_true) <= h and abs(hi - hi_true) <= h
+
+
+def test_a_point_at_another_load_is_corrected_to_the_reference_load():
+    """Hertz (G_g) at 540 kN/m as a measured point: compare() gives Hertz at 600 kN/m (a, p ∝ √P)."""
+    E = wk.elastic_moduli(wk.reference(6))[0]
+    P = 0.9 * wk.LOAD
+    a, p0 = wk.hertz(P, wk.RADIUS, wk.RADIUS, E, wk.NU, E, wk.NU)
+    point = {"case": 6, "size_outer": 3e-4, "P": P, "half_width": a, "centre_shift": 0.0, "fitted_half_width": a,
+             "fitted_centre_shift": 0.0, "pmax": p0, "centroid_shift": 0.0, "spread_half_width": a}
+    row = wk.compare([point])[0]
+    a6, p6 = wk.hertz(wk.LOAD, wk.RADIUS, wk.RADIUS, E, wk.NU, E, wk.NU)
+    for key in ("half_width", "fitted_half_width", "spread_half_width"):
+        assert row["model"][key] == pytest.approx(a6, rel=1e-12)
+    assert row["model"]["pmax"] == pytest.approx(p6, rel=1e-12)
+    assert row["hertz"]["half_width"] == pytest.approx(a6, rel=1e-12)

@@ -50,9 +50,10 @@ surfaces. Per sampled step and surface: the nodal pressure p_i = |f_i|/ℓ_i wit
 (half the distance between the node's two neighbours on the deformed surface); the contact's ends, the
 outermost loaded nodes moved out by half their tributary length (unbiased over the nodes' passage); the vertical
 resultant P and the pressure's centroid ⟨x⟩ = Σ f_y x / Σ f_y; the spread half-width a_σ = 2 √(⟨x²⟩ − ⟨x⟩²)
-(Hertz's a for the semi-ellipse). The nodal pressures of every sample are averaged in bins of the surface
-element size over the lab x: the time-averaged profile, whose maximum is the peak pressure compared. The means
-are over the window and over both surfaces; the two halves of the window are kept (a steady-state check).
+(Hertz's a for the semi-ellipse). The nodal pressures of every sample are averaged in bins of half the surface
+element size over the lab x (the nodes pass through every bin): the time-averaged profile, whose maximum is the
+peak pressure compared and whose ends :func:`fitted_ends` locates. The means are over the window and over both
+surfaces; the two halves of the window are kept (a steady-state check).
 Forces per unit width (N/m).
 """
 
@@ -180,8 +181,10 @@ def half_space_summary(case: ContactCase, cells: int = 800) -> dict:
     inlet) and spread half-width (m)."""
     s = half_space(case, cells)
     lo, hi = s.ends
+    f_lo, f_hi = fitted_ends(-s.x[::-1], s.pressure[::-1])
     return {"pmax": float(s.pressure.max()), "ends": [-hi, -lo], "half_width": (hi - lo) / 2,
-            "centre_shift": -(hi + lo) / 2, "centroid_shift": -s.centroid, "spread_half_width": s.spread_half_width}
+            "centre_shift": -(hi + lo) / 2, "centroid_shift": -s.centroid, "spread_half_width": s.spread_half_width,
+            "fitted_half_width": (f_hi - f_lo) / 2, "fitted_centre_shift": (f_hi + f_lo) / 2}
 
 
 # ------------------------------------------------------------------------------------------- the explicit model
@@ -271,6 +274,30 @@ class NipSampler:
                 "nodal_pmax_mean": pnode, "Fx_abs": fx, "samples": int(r.shape[0])}
 
 
+def fitted_ends(x: np.ndarray, p: np.ndarray, lo: float = 0.2, hi: float = 0.8) -> tuple[float, float]:
+    """The contact's two ends (m, in the order of ``x``) from a pressure profile p(x) (Pa, x increasing): on each
+    side of the peak, the points with lo < p/p_max < hi, a quadratic in x fitted to p² there, and its root
+    beyond them. Exact for a semi-ellipse (p² is a quadratic), and for any smooth contact to the order of the
+    profile's departure from p ∝ √(distance to the end) over that range; finer than the nodes' spacing."""
+    x, p = np.asarray(x, float), np.asarray(p, float)
+    k = int(np.argmax(p))
+    ends = []
+    for side, sign in ((slice(None, k + 1), -1.0), (slice(k, None), 1.0)):
+        xs, ps = x[side], p[side] / p[k]
+        sel = (ps > lo) & (ps < hi)
+        if sel.sum() < 3:
+            raise ValueError(f"{int(sel.sum())} profile points between {lo} and {hi} of the peak: too few to fit an end")
+        c = np.polyfit(xs[sel], ps[sel] ** 2, 2)
+        roots = np.roots(c)
+        roots = roots[np.isreal(roots)].real
+        far = xs[sel].min() if sign < 0 else xs[sel].max()
+        beyond = roots[(roots - far) * sign >= 0]
+        if beyond.size == 0:
+            raise ValueError("the fitted p² has no root beyond the fitted points")
+        ends.append(float(beyond[np.argmin(np.abs(beyond - far))]))
+    return ends[0], ends[1]
+
+
 def run_point(case_path, overrides, ref: ContactCase, settle: float, window: float, every: int = 4,
               comm=MPI.COMM_WORLD) -> dict:
     """One steady rolling of ``ref``'s material: the load ramp, ``settle`` s more, then the window of
@@ -282,10 +309,14 @@ def run_point(case_path, overrides, ref: ContactCase, settle: float, window: flo
     t0 = time.perf_counter()
     solver = Solver(case, comm)
     t_build = time.perf_counter() - t0
-    sampler = NipSampler(solver, case.mesh_params().size_outer)
+    sampler = NipSampler(solver, 0.5 * case.mesh_params().size_outer)   # the nodes pass through every bin
     n_from, n_to = int(math.ceil(t_s / solver.dt)), int(math.ceil((t_s + window) / solver.dt))
+    trace_every = max(1, int(round(1e-3 / solver.dt)))
+    trace = []    # (t s, core y m, the nip's vertical resultant on the upper cover N/m), every ≈ 1 ms
     while solver.n < n_from:
         solver.step()
+        if solver.n % trace_every == 0:
+            trace.append((solver.t, solver.y, solver.nip_sides[0][2]))
     y_start = solver.y
     while solver.n < n_to:
         if (solver.n - n_from) % every:
@@ -298,11 +329,17 @@ def run_point(case_path, overrides, ref: ContactCase, settle: float, window: flo
     res = sampler.summary()
     res["halves"] = [sampler.summary(sampler.rows[:half]), sampler.summary(sampler.rows[half:])]
     x, p = sampler.profile()
+    try:
+        lo, hi = fitted_ends(-x[::-1], p[::-1])    # + toward the inlet
+    except ValueError as err:                      # too coarse a profile: the run's other measures stand
+        print(f"case {ref.number}: no fitted ends ({err})", file=sys.stderr)
+        lo = hi = math.nan
     res.update(case=ref.number, profile_x=(-x).tolist(), profile_p=p.tolist(), pmax=float(p.max()),
+               fitted_ends=[lo, hi], fitted_half_width=(hi - lo) / 2, fitted_centre_shift=(hi + lo) / 2,
                window=[t_s, t_s + window], dt=solver.dt, steps=solver.n,
                size_outer=float(case.mesh_params().size_outer),
                elements=solver.cover.stats["elements"] + solver.pair.cover.stats["elements"],
-               core_drift=solver.y - y_start, core_y=solver.y, build_s=t_build, wall_s=time.perf_counter() - t0)
+               core_drift=solver.y - y_start, core_y=solver.y, trace=trace, build_s=t_build, wall_s=time.perf_counter() - t0)
     return res
 
 
@@ -315,7 +352,9 @@ def compare(points: list[dict]) -> list[dict]:
         scale = math.sqrt(LOAD / p["P"])     # the measured load's deviation, to first order (Hertz: a, p ∝ √P)
         row = {"case": ref.number, "label": ref.label, "size_outer": p["size_outer"], "P": p["P"],
                "model": {"half_width": p["half_width"] * scale, "centre_shift": p["centre_shift"],
-                         "pmax": p["pmax"] / scale, "centroid_shift": p["centroid_shift"],
+                         "fitted_half_width": p["fitted_half_width"] * scale,
+                         "fitted_centre_shift": p["fitted_centre_shift"],
+                         "pmax": p["pmax"] * scale, "centroid_shift": p["centroid_shift"],
                          "spread_half_width": p["spread_half_width"] * scale},
                "contact": {"half_width": ref.half_width, "centre_shift": ref.centre_shift, "pmax": ref.pmax,
                            "resolution": GRID_DX / 2},
