@@ -4,7 +4,8 @@
 runs the explicit model (two covered rolls through the :class:`~fenics_barring.solver.Solver`, serial) once per
 case of :data:`REFERENCE`, measures the steady nip and writes ``wang-knothe.json`` (the measured points, added to
 those already there), ``comparison.json`` (each point beside the reference values) and the figure
-``wang-knothe-pressure.png``.
+``wang-knothe-pressure.png``; ``--cases ""`` runs nothing and writes the last two from the stored points
+(``--table`` and ``--figure`` put them elsewhere).
 
 The reference
 -------------
@@ -368,34 +369,37 @@ def compare(points: list[dict]) -> list[dict]:
 
 
 def figure(points: list[dict], out: Path) -> None:
-    """p/p0 against x/a_h (+ toward the inlet, CONTACT's normalisation by the relaxed Hertz values): the
-    half-space solution's lines, the model's binned nodal pressures, CONTACT's PMAX and ends."""
+    """p/p0 against x/a_h (+ toward the inlet, CONTACT's normalisation by the relaxed Hertz values), the elastic
+    cases on the left, the viscoelastic ones on the right: the half-space solution's lines, the model's binned
+    nodal pressures (its finest surface mesh per case), CONTACT's PMAX (dotted) and ends (bars)."""
     from fenics_barring.plots.common import pyplot, save_figure
     plt = pyplot()
     Eg, Er = elastic_moduli(REFERENCE[0])
     a_h, p0 = hertz(LOAD, RADIUS, RADIUS, Er, NU, Er, NU)
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    shown = sorted({p["case"] for p in points})
     finest = {}
     for p in points:
         if p["case"] not in finest or p["size_outer"] < finest[p["case"]]["size_outer"]:
             finest[p["case"]] = p
-    for i, num in enumerate(shown):
-        ref, col = reference(num), f"C{i}"
-        s = half_space(ref)
-        ax.plot(-s.x / a_h, s.pressure / p0, "-", color=col, lw=1.2, label=f"{ref.label}: half-space (BEM)")
-        pt = finest[num]
-        ax.plot(np.asarray(pt["profile_x"]) / a_h, np.asarray(pt["profile_p"]) / p0, "o", ms=2.5, color=col,
-                label=f"explicit model, {pt['size_outer'] * 1e3:g} mm surface mesh")
-        lo, hi = ref.ends
-        ax.plot([lo / a_h, hi / a_h], [0.0, 0.0], "|", ms=12, mew=1.5, color=col)
-        ax.plot([lo / a_h, hi / a_h], [ref.pmax / p0] * 2, ":", color=col, lw=1)
-    ax.set_xlabel("x / a_h  (+: toward the inlet)")
-    ax.set_ylabel("p / p0")
-    ax.set_title(f"a_h = {a_h * 1e3:.2f} mm, p0 = {p0 / 1e6:.1f} N/mm² (Hertz, G_r); "
-                 "CONTACT: ends |, PMAX dotted", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=6.5, loc="upper left")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    panels = ((axes[0], "elastic", (1, 5, 6)), (axes[1], "viscoelastic, f_g = 1", (2, 3, 4)))
+    for ax, title, numbers in panels:
+        for i, num in enumerate(n for n in numbers if n in finest):
+            ref, col, pt = reference(num), f"C{i}", finest[num]
+            s = half_space(ref)
+            ax.plot(-s.x / a_h, s.pressure / p0, "-", color=col, lw=1.2, label=f"case {num}, {ref.label}: half-space (BEM)")
+            ax.plot(np.asarray(pt["profile_x"]) / a_h, np.asarray(pt["profile_p"]) / p0, "o", ms=2.2, color=col,
+                    label=f"explicit model, {pt['size_outer'] * 1e3:g} mm surface mesh")
+            lo, hi = ref.ends
+            ax.plot([lo / a_h, hi / a_h], [0.0, 0.0], "|", ms=12, mew=1.5, color=col)
+            ax.plot([lo / a_h, hi / a_h], [ref.pmax / p0] * 2, ":", color=col, lw=1)
+        ax.set_xlabel("x / a_h  (+: toward the inlet)")
+        ax.set_title(title, fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+    axes[0].set_ylabel("p / p0")
+    axes[0].set_ylim(-0.05, 1.5)
+    fig.suptitle(f"two PA6 cylinders, 600 N/mm, 1 m/s; a_h = {a_h * 1e3:.2f} mm, p0 = {p0 / 1e6:.1f} N/mm² "
+                 "(Hertz, G_r); CONTACT: ends |, PMAX dotted", fontsize=9)
     save_figure(fig, out, ("png",), dpi=130, bbox_inches="tight")
 
 
@@ -410,6 +414,7 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=float, default=0.01, help="the sampled window, s")
     ap.add_argument("--out", type=Path, required=True, help="directory for wang-knothe.json (points are appended)")
     ap.add_argument("--figure", type=Path, default=None, help="figure stem (default OUT/wang-knothe-pressure)")
+    ap.add_argument("--table", type=Path, default=None, help="the comparison's JSON (default OUT/comparison.json)")
     args = ap.parse_args(argv)
     try:
         numbers = [int(s) for s in args.cases.split(",") if s.strip()]
@@ -436,12 +441,15 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     rows = compare(points)
-    (args.out / "comparison.json").write_text(json.dumps({"rows": rows}, indent=1))
+    table = args.table or args.out / "comparison.json"
+    table.parent.mkdir(parents=True, exist_ok=True)
+    table.write_text(json.dumps({"rows": rows}, indent=1) + "\n")
     for r in sorted(rows, key=lambda r: (r["case"], r["size_outer"])):
         m, c, h = r["model"], r["contact"], r["half_space"]
-        print(f"case {r['case']} h={r['size_outer'] * 1e3:g} mm: a {m['half_width'] * 1e3:.3f} (CONTACT "
-              f"{c['half_width'] * 1e3:.2f} ± 0.08) mm; pmax {m['pmax'] / 1e6:.2f} ({c['pmax'] / 1e6:.2f}) MPa; "
-              f"centre {m['centre_shift'] * 1e3:+.3f} ({c['centre_shift'] * 1e3:+.2f}) mm; centroid "
+        print(f"case {r['case']} h={r['size_outer'] * 1e3:g} mm: a {m['fitted_half_width'] * 1e3:.3f} (CONTACT "
+              f"{c['half_width'] * 1e3:.2f} ± 0.08, half-space {h['fitted_half_width'] * 1e3:.3f}) mm; pmax "
+              f"{m['pmax'] / 1e6:.2f} ({c['pmax'] / 1e6:.2f}) MPa; centre {m['fitted_centre_shift'] * 1e3:+.3f} "
+              f"({c['centre_shift'] * 1e3:+.2f}, {h['fitted_centre_shift'] * 1e3:+.3f}) mm; centroid "
               f"{m['centroid_shift'] * 1e3:+.3f} (half-space {h['centroid_shift'] * 1e3:+.3f}) mm; a_sigma "
               f"{m['spread_half_width'] * 1e3:.3f} ({h['spread_half_width'] * 1e3:.3f}) mm")
     figure(points, args.figure or args.out / "wang-knothe-pressure")
