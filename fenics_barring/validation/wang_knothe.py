@@ -287,7 +287,8 @@ def fitted_ends(x: np.ndarray, p: np.ndarray, lo: float = 0.2, hi: float = 0.8) 
         xs, ps = x[side], p[side] / p[k]
         sel = (ps > lo) & (ps < hi)
         if sel.sum() < 3:
-            raise ValueError(f"{int(sel.sum())} profile points between {lo} and {hi} of the peak: too few to fit an end")
+            raise ValueError(f"{int(sel.sum())} profile points between {lo} and {hi} of the peak: "
+                             "too few to fit an end")
         c = np.polyfit(xs[sel], ps[sel] ** 2, 2)
         roots = np.roots(c)
         roots = roots[np.isreal(roots)].real
@@ -340,7 +341,8 @@ def run_point(case_path, overrides, ref: ContactCase, settle: float, window: flo
                window=[t_s, t_s + window], dt=solver.dt, steps=solver.n,
                size_outer=float(case.mesh_params().size_outer),
                elements=solver.cover.stats["elements"] + solver.pair.cover.stats["elements"],
-               core_drift=solver.y - y_start, core_y=solver.y, trace=trace, build_s=t_build, wall_s=time.perf_counter() - t0)
+               core_drift=solver.y - y_start, core_y=solver.y, trace=trace, build_s=t_build,
+               wall_s=time.perf_counter() - t0)
     return res
 
 
@@ -386,7 +388,8 @@ def figure(points: list[dict], out: Path) -> None:
         for i, num in enumerate(n for n in numbers if n in finest):
             ref, col, pt = reference(num), f"C{i}", finest[num]
             s = half_space(ref)
-            ax.plot(-s.x / a_h, s.pressure / p0, "-", color=col, lw=1.2, label=f"case {num}, {ref.label}: half-space (BEM)")
+            ax.plot(-s.x / a_h, s.pressure / p0, "-", color=col, lw=1.2,
+                    label=f"case {num}, {ref.label}: half-space (BEM)")
             ax.plot(np.asarray(pt["profile_x"]) / a_h, np.asarray(pt["profile_p"]) / p0, "o", ms=2.2, color=col,
                     label=f"explicit model, {pt['size_outer'] * 1e3:g} mm surface mesh")
             lo, hi = ref.ends
@@ -395,7 +398,8 @@ def figure(points: list[dict], out: Path) -> None:
         ax.set_xlabel("x / a_h  (+: toward the inlet)")
         ax.set_title(title, fontsize=9)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     axes[0].set_ylabel("p / p0")
     axes[0].set_ylim(-0.05, 1.5)
     fig.suptitle(f"two PA6 cylinders, 600 N/mm, 1 m/s; a_h = {a_h * 1e3:.2f} mm, p0 = {p0 / 1e6:.1f} N/mm² "
