@@ -5,7 +5,8 @@ runs the explicit model (two covered rolls through the :class:`~fenics_barring.s
 case of :data:`REFERENCE`, measures the steady nip and writes ``wang-knothe.json`` (the measured points, added to
 those already there), ``comparison.json`` (each point beside the reference values) and the figure
 ``wang-knothe-pressure.png``; ``--cases ""`` runs nothing and writes the last two from the stored points
-(``--table`` and ``--figure`` put them elsewhere).
+(``--table`` and ``--figure`` put them elsewhere). A stored point is replaced by a new one of the same case and
+surface mesh size: a variant of another kind (``--set`` of the strain or the geometry) needs its own ``--out``.
 
 The reference
 -------------
