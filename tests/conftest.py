@@ -205,7 +205,7 @@ def _default_runs(config) -> DefaultRuns:
 
 
 def _prewarm(config) -> None:
-    """Compile the kernels of tests/prewarm.py's shapes, two processes side by side (each once: not again by
+    """Compile the kernels of tests/prewarm.py's shapes, one process each, side by side (each once: not again by
     every process that reaches them before numba's cache has them); a failure is the test's error."""
     config.stash[_PREWARMED] = True
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

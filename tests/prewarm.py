@@ -4,21 +4,26 @@ numba compiles :func:`fenics_barring.kernels.cover_step` (and the cell loops und
 the signature holds the number of Prony terms advanced in the force pass (:class:`~fenics_barring.solver.FastForce`:
 the every-step and the short-interval groups, tuples). The suite steps four such shapes: the paper's cover with
 multi-rate (2 every-step terms), without it (10), a cover of one every-step term (an elastic cover's no-op term, the
-over-viscous test cover, the medium mesh at half the step) and demo 05's fitted cover (3). Each costs about a minute
-of one core to compile, and on a fresh clone every process that reaches a shape before the first has written numba's
-cache compiles it again. tests/conftest.py therefore runs this module for the second and the third shape, two
-processes side by side, after the first test (which compiles the first shape: it checks numba's compile paths) and
-before the tests under mpirun; the other processes then load the kernels from the cache.
+over-viscous test cover, the medium mesh at half the step) and demo 05's fitted cover (3); two covered rolls add the
+kernels of their common nip (:mod:`fenics_barring.kernels.surfaces`). Each costs about a minute of one core to
+compile, and on a fresh clone every process that reaches a shape before the first has written numba's cache (both
+ranks of a test under mpirun, for one) compiles it again. tests/conftest.py therefore runs this module for the
+every-term, the one-term and the two-cover shapes, side by side, after the first test (which compiles the first
+shape: it checks numba's compile paths) and before the tests under mpirun; the other processes then load the
+kernels from the cache.
 
 ``python -m tests.prewarm NAME`` (from the repository's root): the case ``SHAPES[NAME]`` stepped a few steps on the
 coarse mesh, one rank, records included (the energy kernels)."""
 
 import sys
 
+from tests.two_covers_mpi import MATE, QUIET, ROLL, ROLLING
+
 #: the shapes prewarmed: name -> overrides of the ``default`` case
 SHAPES = {
     "every-term": ["solver.prony_multirate=false"],
     "one-term": ["material.g=[]", "material.k=[]", "material.tau=[]", "solver.stiffness_damping=5e-8"],
+    "two-covers": [*QUIET, *ROLL, *MATE, *ROLLING],
 }
 COARSE = ["mesh.preset=coarse", "output.progress=false"]
 
