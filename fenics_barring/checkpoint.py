@@ -16,6 +16,10 @@ as if it had never stopped:
   (``mesh.geometry.input_global_indices``: the node's row in the gmsh model, the same on
   any rank count), ``cell_key``, the input index of each owned cell in DG0 order
   (``mesh.topology.original_cell_index``), and the attribute ``n_owned``;
+* with a covered mating roll (two covers in contact), the same per-rank arrays of its cover (``x``, ``v`` about its
+  centre at rest, its Prony state, ``out``; no ``work``: the accumulators are the run's) with their own partition
+  keys in groups ``mating_rank<r>``; its core's ``y_l``, ``v_l`` are the attributes of a sprung mating roll above;
+  a restart on another rank count redistributes each body by its own keys;
 * the time series so far (group ``series``, the columns of ``timeseries.h5``);
 * the output cursors (``extra``: a JSON attribute the caller fills, e.g. which XDMF and
   profile times were written), the case (JSON), the package version, the rank count.
@@ -83,6 +87,8 @@ CELL_FIRST = ("eps", "h", "v_bulk", "Hp", "frame", "visc")
 SUMMED = ("work",)
 #: per-rank arrays that the next step rewrites before reading them (zeroed on another rank count)
 TRANSIENT = ("out",)
+#: the prefix of the upper cover's per-rank groups (``rank<r>``) and of a covered mating roll's (``mating_rank<r>``)
+GROUP, MATING_GROUP = "rank", "mating_rank"
 
 
 class CheckpointError(InputError):
@@ -94,24 +100,39 @@ def force_state_names(force) -> tuple[str, ...]:
     return tuple(getattr(force, "checkpoint_arrays", FORCE_STATE))
 
 
-def _rank_arrays(solver) -> dict[str, np.ndarray]:
-    """This rank's arrays; the Prony state once: the fast path's store Z (which holds ε, h, v) or the material's."""
-    arrays = {"x": solver.x, "v": solver.v, "out": solver.out,
-              "work": np.array([getattr(solver.work, key) for key in WORK])}
-    force = solver.force
+def bodies(solver) -> list[tuple[str, object]]:
+    """The bodies whose state a checkpoint holds, each with the prefix of its per-rank groups: the upper cover
+    (the solver itself, groups ``rank<r>``) and a covered mating roll (``solver.pair``, groups ``mating_rank<r>``)."""
+    return [(GROUP, solver)] + ([(MATING_GROUP, solver.pair)] if solver.pair is not None else [])
+
+
+def _rank_arrays(body, work=None) -> dict[str, np.ndarray]:
+    """This rank's arrays of one body (the solver's upper cover or its covered mating roll: ``x``, ``v``, ``out``,
+    ``force``, ``material``, ``cover``) and the energy accumulators ``work`` (the solver's, with the upper cover's
+    arrays); the Prony state once: the fast path's store Z (which holds ε, h, v) or the material's."""
+    arrays = {"x": body.x, "v": body.v, "out": body.out}
+    if work is not None:
+        arrays["work"] = np.array([getattr(work, key) for key in WORK])
+    force = body.force
     if hasattr(force, "Z"):
         arrays.update({name: getattr(force, name) for name in force_state_names(force)}, k=np.array(force._k))
     else:
-        arrays.update(eps=solver.material.eps, h=solver.material.h, v_bulk=solver.material.v)
-        if kinematics.is_rate(solver.cover.kinematics):
-            arrays.update(Hp=solver.material.Hp, frame=solver.material.frame)
-        if solver.cover.damped:
-            arrays.update(visc=solver.material.visc)
+        arrays.update(eps=body.material.eps, h=body.material.h, v_bulk=body.material.v)
+        if kinematics.is_rate(body.cover.kinematics):
+            arrays.update(Hp=body.material.Hp, frame=body.material.frame)
+        if body.cover.damped:
+            arrays.update(visc=body.material.visc)
     return {key: np.ascontiguousarray(value) for key, value in arrays.items()}
 
 
+def _all_rank_arrays(solver) -> list[dict[str, np.ndarray]]:
+    """:func:`_rank_arrays` of every body of :func:`bodies`, the work with the upper cover's."""
+    return [_rank_arrays(body, solver.work if k == 0 else None) for k, (_, body) in enumerate(bodies(solver))]
+
+
 def partition_keys(solver) -> tuple[np.ndarray, np.ndarray, int]:
-    """(node_key (n_local,), cell_key (n_cells,), n_owned): input indices of this rank's nodes and owned cells.
+    """(node_key (n_local,), cell_key (n_cells,), n_owned): input indices of this rank's nodes and owned cells of
+    ``solver.cover`` (a solver's upper cover, or a covered mating roll's: anything with a ``cover``).
 
     A node (a block of the P1 space V) is matched to its geometry node through the cells:
     V's and the geometry's cell dofmaps list a P1 triangle's vertices in the same order. The
@@ -146,11 +167,10 @@ def save(path: Path, solver, series: dict, extra: dict) -> None:
 
     Raises:
         OSError on every rank if rank 0 cannot write the file (the previous checkpoint is kept).
-        CaseError for two covered rolls: the checkpoint holds one cover.
     """
-    solver.case.require_rigid_mating_roll("checkpoint.save (a checkpoint holds one cover)")
     comm = solver.comm
-    gathered = comm.gather((_rank_arrays(solver), partition_keys(solver)), root=0)
+    mine = [(arrays, partition_keys(body)) for arrays, (_, body) in zip(_all_rank_arrays(solver), bodies(solver))]
+    gathered = comm.gather(mine, root=0)
     on_root(comm, lambda: _write(Path(path), solver, gathered, series, extra), catch=OSError)
 
 
@@ -165,13 +185,15 @@ def _write(path: Path, solver, gathered: list, series: dict, extra: dict) -> Non
                             extra=json.dumps(extra))
             if solver.mating is not None:
                 h5.attrs.update(y_l=solver.mating.y, v_l=solver.mating.v, nip_force=solver.nip_force)
-            for r, (arrays, (node_key, cell_key, n_owned)) in enumerate(gathered):
-                grp = h5.create_group(f"rank{r}")
-                for key, value in arrays.items():
-                    grp.create_dataset(key, data=value)
-                grp.create_dataset("node_key", data=node_key)
-                grp.create_dataset("cell_key", data=cell_key)
-                grp.attrs["n_owned"] = n_owned
+            prefixes = [prefix for prefix, _ in bodies(solver)]
+            for r, parts in enumerate(gathered):
+                for prefix, (arrays, (node_key, cell_key, n_owned)) in zip(prefixes, parts):
+                    grp = h5.create_group(f"{prefix}{r}")
+                    for key, value in arrays.items():
+                        grp.create_dataset(key, data=value)
+                    grp.create_dataset("node_key", data=node_key)
+                    grp.create_dataset("cell_key", data=cell_key)
+                    grp.attrs["n_owned"] = n_owned
             grp = h5.create_group("series")
             for key, value in series.items():
                 grp.create_dataset(key, data=np.asarray(value))
@@ -202,7 +224,8 @@ def read_meta(path: Path) -> dict:
     if meta["format"] not in READS:
         raise CheckpointError(f"{path}: checkpoint format {meta['format']}, this version reads "
                               f"{', '.join(map(str, READS))}")
-    missing = {f"rank{r}" for r in range(meta["ranks"])} | {"series"}
+    prefixes = (GROUP, MATING_GROUP) if f"{MATING_GROUP}0" in meta["groups"] else (GROUP,)
+    missing = {f"{prefix}{r}" for prefix in prefixes for r in range(meta["ranks"])} | {"series"}
     if not missing <= set(meta["groups"]):
         raise CheckpointError(f"{path}: the checkpoint is incomplete (missing {sorted(missing - set(meta['groups']))})")
     return meta
@@ -227,28 +250,36 @@ def load(path: Path, solver, meta: dict) -> tuple[dict, dict]:
 
     ``meta`` is :func:`read_meta` of the same file (read on rank 0 and broadcast). The solver
     must have been built for the same case (and so the same mesh and time step). On the
-    writing rank count with the same partition each rank reads its own group (bit for bit);
-    otherwise the state is redistributed by the partition keys (:func:`_redistribute`).
+    writing rank count with the same partition each rank reads its own groups (bit for bit);
+    otherwise the state of each body (:func:`bodies`) is redistributed by its partition keys
+    (:func:`_redistribute`).
     """
     comm = solver.comm
     if abs(float(meta["dt"]) - solver.dt) > 0.0:
         raise CheckpointError(f"{path}: time step {meta['dt']:.6g} s in the checkpoint, {solver.dt:.6g} s now "
                               "(the stable-step estimate changed: a different mesh or material)")
-    node_key, cell_key, n_owned = partition_keys(solver)
+    prefixes = [prefix for prefix, _ in bodies(solver)]
+    if (f"{MATING_GROUP}0" in meta["groups"]) != (solver.pair is not None):
+        raise CheckpointError(f"{path}: the checkpoint holds {'two covers' if solver.pair is None else 'one cover'}, "
+                              "this model another number")
+    keys = [partition_keys(body) for _, body in bodies(solver)]
     has_keys = meta["format"] >= 2
-    arrays, series, error = None, None, None
+    parts, series, error = None, None, None
     if meta["ranks"] == comm.size:
         try:
             with h5py.File(path, "r") as h5:
-                grp = h5[f"rank{comm.rank}"]
-                arrays = {key: grp[key][()] for key in grp}
+                parts = [{key: h5[f"{prefix}{comm.rank}"][key][()] for key in h5[f"{prefix}{comm.rank}"]}
+                         for prefix in prefixes]
                 if comm.rank == 0:
                     series = {key: h5["series"][key][()] for key in h5["series"]}
         except (OSError, KeyError) as err:
             error = f"{path}: the checkpoint is truncated or corrupt ({err})"
         _raise_any(comm, error)
-        keys = arrays.pop("node_key", None), arrays.pop("cell_key", None)
-        same = not has_keys or (np.array_equal(keys[0], node_key) and np.array_equal(keys[1], cell_key))
+        same = True
+        for arrays, (node_key, cell_key, _) in zip(parts, keys):
+            written = arrays.pop("node_key", None), arrays.pop("cell_key", None)
+            same = same and (not has_keys or (np.array_equal(written[0], node_key)
+                                              and np.array_equal(written[1], cell_key)))
         exact = comm.allreduce(bool(same), op=MPI.LAND)
     else:
         check_rank_count(path, meta, comm.size)
@@ -260,47 +291,60 @@ def load(path: Path, solver, meta: dict) -> tuple[dict, dict]:
         else:
             log.info("%s: written on %d ranks, restarting on %d: the state is redistributed by node and cell and "
                      "the run continues to round-off (not bit for bit)", path, meta["ranks"], comm.size)
-        arrays, series = _redistribute(path, comm, meta["ranks"], node_key, cell_key)
-    mine = _rank_arrays(solver)
+        parts = []
+        for prefix, (node_key, cell_key, _) in zip(prefixes, keys):
+            arrays, body_series = _redistribute(path, comm, meta["ranks"], node_key, cell_key, prefix)
+            parts.append(arrays)
+            series = body_series if series is None else series
     bad = None
-    for key, value in mine.items():
-        if key not in arrays or arrays[key].shape != value.shape:
-            bad = f"{path}: rank {comm.rank} array {key!r} does not fit this model (another mesh or case)"
-            break
+    for (prefix, _), arrays, mine in zip(bodies(solver), parts, _all_rank_arrays(solver)):
+        for key, value in mine.items():
+            if key not in arrays or arrays[key].shape != value.shape:
+                bad = (f"{path}: rank {comm.rank} array {prefix}/{key!r} does not fit this model (another mesh or "
+                       "case)")
+                break
     _raise_any(comm, bad)
-    _restore(solver, arrays, meta)
+    _restore(solver, parts, meta)
     series = comm.bcast(series, root=0)
     return series, meta["extra"]
 
 
-def _restore(solver, arrays: dict, meta: dict) -> None:
-    """Copy this rank's arrays and the global scalars into ``solver`` (in place: the force's views stay valid)."""
-    solver.x[:] = arrays["x"]
-    solver.v[:] = arrays["v"]
-    solver.out[:] = arrays["out"]
-    force = solver.force
+def _restore_body(body, arrays: dict) -> None:
+    """Copy one body's arrays into it (in place: the force's views stay valid)."""
+    body.x[:] = arrays["x"]
+    body.v[:] = arrays["v"]
+    body.out[:] = arrays["out"]
+    force = body.force
     if hasattr(force, "Z"):
-        force._adopt(solver.material)          # the material state becomes views of force.Z ...
+        force._adopt(body.material)            # the material state becomes views of force.Z ...
         for name in force_state_names(force):  # ... then the stored store, interval sums and counter
             getattr(force, name)[...] = arrays[name]
         force._k = int(arrays["k"])
     else:
-        solver.material.eps[:] = arrays["eps"]
-        solver.material.h[:] = arrays["h"]
-        solver.material.v[:] = arrays["v_bulk"]
-        if kinematics.is_rate(solver.cover.kinematics):
-            solver.material.Hp[:] = arrays["Hp"]
-            solver.material.frame[:] = arrays["frame"]
-        if solver.cover.damped:
-            solver.material.visc[:] = arrays["visc"]
+        body.material.eps[:] = arrays["eps"]
+        body.material.h[:] = arrays["h"]
+        body.material.v[:] = arrays["v_bulk"]
+        if kinematics.is_rate(body.cover.kinematics):
+            body.material.Hp[:] = arrays["Hp"]
+            body.material.frame[:] = arrays["frame"]
+        if body.cover.damped:
+            body.material.visc[:] = arrays["visc"]
+
+
+def _restore(solver, parts: list[dict], meta: dict) -> None:
+    """Copy this rank's arrays of every body (:func:`bodies`) and the global scalars into ``solver``."""
+    for (_, body), arrays in zip(bodies(solver), parts):
+        _restore_body(body, arrays)
     solver.n = int(meta["n"])
     solver.theta_prev = float(meta["theta_prev"])
     solver.y, solver.ydot = float(meta["y"]), float(meta["ydot"])
     if solver.mating is not None:
         solver.mating.y, solver.mating.v = float(meta["y_l"]), float(meta["v_l"])
         solver.nip_force = float(meta["nip_force"])
+    if solver.pair is not None:   # the mating roll's lab centre, as the step leaves it (the fields' contact gap)
+        solver.centre[:] = solver.pair.rest_centre + np.array([0.0, solver.pair.y])
     solver.E0 = None if np.isnan(meta["E0"]) else float(meta["E0"])
-    solver.work = energy.WorkAccumulators(**dict(zip(WORK, arrays["work"].tolist())))
+    solver.work = energy.WorkAccumulators(**dict(zip(WORK, parts[0]["work"].tolist())))
 
 
 def _layout(name: str, shapes: list[tuple], n_cells: list[int]) -> str:
@@ -324,17 +368,18 @@ def _layout(name: str, shapes: list[tuple], n_cells: list[int]) -> str:
 
 
 def _redistribute(path: Path, comm, ranks_written: int, node_key: np.ndarray,
-                  cell_key: np.ndarray) -> tuple[dict, dict | None]:
-    """Collective: this rank's arrays from a checkpoint written on another partition (and rank 0's series).
+                  cell_key: np.ndarray, prefix: str = GROUP) -> tuple[dict, dict | None]:
+    """Collective: this rank's arrays of one body (its groups ``<prefix><r>``) from a checkpoint written on another
+    partition (and rank 0's series).
 
-    Rank 0 reads every group into input-ordered global arrays and sends each rank its part;
+    Rank 0 reads every group of the body into input-ordered global arrays and sends each rank its part;
     any other rank holds only its own part.
     """
     requests = comm.gather((node_key, cell_key), root=0)
     error, series = None, None
     if comm.rank == 0:
         try:
-            glob, layout, series = _read_global(path, ranks_written)
+            glob, layout, series = _read_global(path, ranks_written, prefix)
             for dest, (nk, ck) in enumerate(requests):
                 _check_request(path, glob["_sizes"], nk, ck, dest)
         except CheckpointError as err:
@@ -364,10 +409,10 @@ def _check_request(path: Path, sizes: tuple[int, int], node_key: np.ndarray, cel
             raise CheckpointError(f"{path}: rank {dest} has {what} the checkpoint does not know (another mesh)")
 
 
-def _read_global(path: Path, ranks_written: int) -> tuple[dict, dict, dict]:
-    """Rank 0: (global arrays in input order, their layouts, the series) from every group of the file."""
+def _read_global(path: Path, ranks_written: int, prefix: str = GROUP) -> tuple[dict, dict, dict]:
+    """Rank 0: (global arrays in input order, their layouts, the series) from every group ``<prefix><r>``."""
     with h5py.File(path, "r") as h5:
-        groups = [h5[f"rank{r}"] for r in range(ranks_written)]
+        groups = [h5[f"{prefix}{r}"] for r in range(ranks_written)]
         names = [key for key in groups[0] if key not in ("node_key", "cell_key")]
         keys = [(g["node_key"][()], g["cell_key"][()], int(g.attrs["n_owned"])) for g in groups]
         n_nodes = 1 + max(int(nk.max(initial=-1)) for nk, _, _ in keys)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import sys
 import time
@@ -15,7 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from fenics_barring import analysis, kinematics, material
+from fenics_barring import analysis, kernels, kinematics, material
 from fenics_barring.errors import on_root
 
 log = logging.getLogger("fenics_barring")
@@ -24,7 +25,10 @@ log = logging.getLogger("fenics_barring")
 UNITS = {"t": "s", "theta": "rad", "omega": "rad/s", "y": "m (core, positive up)", "ydot": "m/s",
          "contact_force": "N (vertical, on the cover)", "n_contact": "-", "nip_half_width": "m",
          "penetration": "m (largest, before correction)", "EE": "J", "ECD": "J", "EV": "J", "EKE": "J",
-         "EW": "J", "EW_load": "J", "EW_drive": "J", "EPW": "J", "ETOT": "J", "rel_error": "-"}
+         "EW": "J", "EW_load": "J", "EW_drive": "J", "EPW": "J", "ETOT": "J", "rel_error": "-",
+         "y_mating": "m (mating roll's core, positive up)", "ydot_mating": "m/s",
+         "contact_force_mating": "N (vertical, on the mating cover)", "n_contact_mating": "-",
+         "nip_half_width_mating": "m", "EKE_mating": "J (in EKE)", "EE_mating": "J (in EE)"}
 
 
 def _atomic(path: Path):
@@ -200,8 +204,70 @@ class OutputTimes:
         return hit
 
 
+class UpperRoll:
+    """The upper roll of a :class:`~fenics_barring.solver.Solver` as the field writer reads a roll (and
+    :func:`cell_stress`: its ``cover``, ``material`` and ``body_displacement()``).
+
+    ``name`` names its files (``cover.xdmf``, ``fields/cover.<k>.xdmf``); ``x``, ``v`` are its nodes' lab positions
+    and half-step velocities (m, m/s) about ``origin``, the lab point its reference geometry X is centred on (m;
+    None: the lab origin); ``gap()`` is the distance of every node from the mating roll's outer circle (m).
+    """
+
+    name = "cover"
+
+    def __init__(self, solver):
+        self.solver, self.comm, self.cover, self.origin = solver, solver.comm, solver.cover, None
+
+    x = property(lambda self: self.solver.x)
+    v = property(lambda self: self.solver.v)
+    material = property(lambda self: self.solver.material)
+    t = property(lambda self: self.solver.t)
+
+    def body_displacement(self) -> np.ndarray:
+        return self.solver.body_displacement()
+
+    def gap(self) -> np.ndarray:
+        s = self.solver
+        return np.linalg.norm(s.x - s.centre, axis=1) - s.case.geometry.lower_radius
+
+
+class MatingRoll(UpperRoll):
+    """A covered mating roll (:class:`fenics_barring.solver.mating_cover.CoveredRoll`) as the field writer reads a
+    roll: its files ``mating_cover.xdmf``, ``fields/mating_cover.<k>.xdmf``; its nodes about its centre at rest
+    ``origin`` (a node's lab position is x + origin); its body-frame displacement at its own angle θ_l = q θ (q the
+    roll's ``angle_factor``, negative: it turns clockwise); ``gap()`` the distance of every node from the upper
+    roll's outer circle about the upper core's centre (0, y) (m)."""
+
+    name = "mating_cover"
+
+    def __init__(self, solver):
+        super().__init__(solver)
+        self.pair = solver.pair
+        self.cover, self.origin = self.pair.cover, self.pair.rest_centre
+
+    x = property(lambda self: self.pair.x)
+    v = property(lambda self: self.pair.v)
+    material = property(lambda self: self.pair.material)
+
+    def body_displacement(self) -> np.ndarray:
+        th = self.pair.angle_factor * self.solver.theta(self.solver.t)
+        u = np.empty_like(self.cover.X)
+        kernels.body_displacement(self.x, self.cover.X, math.cos(th), math.sin(th), u)
+        return u
+
+    def gap(self) -> np.ndarray:
+        s = self.solver
+        return np.linalg.norm(self.x + self.origin - np.array([0.0, s.y]), axis=1) - s.case.geometry.outer_radius
+
+
+def rolls(solver) -> list[UpperRoll]:
+    """The rolls whose fields a run writes: the upper roll, and a covered mating roll if the case has one."""
+    return [UpperRoll(solver)] + ([MatingRoll(solver)] if solver.pair is not None else [])
+
+
 def cell_stress(solver) -> np.ndarray:
-    """(n_cells, 4) Cauchy stress (σ_xx, σ_yy, σ_zz, σ_xy) in the body frame (Pa) of the current state.
+    """(n_cells, 4) Cauchy stress (σ_xx, σ_yy, σ_zz, σ_xy) in the body frame (Pa) of the current state of ``solver``
+    (a :class:`~fenics_barring.solver.Solver`'s upper cover, or any roll of :func:`rolls`).
 
     The material's stress is the one paired with the solver's strain (second Piola-Kirchhoff for
     Green-Lagrange, the corotated Kirchhoff stress for a rate form); :func:`fenics_barring.kinematics.cauchy`
@@ -223,17 +289,21 @@ CELL_FIELDS = ("sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "pressure", "von_
 
 
 class FieldWriter:
-    """Snapshots of the cover for ParaView: one XDMF segment ``path`` (.xdmf) over ``path.with_suffix(".h5")``.
+    """Snapshots of one roll's cover for ParaView: one XDMF segment ``path`` (.xdmf) over ``path.with_suffix(".h5")``.
 
-    Every snapshot is one grid of a temporal collection: the triangles, the nodes and all
-    fields, node- and cell-centred, with its time (s), so VTK's XDMF readers (ParaView,
+    ``roll``: the roll written (:func:`rolls`: :class:`UpperRoll`, or :class:`MatingRoll` for a covered mating roll,
+    whose file is a dataset of its own). Every snapshot is one grid of a temporal collection: the triangles, the
+    nodes and all fields, node- and cell-centred, with its time (s), so VTK's XDMF readers (ParaView,
     pyvista) show one dataset per output time (dolfinx's XDMFFile writes a grid per function,
-    which ParaView shows as one block per field). Node fields: ``displacement_body``
-    u = R(θ)ᵀx - X (the deformation pattern, m), ``displacement_lab`` x - X (Warp By Vector
-    shows the roll turning and the nip in place, m), ``velocity`` (lab, half-step, m/s),
-    vectors with a zero third component (ParaView warps by 3-vectors only); ``contact_gap``
-    |x - c| - R_l (m): the distance of every node from the lower cylinder, on the outer
-    surface the contact gap. Cell fields (body frame, Pa, from :func:`cell_stress`):
+    which ParaView shows as one block per field). The grid's points are the roll's reference geometry in the lab,
+    X + the roll's ``origin`` (the mating roll's centre at rest; the upper roll's is the lab origin), so the two
+    rolls' files open in place beside each other. Node fields: ``displacement_body``
+    u = R(θ)ᵀx - X (the deformation pattern in the frame turning with the roll, θ the roll's own angle, m),
+    ``displacement_lab`` x - X (Warp By Vector shows the roll turning and the nip in place, m), ``velocity`` (lab,
+    half-step, m/s), vectors with a zero third component (ParaView warps by 3-vectors only); ``contact_gap``: the
+    distance of every node from the other roll's outer circle (:meth:`UpperRoll.gap`: the rigid lower cylinder,
+    on the outer surface the contact gap; for two covers the other roll's undeformed circle about its core, m).
+    Cell fields (body frame, Pa, from :func:`cell_stress`):
     ``sigma_xx``, ``sigma_yy``, ``sigma_zz``, ``sigma_xy``, ``pressure`` (-tr σ / 3) and
     ``von_mises``.
 
@@ -246,10 +316,10 @@ class FieldWriter:
     Collective: every rank calls; a failed write (OSError) is raised on every rank.
     """
 
-    def __init__(self, path: Path, solver):
-        cv, comm = solver.cover, solver.comm
+    def __init__(self, path: Path, roll):
+        cv, comm = roll.cover, roll.comm
         msh, sp = cv.spaces.mesh, cv.spaces
-        self.path, self.comm = Path(path), comm
+        self.path, self.comm, self.name = Path(path), comm, roll.name
         self.h5_path = self.path.with_suffix(".h5")
         n_cells = msh.topology.index_map(msh.topology.dim).size_local
         assert n_cells == cv.n_cells, "owned cells and DG0 dofs differ"
@@ -262,7 +332,8 @@ class FieldWriter:
             "P1 dofs and geometry nodes of a cell differ"
         self.n_owned = sp.n_owned
         self.cell_rows = sp.W.dofmap.list.array[:n_cells]      # row of each owned cell in cell_stress
-        gathered = comm.gather((file_index[: sp.n_owned], cv.X[: sp.n_owned],
+        X = cv.X[: sp.n_owned] if roll.origin is None else cv.X[: sp.n_owned] + roll.origin
+        gathered = comm.gather((file_index[: sp.n_owned], X,
                                 np.asarray(msh.topology.original_cell_index[:n_cells], np.int64),
                                 file_index[cell_nodes[:n_cells]]), root=0)
         self.times = []
@@ -281,16 +352,15 @@ class FieldWriter:
         self.h5.create_dataset("mesh/geometry", data=self.geometry).attrs["units"] = "m"
         self.h5.create_dataset("mesh/topology", data=self.topology.astype(np.int64))
 
-    def write(self, solver) -> None:
-        """Add the snapshot at ``solver.t`` (collective)."""
-        cv = solver.cover
-        gap = np.linalg.norm(solver.x - solver.centre, axis=1) - solver.case.geometry.lower_radius
-        nodes = np.column_stack([solver.body_displacement(), solver.x - cv.X, solver.v, gap])[: self.n_owned]
-        sig = cell_stress(solver)[self.cell_rows]
+    def write(self, roll) -> None:
+        """Add the snapshot of ``roll`` (the one the writer was made for) at its time ``roll.t`` (collective)."""
+        cv = roll.cover
+        nodes = np.column_stack([roll.body_displacement(), roll.x - cv.X, roll.v, roll.gap()])[: self.n_owned]
+        sig = cell_stress(roll)[self.cell_rows]
         cells = np.column_stack([sig, -sig[:, :3].mean(axis=1),
                                  analysis.von_mises_plane_strain(sig[:, 0], sig[:, 1], sig[:, 3], sig[:, 2])])
         gathered = self.comm.gather((nodes, cells), root=0)
-        t = solver.t
+        t = roll.t
 
         def save():
             node_values = np.vstack([g[0] for g in gathered])[self.node_order]
@@ -311,8 +381,8 @@ class FieldWriter:
                 return
             self.h5.close()
             self.h5 = None
-            _write_xdmf(self.path, [_snapshot_grid(self.h5_path.name, j, t, len(self.geometry), len(self.topology))
-                                    for j, t in enumerate(self.times)])
+            _write_xdmf(self.path, [_snapshot_grid(self.h5_path.name, j, t, len(self.geometry), len(self.topology),
+                                                   self.name) for j, t in enumerate(self.times)], self.name)
         on_root(self.comm, finish, catch=OSError)
 
 
@@ -381,15 +451,15 @@ class ProfileWriter:
             tmp.unlink(missing_ok=True)
 
 
-def _snapshot_grid(h5_name: str, step: int, t: float, n_nodes: int, n_cells: int):
-    """The XDMF grid of snapshot ``step`` of a FieldWriter HDF5 file: mesh, all fields, time."""
+def _snapshot_grid(h5_name: str, step: int, t: float, n_nodes: int, n_cells: int, name: str = "cover"):
+    """The XDMF grid ``name`` of snapshot ``step`` of a FieldWriter HDF5 file: mesh, all fields, time."""
     import xml.etree.ElementTree as ET
 
     def data(parent, path, dims, number="Float"):
         ET.SubElement(parent, "DataItem", Dimensions=dims, NumberType=number, Precision="8",
                       Format="HDF").text = f"{h5_name}:{path}"
 
-    grid = ET.Element("Grid", Name="cover", GridType="Uniform")
+    grid = ET.Element("Grid", Name=name, GridType="Uniform")
     ET.SubElement(grid, "Time", Value=repr(float(t)))
     data(ET.SubElement(grid, "Topology", TopologyType="Triangle", NumberOfElements=str(n_cells)),
          "/mesh/topology", f"{n_cells} 3", "Int")
@@ -404,11 +474,11 @@ def _snapshot_grid(h5_name: str, step: int, t: float, n_nodes: int, n_cells: int
     return grid
 
 
-def _write_xdmf(path: Path, grids) -> None:
-    """An XDMF 3 file ``path`` (atomically) with one temporal collection ``cover`` of ``grids``."""
+def _write_xdmf(path: Path, grids, name: str = "cover") -> None:
+    """An XDMF 3 file ``path`` (atomically) with one temporal collection ``name`` of ``grids``."""
     import xml.etree.ElementTree as ET
     root = ET.Element("Xdmf", Version="3.0")
-    series = ET.SubElement(ET.SubElement(root, "Domain"), "Grid", Name="cover", GridType="Collection",
+    series = ET.SubElement(ET.SubElement(root, "Domain"), "Grid", Name=name, GridType="Collection",
                            CollectionType="Temporal")
     series.extend(grids)
     ET.indent(root)
@@ -429,14 +499,16 @@ def write_xdmf_index(path: Path, segments: list[Path]) -> None:
     if not segments:
         path.unlink(missing_ok=True)
         return
-    grids = []
+    grids, name = [], "cover"
     for seg in map(Path, segments):
         rel = os.path.relpath(seg.parent, path.parent)
-        for grid in ET.parse(seg).getroot().find("Domain/Grid"):
+        series = ET.parse(seg).getroot().find("Domain/Grid")
+        name = series.get("Name", name)
+        for grid in series:
             for item in grid.iter("DataItem"):
                 item.text = item.text.strip() if rel == "." else f"{rel}/{item.text.strip()}"
             grids.append(grid)
-    _write_xdmf(path, grids)
+    _write_xdmf(path, grids, name)
 
 
 def read_snapshot(path: Path, t: float | None = None) -> dict:

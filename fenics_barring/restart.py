@@ -189,7 +189,7 @@ def copy_run(source: Path, out_dir: Path, segments: int) -> None:
 
     Copies the checkpoint, the time series and the profiles (a restart keeps those up to the
     checkpoint's time), and links (or copies) the closed XDMF segments 0 … ``segments`` - 1 with
-    their HDF5 files (never rewritten, so a hard link shares them safely). InputError if a file
+    their HDF5 files (of the upper cover, ``cover.<k>``, and of a covered mating roll, ``mating_cover.<k>``) (never rewritten, so a hard link shares them safely). InputError if a file
     cannot be read or written.
     """
     try:
@@ -199,7 +199,8 @@ def copy_run(source: Path, out_dir: Path, segments: int) -> None:
         if segments:
             (out_dir / "fields").mkdir(exist_ok=True)
         for k in range(segments):
-            for path in (source / "fields").glob(f"cover.{k}.*"):
+            segment = [*(source / "fields").glob(f"cover.{k}.*"), *(source / "fields").glob(f"mating_cover.{k}.*")]
+            for path in segment:
                 target = out_dir / "fields" / path.name
                 target.unlink(missing_ok=True)
                 try:

@@ -7,7 +7,9 @@ writes into the run directory:
   its presence marks a finished run);
 * ``cover.xdmf``: an index over the XDMF segments ``fields/cover.<k>.xdmf`` (one per
   checkpoint interval; the index names only closed segments, so every snapshot it lists
-  is complete on disk after a crash); ``profiles.h5`` (rewritten after each profile);
+  is complete on disk after a crash), and for a covered mating roll ``mating_cover.xdmf``
+  over ``fields/mating_cover.<k>.xdmf`` alike; ``profiles.h5`` (the upper cover's,
+  rewritten after each profile);
 * ``checkpoint.h5`` (:mod:`fenics_barring.checkpoint`) every ``output.checkpoint_interval``
   wall seconds, on SIGTERM/SIGINT (then the run stops with :class:`RunStopped`) and at the end.
 
@@ -119,18 +121,20 @@ def _prepare_dir(out_dir: Path) -> None:
 
 
 class _Fields:
-    """The XDMF segments ``fields/cover.<k>.xdmf`` of a run and their index ``cover.xdmf`` (collective).
+    """The XDMF segments ``fields/<name>.<k>.xdmf`` of one roll of a run and their index ``<name>.xdmf``
+    (collective; ``roll``: :func:`fenics_barring.io.rolls`, ``cover`` for the upper roll, ``mating_cover`` for a
+    covered mating roll).
 
     Segment ``segment`` is open for writing; the ones before it are closed and indexed.
     Segments from ``segment`` on left by an earlier, killed run are deleted first.
     """
 
-    def __init__(self, out_dir: Path, solver, segment: int):
-        self.out_dir, self.solver, self.segment = out_dir, solver, segment
+    def __init__(self, out_dir: Path, roll, segment: int):
+        self.out_dir, self.roll, self.segment = out_dir, roll, segment
         self.dir = out_dir / "fields"
-        if solver.comm.rank == 0:
+        if roll.comm.rank == 0:
             self.dir.mkdir(exist_ok=True)
-            for path in self.dir.glob("cover.*"):
+            for path in self.dir.glob(f"{roll.name}.*"):
                 k = path.name.split(".")[1]
                 if k.isdigit() and int(k) >= segment:
                     path.unlink()
@@ -139,13 +143,13 @@ class _Fields:
         self.open()
 
     def _path(self, k: int) -> Path:
-        return self.dir / f"cover.{k}.xdmf"
+        return self.dir / f"{self.roll.name}.{k}.xdmf"
 
     def open(self) -> None:
-        self.writer = io.FieldWriter(self._path(self.segment), self.solver)
+        self.writer = io.FieldWriter(self._path(self.segment), self.roll)
 
-    def write(self, solver) -> None:
-        self.writer.write(solver)
+    def write(self) -> None:
+        self.writer.write(self.roll)
 
     def close(self) -> int:
         """Close the open segment (if any); returns the number of closed segments."""
@@ -156,9 +160,9 @@ class _Fields:
         return self.segment
 
     def index(self) -> None:
-        """Rewrite ``cover.xdmf`` over the closed segments."""
-        on_root(self.solver.comm, lambda: io.write_xdmf_index(
-            self.out_dir / "cover.xdmf", [self._path(k) for k in range(self.segment)]), catch=OSError)
+        """Rewrite ``<name>.xdmf`` over the closed segments."""
+        on_root(self.roll.comm, lambda: io.write_xdmf_index(
+            self.out_dir / f"{self.roll.name}.xdmf", [self._path(k) for k in range(self.segment)]), catch=OSError)
 
 
 class _Run:
@@ -171,7 +175,8 @@ class _Run:
         out = case.output
         self.sample_dt = solver.output_every() * solver.dt
         self.xdmf_times = io.OutputTimes(out.xdmf_interval, (), case.end_time) if out.xdmf_interval > 0 else None
-        self.fields = _Fields(out_dir, solver, extra.get("xdmf_segments", 0)) if self.xdmf_times else None
+        self.fields = ([_Fields(out_dir, roll, extra.get("xdmf_segments", 0)) for roll in io.rolls(solver)]
+                       if self.xdmf_times else [])
         self.profile_times = (io.OutputTimes(out.profile_interval, out.profile_times, case.end_time)
                               if out.profile_interval > 0 or out.profile_times else None)
         self.profiles = (io.ProfileWriter(out_dir / "profiles.h5", solver, until=solver.t if restart else None)
@@ -190,13 +195,13 @@ class _Run:
         cols = series(s.records)
         cursors = {"xdmf_next": self.xdmf_times.next if self.xdmf_times else 0,
                    "profile_next": self.profile_times.next if self.profile_times else 0,
-                   "xdmf_segments": self.fields.close() if self.fields else 0}
+                   "xdmf_segments": [f.close() for f in self.fields][0] if self.fields else 0}
         on_root(comm, lambda: io.write_time_series(self.out_dir / "timeseries.h5", cols, self.case), catch=OSError)
         checkpoint.save(self.ck_path, s, cols, cursors)
-        if self.fields:
-            self.fields.index()
+        for f in self.fields:
+            f.index()
             if not final:
-                self.fields.open()
+                f.open()
         self.last_checkpoint = time.perf_counter()
         log.info("checkpoint at t = %.6g s (step %d) in %s", s.t, s.n, self.ck_path)
 
@@ -211,7 +216,8 @@ class _Run:
             kept = f"; the last checkpoint ({self.ck_path}) is kept" if self.ck_path.exists() else ""
             raise RunStopped(why + kept, EXIT_UNSTABLE)
         if self.xdmf_times and self.xdmf_times.due(s.t, self.sample_dt):
-            self.fields.write(s)
+            for f in self.fields:
+                f.write()
         if self.profile_times and self.profile_times.due(s.t, self.sample_dt):
             self.profiles.write(s)
         interval = self.case.output.checkpoint_interval
@@ -242,8 +248,8 @@ class _Run:
                              "checkpoint are kept", EXIT_WRITE_ERROR) from None
         finally:
             self.progress.close()
-            if self.fields:
-                self.fields.close()
+            for f in self.fields:
+                f.close()
             for sig, handler in handlers.items():
                 signal.signal(sig, handler)
 
@@ -253,14 +259,18 @@ def operating_point(case) -> dict:
 
     ``omega_rad_s`` is the largest speed of the rotation schedule up to ``end_time``; ``surface_speed_m_min``
     the roll's surface speed there, ω R (m/min); ``load_kn`` the load on the core (kN) and
-    ``line_load_kn_per_m`` that load over the roll's width (kN/m).
+    ``line_load_kn_per_m`` that load over the roll's width (kN/m); with a covered mating roll also its speed there,
+    ``mating_omega_rad_s`` = s_r ω R_u/R_l (rad/s, clockwise).
     """
     sched = case.rotation.to_schedule()
     inside = sched.times[sched.times <= case.end_time]
     omega = float(max(sched.omega(np.append(inside, case.end_time))))
     geo = case.geometry
-    return {"omega_rad_s": omega, "surface_speed_m_min": 60.0 * omega * geo.outer_radius,
-            "load_kn": case.load.force / 1e3, "line_load_kn_per_m": case.load.force / geo.width / 1e3}
+    point = {"omega_rad_s": omega, "surface_speed_m_min": 60.0 * omega * geo.outer_radius,
+             "load_kn": case.load.force / 1e3, "line_load_kn_per_m": case.load.force / geo.width / 1e3}
+    if case.mating_roll.covered:
+        point["mating_omega_rad_s"] = case.mating_roll.speed_ratio * omega * geo.outer_radius / geo.lower_radius
+    return point
 
 
 def run(start: restart.Start, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
@@ -272,8 +282,6 @@ def run(start: restart.Start, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
             kept), or a failed write (earlier results kept); every rank raises it.
     """
     case, out_dir = start.case, start.out_dir
-    # the checkpoint, the fields and the profiles hold one cover: two covered rolls run through the Solver alone
-    case.require_rigid_mating_roll("the run command (its checkpoints and fields hold one cover)")
     on_root(comm, lambda: _prepare_dir(out_dir))
     restart.begin(comm, start)
     t_start = time.perf_counter()
@@ -284,6 +292,15 @@ def run(start: restart.Start, comm: MPI.Comm = MPI.COMM_WORLD) -> dict:
     point = operating_point(case)
     log.info("speed up to %.4g rad/s (surface speed %.0f m/min), load %.4g kN (line load %.4g kN/m)",
              point["omega_rad_s"], point["surface_speed_m_min"], point["load_kn"], point["line_load_kn_per_m"])
+    if solver.pair is not None:
+        mc, mr = solver.pair.cover, case.mating_roll
+        log.info("covered mating roll: R_l = %.4g m, cover %.4g m thick, %s, up to %.4g rad/s (clockwise); mesh: %d "
+                 "elements, %d nodes; %s", case.geometry.lower_radius, case.geometry.lower_radius - mr.inner_radius,
+                 f"sprung ({mr.mass:g} kg on {mr.stiffness:g} N/m)" if mr.sprung else "fixed",
+                 point["mating_omega_rad_s"], mc.stats["elements"], mc.stats["nodes"],
+                 case.mating_material.temperature_summary())
+        log.info("stable step of the mating cover L_min/c_d = %.4g s (L_min = %.4g m, c_d = %.1f m/s)",
+                 mc.dt_estimate, mc.stats["min_altitude"], case.mating_material.c_d)
     log.info("stable step L_min/c_d = %.4g s (L_min = %.4g m, c_d = %.1f m/s); dt = %.4g s (safety %.2f)",
              cv.dt_estimate, cv.stats["min_altitude"], case.material.c_d, solver.dt, case.solver.safety_factor)
     cols, extra = restart.restore(start, solver)

@@ -1,7 +1,7 @@
 """A covered mating roll's configuration and mesh: ``mating_roll.inner_radius`` with the ``[mating_roll.material]``
 and ``[mating_roll.mesh]`` tables (their keys and rules are ``[material]``'s and ``[mesh]``'s, their messages
-name the nested table), the round sector mesh of its cover, and the run command and the static nip refusing
-it with one line (they handle one cover against a rigid mating roll)."""
+name the nested table), the round sector mesh of its cover, and the static nip refusing it with one line (it
+solves one cover against a rigid mating roll)."""
 
 import math
 
@@ -108,20 +108,15 @@ def test_bad_mating_cover_tables_in_a_file(tmp_path, text, message):
     assert str(err.value) == message.format(path=path)
 
 
-def test_the_run_command_and_the_static_nip_refuse_a_covered_mating_roll(tmp_path):
-    """The explicit model runs two covers (tests/test_two_covered_rolls.py); the run command, whose checkpoints and
-    fields hold one cover, and the static nip refuse a covered mating roll with one line."""
-    from fenics_barring import nip, restart, runner
+def test_the_static_nip_refuses_a_covered_mating_roll():
+    """The explicit model and the run command take two covers (tests/test_two_covered_rolls.py,
+    tests/test_two_covers_run.py); the static nip refuses a covered mating roll with one line."""
+    from fenics_barring import nip
     case = config.load_case("default", COVERED)
-    start = restart.Start(case, tmp_path / "run")
-    for call, what in ((lambda: runner.run(start, MPI.COMM_SELF),
-                        "the run command (its checkpoints and fields hold one cover)"),
-                       (lambda: nip.nip_result(case, use_cache=False), "the static nip")):
-        with pytest.raises(CaseError) as err:
-            call()
-        assert str(err.value) == (f"mating_roll.inner_radius = 0.393: {what} runs a rigid mating roll only "
-                                  "(leave mating_roll.inner_radius unset)")
-    assert not (tmp_path / "run").exists()
+    with pytest.raises(CaseError) as err:
+        nip.nip_result(case, use_cache=False)
+    assert str(err.value) == ("mating_roll.inner_radius = 0.393: the static nip runs a rigid mating roll only "
+                              "(leave mating_roll.inner_radius unset)")
 
 
 def test_the_mating_cover_mesh_is_a_round_ring_of_identical_sectors(tmp_path):

@@ -2,7 +2,7 @@
 contact of the two surfaces (fenics_barring.surface_contact and its compiled twin), the static nip and the
 vertical modes of two identical covers against independent values, the energy books with the contact work,
 partition invariance (1 vs 2 ranks, the two surfaces' nip regions on different ranks), and the one-line
-refusals (a checkpoint, an eccentric covered mating roll).
+refusal of an eccentric covered mating roll.
 
 The pair: two identical rolls, R = 0.1 m with a 5 mm cover (the coarse 64-sector mesh, 1216 nodes each),
 10 kg each on the same support (k = 2e8 N/m, c = 100 N s/m), so that the two rolls differ only in the load,
@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from fenics_barring import checkpoint, config, energy, kernels, nip, surface_contact
+from fenics_barring import config, energy, kernels, nip, surface_contact
 from fenics_barring.config import CaseError
 from fenics_barring.solver import Cover, MaterialState, Solver
 from tests import two_covers_mpi
@@ -98,12 +98,8 @@ def test_the_compiled_nip_is_the_readable_one_and_conserves_momentum(covers, shi
     assert after < (1e-6 if shift == 0.0 else 0.05) * ref[4]
 
 
-def test_two_covered_rolls_refuse_a_checkpoint_and_an_eccentric_mating_roll(tmp_path):
-    case = config.load_case("default", [*QUIET, *ROLL, *MATE])
-    with pytest.raises(CaseError) as err:
-        checkpoint.save(tmp_path / "checkpoint.h5", Solver(case, MPI.COMM_SELF), {}, {})
-    assert str(err.value) == ("mating_roll.inner_radius = 0.095: checkpoint.save (a checkpoint holds one cover) runs "
-                              "a rigid mating roll only (leave mating_roll.inner_radius unset)")
+def test_two_covered_rolls_refuse_an_eccentric_mating_roll():
+    """(Their checkpoints, restarts and fields: tests/test_two_covers_run.py.)"""
     eccentric = config.load_case("default", [*QUIET, *ROLL, *MATE, "imperfection.lower_eccentricity=1e-6"])
     with pytest.raises(CaseError) as err:
         Solver(eccentric, MPI.COMM_SELF)

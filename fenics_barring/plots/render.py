@@ -68,7 +68,7 @@ def render_run(run_dir: Path, out_dir: Path, t: float | None = None, magnify: fl
     largest outer-surface value drawn as a third of the cover thickness, rounded down to
     1, 2, 5 × 10^k), the lower cylinder drawn at the same magnification (:func:`render_cover`),
     coloured by von Mises stress (MPa). Skipped, with an info line, without ``cover.xdmf``,
-    ``timeseries.h5`` (the case) or pyvista.
+    ``timeseries.h5`` (the case) or pyvista, and for two covered rolls (the render holds one cover).
     """
     import importlib.util
     from fenics_barring import io
@@ -81,6 +81,10 @@ def render_run(run_dir: Path, out_dir: Path, t: float | None = None, magnify: fl
         log.info("pyvista is not installed: skipping the cover render")
         return []
     case = read_case(ts)
+    if case.mating_roll.covered:
+        log.info("two covered rolls: the render draws one cover against a rigid circle, skipped; open cover.xdmf and "
+                 "mating_cover.xdmf together in ParaView (docs/usage.md)")
+        return []
     frame = cover_frame(_read(io.read_snapshot, index) if t is None else io.read_snapshot(index, t), case)
     g = case.geometry
     if magnify is None:

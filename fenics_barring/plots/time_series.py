@@ -19,8 +19,9 @@ log = logging.getLogger("fenics_barring")
 def plot_displacement(cols, case, out_dir, formats=FORMATS, fit=None, info=None) -> list[Path]:
     """Core displacement (µm) and ω (rad/s) vs time; the amplitude envelope with the fits that fit (Figs. 3, 6).
 
-    When the contact is removed before the end of the run, a second panel shows the nipped
-    phase (after the load ramp, up to the removal) on its own scale: the core's drop onto
+    With a covered mating roll (a ``y_mating`` column) its core's displacement is drawn beside the upper core's; the
+    envelope and its fits are the upper core's. When the contact is removed before the end of the run, a second
+    panel shows the nipped phase (after the load ramp, up to the removal) on its own scale: the core's drop onto
     its spring (≈ 1 mm) would otherwise flatten the µm vibration of the top panel.
 
     On the envelope: its exponential and linear growth fits over ``fit`` = (t0, t1) s (default
@@ -38,9 +39,12 @@ def plot_displacement(cols, case, out_dir, formats=FORMATS, fit=None, info=None)
     fig, axes = plt.subplots(len(ratios), 1, figsize=(9, 1.4 * sum(ratios)), sharex=True,
                              gridspec_kw={"height_ratios": ratios})
     ax, ax2 = axes[0], axes[-1]
-    ax.plot(*_minmax(t, 1e6 * y), lw=0.5, color="C0")
+    ax.plot(*_minmax(t, 1e6 * y), lw=0.5, color="C0", label="upper roll's core")
     ax.set_ylabel("core vertical displacement (µm)")
     ax.grid(alpha=0.3)
+    if "y_mating" in cols:   # a covered mating roll: its core's motion beside the upper one's
+        ax.plot(*_minmax(t, 1e6 * cols["y_mating"]), lw=0.5, color="C2", label="mating roll's core")
+        ax.legend(fontsize=8, loc="lower right")
     if zoom:
         t_a, t_b = _contact_window(case, cols)
         sel = (t >= t_a) & (t < t_b)

@@ -352,7 +352,13 @@ class Solver:
         drive += o.item(0) + pr.out.item(0) - w_rot
         inc = (diss + diss_l, drive, w_contact, w_load, ev)
         if record:
-            self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new, pr.energies(f_l, angles_l[1], vpl, yl_new))
+            ke_l, ee_l = pr.energies(f_l, angles_l[1], vpl, yl_new)
+            W = self.case.geometry.width
+            n_l, half_l, f_c = sides[1]
+            mating = {"y_mating": pr.y, "ydot_mating": 0.5 * (vml + vpl), "contact_force_mating": W * f_c,
+                      "n_contact_mating": n_l, "nip_half_width_mating": half_l, "EKE_mating": W * ke_l,
+                      "EE_mating": W * ee_l}
+            self._record(f_body, np.array(inc), vm, vp, th0, th1, y_new, (ke_l, ee_l), mating)
         self.work.add(*inc)
         self.theta_prev = th0
         core.y, core.v = y_new, vp
@@ -394,7 +400,7 @@ class Solver:
         return (su.scatter(pu, du, cv.spaces.n_local), sl.scatter(pl, dl, pr.cover.spaces.n_local),
                 (xu + du)[tu, 0], (xl + dl)[tl, 0], depth)
 
-    def _record(self, f_body, inc, vm, vp, th0, th1, y_new, mating_energy=None) -> None:
+    def _record(self, f_body, inc, vm, vp, th0, th1, y_new, mating_energy=None, mating=None) -> None:
         """Sample the state of step n: y, forces at t^n; the energies at t^{n+½}, the step's midpoint.
 
         The energies are the ones the central-difference scheme conserves: kinetic energy of the
@@ -402,7 +408,9 @@ class Solver:
         elastic cover ½ u^n·K u^{n+1}: then the balance closes to round-off whatever vibrates,
         where Ψ(u^n) + ½(KE^{n-½} + KE^{n+½}) would carry an error growing with the energy of the
         high-frequency modes) and spring ½ k y^n y^{n+1}, the work accumulators through step n.
-        ``mating_energy``: a sprung mating roll's (kinetic, spring) energy of the step (J/m), added to EKE, EE.
+        ``mating_energy``: a sprung mating roll's (kinetic, spring) energy of the step (J/m), added to EKE, EE;
+        ``mating``: a covered mating roll's columns of the record (:data:`~fenics_barring.solver.records.
+        MATING_COLUMNS`, full width).
         """
         cv, comm, W = self.cover, self.comm, self.case.geometry.width
         ke_plus = kernels.kinetic_energy(self.v, cv.mass, cv.spaces.n_owned)
@@ -429,7 +437,7 @@ class Solver:
         e = energy.balance(W * ee, W * tot[2], W * tot[3], W * ke, W * tot[4], W * tot[5], W * tot[6], self.E0)
         n_c = int(round(tot[8]))
         self.records.append(Record(self.t, th0, self.omega(self.t), self.y, vbar, W * tot[7], n_c,
-                                   0.5 * (xmax - xmin) if n_c > 0 else 0.0, pen, e))
+                                   0.5 * (xmax - xmin) if n_c > 0 else 0.0, pen, e, mating or {}))
 
     # -- loop ------------------------------------------------------------------------------------
     def output_every(self) -> int:
