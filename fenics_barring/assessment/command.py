@@ -14,6 +14,7 @@ predictor's eigenvector on the elastic nip). A fixed mating roll has one mode, `
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -31,6 +32,13 @@ from fenics_barring.io import jsonable, write_json
 from fenics_barring.numerical_damping import StiffnessDamping, needs_damping
 
 log = logging.getLogger("fenics_barring")
+
+#: the temperature and loss margins of two covered rolls: not computed (their predictor's margins scale one cover)
+TWO_COVERS_MARGIN = {"statement": "not computed for two covered rolls (the margins' predictor scales one cover's "
+                                  "Prony series)"}
+#: the forced response of two covered rolls: not computed (its predictor is one cover's dynamic nip)
+TWO_COVERS_FORCED = ("not computed for two covered rolls (the forced response's predictor is one cover's dynamic "
+                     "nip)")
 
 
 # ---------------------------------------------------------------------------------- the plan
@@ -51,18 +59,21 @@ def prepare(case_ref: str, overrides, omegas, end_time: float = runs.END_TIME, s
     base = [*overrides, *runs.explicit_base(case, end_time)]
     xcase = config.load_case(case_ref, base)
     mesh, fine = xcase.mesh.preset, runs.finer_preset(xcase.mesh.preset)
-    p = Prony.from_material(xcase.material)
-    c_d = dilatational_speed(p.G0, p.K0, xcase.material.density)
+
+    covers = [xcase.material] + ([xcase.mating_material] if xcase.mating_roll.covered else [])
 
     def damping(preset):
-        # the highest mode of the mesh, 2 c_d / h with h its outer element size: a lower bound of ω_max
-        omega_max = 2.0 * c_d / PRESETS[preset].size_outer
-        return StiffnessDamping.for_mesh(preset) if needs_damping(xcase.material, omega_max) else StiffnessDamping()
+        # the highest mode of the mesh, 2 c_d / h with h its outer element size: a lower bound of ω_max (of each
+        # cover: two covered rolls run on the same preset, mesh.preset for both)
+        def undamped(mat):
+            p = Prony.from_material(mat)
+            return needs_damping(mat, 2.0 * dilatational_speed(p.G0, p.K0, mat.density) / PRESETS[preset].size_outer)
+        return StiffnessDamping.for_mesh(preset) if any(undamped(mat) for mat in covers) else StiffnessDamping()
 
     plan = {"case": case, "xcase": xcase, "base": base, "safety_factor": xcase.solver.safety_factor, "mesh": mesh,
             "fine": fine, "damping": {mesh: damping(mesh), **({fine: damping(fine)} if fine else {})},
             "ref": str(case.source if case.source is not None else case_ref), "end_time": float(end_time),
-            "step": float(step), "halfwidth": float(halfwidth)}
+            "step": float(step), "halfwidth": float(halfwidth), "covered": xcase.mating_roll.covered}
     for preset in (mesh, fine):
         if preset is not None:   # every run's overrides are valid
             config.load_case(case_ref, _run(plan, float(omegas[0]), preset).overrides(base))
@@ -73,15 +84,21 @@ def _run(plan: dict, omega: float, mesh: str | None = None, tag: str = "", half:
          end_time=None) -> runs.Run:
     mesh = mesh or plan["mesh"]
     sf = plan["safety_factor"] / (2 if half else 1)
+    both = (f"mating_roll.mesh.preset={mesh}",) if plan["covered"] else ()   # two covers: both on the run's preset
     return runs.Run(omega=float(omega), mesh=mesh, safety_factor=sf, damping=plan["damping"][mesh],
-                    extra=tuple(extra), tag=tag or ("half" if half else ""), end_time=end_time)
+                    extra=(*both, *extra), tag=tag or ("half" if half else ""), end_time=end_time)
 
 
 def predictor(plan: dict, omegas) -> tuple:
-    """(model, map, resonance peaks) of the explicit runs' round case over ``omegas`` plus its peaks ω*_N."""
+    """(model, map, resonance peaks) of the explicit runs' round case over ``omegas`` plus its peaks ω*_N; for two
+    covered rolls the two-cover model (:class:`fenics_barring.predict.TwoCovers`: both memories, each band N of its
+    map the roots with N ω ≈ Im s, the mating memory's among them) and no peaks."""
     from fenics_barring import nip as nipmod
     from fenics_barring import predict
     xcase = plan["xcase"]
+    if plan["covered"]:
+        model = predict.TwoCovers.from_case(xcase)
+        return model, predict.stability_map(model, np.asarray(omegas, float)), []
     model = predict.DelayModel.from_nip(nipmod.nip_result(xcase), xcase)
     omegas = np.asarray(omegas, float)
     peaks = predict.peaks_in_range(model, omegas) if model.taus.size else []
@@ -105,10 +122,21 @@ def _check_request(path: Path, request: dict) -> None:
 
 
 # ---------------------------------------------------------------------------------- the steps
+def one_nip(model):
+    """The predictor's one-nip model of the pair's coupled modes: ``model`` itself for one cover, for two covered
+    rolls the upper roll's with the two covers' static nips in series (:attr:`fenics_barring.predict.TwoCovers.
+    k_series`), whose modes are :meth:`~fenics_barring.predict.TwoCovers.pair_modes`."""
+    from fenics_barring.predict import TwoCovers
+    if isinstance(model, TwoCovers):
+        return dataclasses.replace(model.upper, k_n=model.k_series)
+    return model
+
+
 def _modes(plan, m, model, d_case) -> list[dict]:
     """The explicit modes whose bands are scanned, ascending in frequency: [{"name", "f" (Hz, explicit),
     "f_predicted", "upper_share", "shape"}]; the upper roll's alone on a fixed mating roll, the pair's two coupled
     modes on a sprung one (named as the predictor's roots, "core" and "mating")."""
+    model = one_nip(model)
     if model.mating is None:
         f_n = runs.growth(d_case)["freq_hz"]
         f_pred = float(np.interp(plan["case_omega"], m.omega, m.core_freq))
@@ -132,8 +160,10 @@ def _scan_speeds(plan, m, modes, lo, hi) -> tuple[list, list, list]:
     """(bands, speeds, predicted windows in the range): every band of every mode whose explicit resonance lies in
     the range, and the speeds that scan them."""
     shape = {md["name"]: md for md in modes}
+    found = (scan.cover_bands(modes, plan["speed_ratio"], lo, hi, plan["halfwidth"]) if plan["covered"]
+             else scan.mode_bands(modes, lo, hi, plan["halfwidth"]))
     band_list = [{**b, "shape": shape[b["mode"]]["shape"], "upper_share": shape[b["mode"]]["upper_share"]}
-                 for b in scan.mode_bands(modes, lo, hi, plan["halfwidth"])]
+                 for b in found]
     pw = [w for w in rules.predicted_windows(m) if w["hi"] >= lo and w["lo"] <= hi]
     speeds = scan.speeds(band_list, pw, plan["case_omega"], lo, hi, plan["step"])
     return band_list, speeds, pw
@@ -148,7 +178,11 @@ def _mode_speeds(speeds, band_list, modes, pair: bool) -> list[dict]:
     for s in speeds:
         for md in modes:
             near = scan.nearest_band(s["omega"], [b for b in band_list if b["mode"] == md["name"]])
-            out.append({**s, "N": None if near is None else int(near["N"]), "mode": md["name"]})
+            row = {**s, "N": None if near is None else int(near["N"]), "mode": md["name"]}
+            row.pop("memory", None)
+            if near is not None and "memory" in near:
+                row["memory"] = near["memory"]
+            out.append(row)
     return out
 
 
@@ -171,7 +205,7 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
     mesh_term = {}
     for s, a, c in views:
         if c is not None and c["fine"] is not None and math.isfinite(c["fine"]["sigma"]) and math.isfinite(a["sigma"]):
-            key = (s["N"], s["mode"])
+            key = scan.band_key(s)
             mesh_term[key] = max(mesh_term.get(key, 0.0), abs(c["fine"]["sigma"] - a["sigma"]))
     rows = []
     for s, a, c in views:
@@ -184,9 +218,10 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
             if c["half"] is not None:
                 dt_change = abs(c["half"]["sigma"] - a["sigma"])
         else:
-            mesh_change = mesh_term.get((s["N"], s["mode"]), math.nan)
+            mesh_change = mesh_term.get(scan.band_key(s), math.nan)
+        nip1 = one_nip(model)
         bias = plan["damping"][mesh].core_bias(use["freq_hz"] if math.isfinite(use["freq_hz"]) else
-                                                model.natural_frequency, model.spring, model.k_n)
+                                                nip1.natural_frequency, nip1.spring, nip1.k_n)
         u = rules.uncertainty(use["sigma_err"], dt_change, mesh_change, bias) if math.isfinite(use["sigma_err"]) \
             else math.nan
         cls = rules.classify(use["sigma"], u, window, use["determined"])
@@ -220,11 +255,14 @@ def _per_speed(rows) -> list[dict]:
 def _band_summary(band_list, rows, plan) -> list[dict]:
     out = []
     for b in band_list:
-        mine = [r for r in rows if (r["N"], r["mode"]) == (b["N"], b["mode"])]
+        mine = [r for r in rows if scan.band_key(r) == scan.band_key(b)]
         ok = [r for r in mine if math.isfinite(r["sigma"])]
         top = max(ok, key=lambda r: r["sigma"]) if ok else None
         meshes = sorted({r["mesh"] for r in mine}, key=list(config.MESH_PRESETS)[::-1].index)
-        pair = {"label": f"band N = {b['N']} of the {b['mode']} mode ({b['shape']})"} if plan["pair"] else {}
+        of = f" of the {b['mode']} mode ({b['shape']})" if plan["pair"] else ""
+        pair = {"label": f"band {scan.band_name(b)}{of}"} if plan["pair"] or plan["covered"] else {}
+        if plan["covered"]:   # two covers: the band of one roll's cover, N ω = 2π f or M ω_l = 2π f
+            pair["memory"] = b["memory"]
         out.append({"N": b["N"], "mode": b["mode"], "shape": b["shape"], "upper_share": b["upper_share"], **pair,
                     "omega_N": b["omega_N"], "interval": b["interval"],
                     "scanned": [min(r["omega"] for r in mine), max(r["omega"] for r in mine)] if mine else None,
@@ -322,6 +360,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
 
     # 1. the predictor's map: it guides the scan, it decides nothing
     model, m, peaks = predictor(plan, omegas)
+    plan["speed_ratio"] = getattr(model, "speed_ratio", 1.0)   # two covers: ω_l/ω
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "request.json", request)
     write_json(out / "prediction_map.json", m.to_dict())
@@ -353,12 +392,13 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     checks = {}
     for b in band_list + [{"N": None, "mode": md["name"]} for md in modes] + [{"N": None, "mode": None}]:
         mine = [{"omega": s["omega"], "sigma": _of_mode(fits[s["omega"]], s["mode"])["sigma"]} for s in classed
-                if (s["N"], s["mode"]) == (b["N"], b["mode"])]
+                if scan.band_key(s) == scan.band_key(b)]
         for w in scan.deciding_speeds(mine):
             checks[w] = {"fine": batch.add(_run(plan, w, plan["fine"])) if plan["fine"] else None,
                          "half": batch.add(_run(plan, w, half=True))}
-    forced = forcedmod.forced_response(model, case.imperfection, np.arange(lo, hi + 1e-9, 0.05),
-                                       case.geometry.outer_radius, case.geometry.lower_radius)
+    forced = [] if plan["covered"] else forcedmod.forced_response(model, case.imperfection,
+                                                                  np.arange(lo, hi + 1e-9, 0.05),
+                                                                  case.geometry.outer_radius, case.geometry.lower_radius)
     forced_check = _forced_check(plan, forced, m, fits, batch, overrides)
     batch.execute(workers, executor, "mesh check")
     checks = {w: {k: None if d is None else runs.growth(d, pair) for k, d in c.items()} for w, c in checks.items()}
@@ -377,7 +417,10 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
 
     # 5. margins, each confirmed by explicit runs or headed "not confirmed"
     f_pred = float(np.interp(plan["case_omega"], m.omega, m.core_freq))
-    loss, confirm = _loss_margin(plan, model, m, bands, batch, f_n / f_pred if f_pred > 0 else 1.0)
+    if plan["covered"]:
+        loss, confirm = dict(TWO_COVERS_MARGIN, factor=None, confirmed=False), []
+    else:
+        loss, confirm = _loss_margin(plan, model, m, bands, batch, f_n / f_pred if f_pred > 0 else 1.0)
     batch.execute(workers, executor, "margins")
     window = plan["end_time"] - runs.FIT_START
     for cf in confirm:
@@ -387,7 +430,8 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     loss["confirmed"] = margins.loss_confirmed([c["class"] for c in confirm])
     loss["confirming_runs"] = confirm
     margin = {"speed": margins.speed_margin(_per_speed(rows), plan["case_omega"], case.geometry.outer_radius, step),
-              "temperature": margins.temperature_margin(model, plan["xcase"].material, plan["case_omega"]),
+              "temperature": (dict(TWO_COVERS_MARGIN, available=False, confirmed=False) if plan["covered"] else
+                              margins.temperature_margin(model, plan["xcase"].material, plan["case_omega"])),
               "loss": loss}
     if forced_check is not None:
         fc = _forced_fit(forced_check.pop("run"), forced_check["nu"], forced_check["omega"])
@@ -397,12 +441,14 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
         "case": case.name, "verdict": v, "verdict_reason": why,
         "omega_range": [lo, hi], "omega_step": float(np.min(np.diff(omegas))) if len(omegas) > 1 else None,
         "case_omega": plan["case_omega"], "explicit_frequency_hz": f_n, "modes": modes,
+        **({"speed_ratio": plan["speed_ratio"]} if plan["covered"] else {}),
         "speeds": rows, "bands": bands, "predicted_windows": pw, "predictor_errors": _predictor_errors(pw, rows),
         "margins": margin,
         "forced_response": {"definition": "steady core vibration |Y_nu| (m) driven by each stated imperfection "
                             "harmonic through the predictor's dynamic nip, Y = K_n(i nu omega) D_nu / D(i nu omega)",
                             "harmonics": [{k: h[k] for k in ("nu", "amplitude_in", "omega_peak", "amplitude_peak")}
-                                          for h in forced], "explicit_check": forced_check},
+                                          for h in forced], "explicit_check": forced_check,
+                            **({"statement": TWO_COVERS_FORCED} if plan["covered"] else {})},
         "rules": {"significance": rules.SIGNIFICANCE, "resolution": rules.resolution(window),
                   "resolution_gain": rules.RESOLUTION_GAIN, "end_time": end_time, "fit_start": runs.FIT_START,
                   "scan_step": step, "scan_halfwidth": halfwidth, "range_margin": scan.RANGE_MARGIN,

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fenics_barring.assessment import scan
 from fenics_barring.assessment.growth_rate import R2_MIN
 
 CLASS_STYLE = {"grows": dict(marker="o", mfc="tab:red", color="tab:red"),
@@ -24,8 +25,10 @@ CLASS_STYLE = {"grows": dict(marker="o", mfc="tab:red", color="tab:red"),
 
 
 def _bands_shown(m, rows) -> list[int]:
-    """The bands the predictor's core root visits over the range and those of the explicit speeds."""
-    return sorted({int(n) for n in m.core_polygon if n > 0} | {int(r["N"]) for r in rows if r["N"] is not None})
+    """The bands the predictor's core root visits over the range and those of the explicit speeds (the map's bands
+    N = round(Im s/ω): of two covered rolls the upper cover's, not the mating cover's M)."""
+    return sorted({int(n) for n in m.core_polygon if n > 0} |
+                  {int(r["N"]) for r in rows if r["N"] is not None and r.get("memory") != "mating"})
 
 
 def plot_assessment(out_stem: Path, result: dict, m, forced, formats=("png", "pdf")) -> list[Path]:
@@ -137,12 +140,28 @@ def pair_lines(result: dict) -> list[str]:
             "error, in that mode's nearest band; the roll bars where either grows.", ""]
 
 
+def cover_lines(result: dict) -> list[str]:
+    """The two covers' memory bands in words (two covered rolls), or nothing for one cover."""
+    if "speed_ratio" not in result:
+        return []
+    return ["Both rolls are covered: each cover's memory returns to the nip after its own roll's revolution, so a "
+            "mode of f Hz has the bands N ω = 2π f of the upper roll's cover and M ω_l = 2π f of the mating roll's "
+            f"cover (ω_l = {result['speed_ratio']:.4g} ω, the mating roll's angular speed: ω_M = 2π f/(M ω_l/ω)). "
+            "Both families are scanned; the table lists the upper roll's bands, then the mating roll's, each named "
+            "by its roll. The temperature and loss margins and the forced response are not computed for two "
+            "covers.", ""]
+
+
 def write_report(out: Path, result: dict, m, forced) -> None:
     """DIR/report.md and DIR/assessment.png|pdf."""
     out = Path(out)
     plot_assessment(out / "assessment", result, m, forced)
     rules = result["rules"]
     pair = len(result.get("modes", [])) > 1
+    covered = "speed_ratio" in result   # two covered rolls: each band and speed named by its roll, upper first
+    head = "band" if covered else "N"
+    bands = (sorted(result["bands"], key=lambda b: list(scan.ROLLS).index(b["memory"])) if covered else
+             result["bands"])
     damping = ", ".join(f"{k}: β = {v:.3g} s" if v else f"{k}: none" for k, v in rules["numerical_damping_beta"].items())
     lines = [f"# Barring assessment: {result['case']}", "", verdict_sentence(result), "",
              "![map and explicit points](assessment.png)", "",
@@ -151,16 +170,16 @@ def write_report(out: Path, result: dict, m, forced) -> None:
              f"{result['case_omega']:g} rad/s). Every band N whose resonance ω_N = 2π f_n/N lies in the range "
              f"± {rules['range_margin']:.0%} is scanned over ω_N ± {rules['scan_halfwidth']:g} rad/s at "
              f"{rules['scan_step']:g} rad/s.", "",
-             *pair_lines(result),
-             "| N | ω_N (rad/s) | scanned (rad/s) | largest σ (1/s) at ω | classes | meshes |" + (" mode |" if pair else ""),
+             *pair_lines(result), *cover_lines(result),
+             f"| {head} | ω_N (rad/s) | scanned (rad/s) | largest σ (1/s) at ω | classes | meshes |" + (" mode |" if pair else ""),
              "|---|---|---|---|---|---|" + ("---|" if pair else "")]
-    for b in result["bands"]:
+    for b in bands:
         counts = ", ".join(f"{b['classes'].count(c)} {c}" for c in ("grows", "decays", "marginal", "unresolved")
                            if b["classes"].count(c))
         sc = "—" if b["scanned"] is None else f"{b['scanned'][0]:.2f}–{b['scanned'][1]:.2f}"
         top = "—" if b["largest_sigma"] is None else f"{b['largest_sigma']:+.3f} at {b['largest_sigma_omega']:.2f}"
-        lines.append(f"| {b['N']} | {b['omega_N']:.2f} | {sc} | {top} | {counts} | {', '.join(b['meshes'])} |"
-                     + (f" {b['mode']}: {b['shape']} |" if pair else ""))
+        lines.append(f"| {scan.band_name(b) if covered else b['N']} | {b['omega_N']:.2f} | {sc} | {top} | {counts} | "
+                     f"{', '.join(b['meshes'])} |" + (f" {b['mode']}: {b['shape']} |" if pair else ""))
     lines += ["", "## Explicit speeds", "",
               f"Each speed run for {rules['end_time']:g} s at constant speed (round mesh, kicked core, no imperfection; "
               f"numerical damping {damping}); σ estimated over [{rules['fit_start']:g} s, end] with its standard error "
@@ -168,10 +187,11 @@ def write_report(out: Path, result: dict, m, forced) -> None:
               f"{rules['fine_mesh'] or '(no finer)'} mesh and the half step run too; the class uses the finer σ. "
               f"u combines the fit's error, the step's and the mesh's changes and the damping's bias; a speed grows or "
               f"decays when |σ| > max({rules['significance']:g} u, {rules['resolution']:.3f} 1/s), else it is marginal.",
-              "", "| ω (rad/s) | N | why | σ ± u (1/s) | mesh | σ coarse | σ finer | σ Δt/2 | f (Hz) | class |"
+              "", f"| ω (rad/s) | {head} | why | σ ± u (1/s) | mesh | σ coarse | σ finer | σ Δt/2 | f (Hz) | class |"
               + (" mode |" if pair else ""), "|---|---|---|---|---|---|---|---|---|---|" + ("---|" if pair else "")]
     for r in result["speeds"]:
-        lines.append(f"| {r['omega']:.2f} | {r['N']} | {r['reason']} | {_f(r['sigma'])} ± {_f(r['sigma_err'], '.3f')} | "
+        band = (scan.band_name(r) if r["N"] is not None else "—") if covered else r["N"]
+        lines.append(f"| {r['omega']:.2f} | {band} | {r['reason']} | {_f(r['sigma'])} ± {_f(r['sigma_err'], '.3f')} | "
                      f"{r['mesh']} | {_f(r['sigma_coarse'])} | {_f(r['sigma_fine'])} | {_f(r['sigma_half_dt'])} | "
                      f"{_f(r['freq_hz'], '.2f')} | {r['class']} |" + (f" {r['mode']} |" if pair else ""))
     errs = [r["energy_error"] for r in result["speeds"] if r.get("energy_error") is not None]
@@ -182,7 +202,9 @@ def write_report(out: Path, result: dict, m, forced) -> None:
     lines += ["", "## Margins", "", *margin_lines(result["margins"]),
               "", "## Forced response from the stated imperfections", ""]
     fr = result["forced_response"]
-    if not fr["harmonics"]:
+    if "statement" in fr:
+        lines.append(f"The forced response is {fr['statement']}.")
+    elif not fr["harmonics"]:
         lines.append("The case states no imperfection: no forced response.")
     else:
         lines.append(fr["definition"] + ".")

@@ -41,9 +41,12 @@ FORCED_END_TIME = 1.0
 
 
 def explicit_base(case, end_time: float) -> list[str]:
-    """``--set`` overrides that make ``case`` the round, kicked explicit run of a speed (module docstring)."""
+    """``--set`` overrides that make ``case`` the round, kicked explicit run of a speed (module docstring); a covered
+    mating roll's mesh made round too, on the upper cover's preset (the mesh check refines both together)."""
     sectors = case.mesh.sectors if case.mesh.sectors else 64
-    return [f"mesh.sectors={sectors}", "imperfection.runout=0.0", "imperfection.cover_harmonics=[]",
+    mating = ([f"mating_roll.mesh.sectors={case.mating_mesh.sectors or 64}",
+               f"mating_roll.mesh.preset={case.mesh.preset}"] if case.mating_roll.covered else [])
+    return [f"mesh.sectors={sectors}", *mating, "imperfection.runout=0.0", "imperfection.cover_harmonics=[]",
             "imperfection.lower_eccentricity=0.0", "load.ramp_time=0.005", "load.kick_impulse=1.5",
             "load.kick_time=0.015", f"end_time={end_time!r}", "output.interval=1e-4", "output.xdmf_interval=0.0",
             "output.profile_interval=0.0", "output.profile_times=[]", "output.progress=false"]

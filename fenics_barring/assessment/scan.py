@@ -11,6 +11,11 @@ With a mating roll on its own support the kicked roll rings in the pair's two co
 with its own explicit frequency: :func:`mode_bands` scans the bands of every mode (ω_N = 2π f/N for each f),
 each band tagged with its mode; a speed belongs to the band (of either mode) whose ω_N is nearest.
 
+With both rolls covered each cover's memory returns to the nip after its own roll's revolution:
+:func:`cover_bands` scans the upper cover's bands N ω = 2π f and the mating cover's M ω_l = 2π f
+(ω_l the mating roll's angular speed), each band tagged with the roll whose cover it belongs to and
+named by it (:func:`band_name`).
+
 :func:`deciding_speeds` names, per band, where the finer mesh must check: the largest explicit σ and the
 σ nearest zero.
 """
@@ -66,6 +71,36 @@ def mode_bands(modes: list[dict], lo: float, hi: float, halfwidth: float = HALFW
     return sorted(out, key=lambda b: b["omega_N"])
 
 
+def cover_bands(modes: list[dict], speed_ratio: float, lo: float, hi: float,
+                halfwidth: float = HALFWIDTH) -> list[dict]:
+    """The bands of two covered rolls: :func:`mode_bands`, the upper cover's memory (N ω = 2π f), tagged
+    ``"memory": "upper"``, and the mating cover's (M ω_l = 2π f, ω_l = ``speed_ratio`` ω: ω_M = 2π f/(M q),
+    q = s_r R_u/R_l, the mating roll's angular speed over the upper roll's), tagged ``"memory": "mating"`` with
+    its M as "N", for every mode f of ``modes``; sorted by ω_N."""
+    upper = [{**b, "memory": "upper"} for b in mode_bands(modes, lo, hi, halfwidth)]
+    mating = [{**b, "memory": "mating", "omega_N": b["omega_N"] / speed_ratio,
+               "interval": [b["omega_N"] / speed_ratio - halfwidth, b["omega_N"] / speed_ratio + halfwidth]}
+              for b in mode_bands(modes, lo * speed_ratio, hi * speed_ratio, halfwidth)]
+    return sorted(upper + mating, key=lambda b: b["omega_N"])
+
+
+def band_key(b: dict) -> tuple:
+    """What names a band (and the band a speed is classed in): its N, its mode and, for two covers, its memory."""
+    return b["N"], b.get("mode"), b.get("memory")
+
+
+#: the roll each memory of two covered rolls belongs to (:func:`cover_bands`)
+ROLLS = {"upper": "the upper roll's cover", "mating": "the mating roll's cover"}
+
+
+def band_name(b: dict) -> str:
+    """"N = 9" of one cover; of two covered rolls the band with its family's number and its roll:
+    "N = 9 of the upper roll's cover", "M = 17 of the mating roll's cover"."""
+    if "memory" not in b:
+        return f"N = {b['N']}"
+    return f"{'M' if b['memory'] == 'mating' else 'N'} = {b['N']} of {ROLLS[b['memory']]}"
+
+
 def grid(a: float, b: float, step: float) -> np.ndarray:
     """Speeds from a to b (rad/s) at most ``step`` apart, both ends included, on multiples of the step."""
     start, stop = math.floor(a / step) * step, math.ceil(b / step) * step
@@ -84,7 +119,7 @@ def speeds(band_list: list[dict], windows: list[dict], case_omega: float, lo: fl
     picks = [(case_omega, "the case's own speed")]
     for b in band_list:
         of = f" of the {b['mode']} mode" if b.get("mode") not in (None, "core") else ""
-        picks += [(float(w), f"scan of band N = {b['N']}{of} around ω_N = {b['omega_N']:.2f}")
+        picks += [(float(w), f"scan of band {band_name(b)}{of} around ω_N = {b['omega_N']:.2f}")
                   for w in grid(*b["interval"], step)]
     for w in windows:
         picks += [(float(x), f"predicted window of N = {w['N']} ({w['lo']:.2f}–{w['hi']:.2f}) ± {PREDICTOR_OFFSET:g}")
@@ -97,7 +132,9 @@ def speeds(band_list: list[dict], windows: list[dict], case_omega: float, lo: fl
         if all(abs(w - o["omega"]) >= MERGE for o in out):
             near = nearest_band(w, band_list)
             out.append({"omega": round(float(w), 2), "N": None if near is None else int(near["N"]),
-                        "mode": None if near is None else near.get("mode"), "reason": why})
+                        "mode": None if near is None else near.get("mode"),
+                        **({"memory": near.get("memory")} if near is not None and "memory" in near else {}),
+                        "reason": why})
     return sorted(out, key=lambda o: o["omega"])
 
 
