@@ -32,8 +32,8 @@ WINDOW = (103.2, 104.2)
 
 
 def _family(f, q, lo, hi):
-    """{number: speed} of the bands of a cover turning at q ω whose speed lies in [lo, hi] ± 3 %: the speeds ω at which
-    the number times the cover's rotation frequency q ω/2π is f (Hz)."""
+    """{number: speed} of the bands of a cover turning at q ω whose speed lies in [lo, hi] ± 3 %: the speeds ω at
+    which the number times the cover's rotation frequency q ω/2π is f (Hz)."""
     out = {}
     for n in range(1, 1000):
         w = 2 * math.pi * f / (n * q)

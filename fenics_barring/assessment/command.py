@@ -382,7 +382,7 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
     classed = _mode_speeds(speeds, band_list, modes, plan["pair"])
     log.info("explicit modes %s: bands %s; %d speeds",
              ", ".join(f"{md['name']} {md['f']:.2f} Hz ({md['shape']})" for md in modes),
-             ", ".join(f"N = {b['N']} {b['mode']} (ω_N = {b['omega_N']:.2f})" for b in band_list) or "none",
+             ", ".join(f"{scan.band_name(b)} {b['mode']} (ω_N = {b['omega_N']:.2f})" for b in band_list) or "none",
              len(speeds))
     dirs = {s["omega"]: batch.add(_run(plan, s["omega"])) for s in speeds}
     batch.execute(workers, executor, "scan")
@@ -396,9 +396,9 @@ def run_assess(case_ref: str, overrides, omegas, out_dir: Path, workers: int = 1
         for w in scan.deciding_speeds(mine):
             checks[w] = {"fine": batch.add(_run(plan, w, plan["fine"])) if plan["fine"] else None,
                          "half": batch.add(_run(plan, w, half=True))}
-    forced = [] if plan["covered"] else forcedmod.forced_response(model, case.imperfection,
-                                                                  np.arange(lo, hi + 1e-9, 0.05),
-                                                                  case.geometry.outer_radius, case.geometry.lower_radius)
+    geo, grid = case.geometry, np.arange(lo, hi + 1e-9, 0.05)
+    forced = [] if plan["covered"] else forcedmod.forced_response(model, case.imperfection, grid, geo.outer_radius,
+                                                                  geo.lower_radius)
     forced_check = _forced_check(plan, forced, m, fits, batch, overrides)
     batch.execute(workers, executor, "mesh check")
     checks = {w: {k: None if d is None else runs.growth(d, pair) for k, d in c.items()} for w, c in checks.items()}

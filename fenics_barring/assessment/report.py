@@ -171,7 +171,8 @@ def write_report(out: Path, result: dict, m, forced) -> None:
              f"± {rules['range_margin']:.0%} is scanned over ω_N ± {rules['scan_halfwidth']:g} rad/s at "
              f"{rules['scan_step']:g} rad/s.", "",
              *pair_lines(result), *cover_lines(result),
-             f"| {head} | ω_N (rad/s) | scanned (rad/s) | largest σ (1/s) at ω | classes | meshes |" + (" mode |" if pair else ""),
+             f"| {head} | ω_N (rad/s) | scanned (rad/s) | largest σ (1/s) at ω | classes | meshes |"
+             + (" mode |" if pair else ""),
              "|---|---|---|---|---|---|" + ("---|" if pair else "")]
     for b in bands:
         counts = ", ".join(f"{b['classes'].count(c)} {c}" for c in ("grows", "decays", "marginal", "unresolved")
