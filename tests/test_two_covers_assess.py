@@ -64,6 +64,22 @@ def test_the_bands_of_two_covers_are_named_by_the_roll_they_come_from():
     assert scan.band_key(at[146.0]) == (20, "core", "mating")
 
 
+def test_each_pair_mode_of_two_covers_is_classed_in_its_own_nearest_band():
+    """A sprung mating roll with both rolls covered: modes of 160 and 265 Hz, ω_l = 0.8 ω. Each speed has a row per
+    mode, in that mode's nearest band of either cover, with that band's roll."""
+    from fenics_barring.assessment import command
+    modes = [{"name": "core", "f": 160.0}, {"name": "mating", "f": 265.0}]
+    bands = scan.cover_bands(modes, 0.8, 135.0, 145.0, halfwidth=0.5)
+    rows = command._mode_speeds(scan.speeds(bands, [], 140.0, 135.0, 145.0), bands, modes, pair=True)
+    assert len(rows) == 2 * len({r["omega"] for r in rows})
+    assert {(r["mode"], r["memory"]) for r in rows} == {(m, c) for m in ("core", "mating") for c in scan.ROLLS}
+    for r in rows:
+        f, = [md["f"] for md in modes if md["name"] == r["mode"]]
+        family = [(abs(w - r["omega"]), n, "upper") for n, w in _family(f, 1.0, 135.0, 145.0).items()] + \
+                 [(abs(w - r["omega"]), n, "mating") for n, w in _family(f, 0.8, 135.0, 145.0).items()]
+        assert (r["N"], r["memory"]) == min(family)[1:], r
+
+
 @pytest.fixture(scope="module")
 def assessed(tmp_path_factory, nip_cache):
     """The pair's assessment over LO–HI, its explicit runs replaced by kicked records of known σ(ω) at F_TRUE."""

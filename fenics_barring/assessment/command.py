@@ -179,7 +179,7 @@ def _mode_speeds(speeds, band_list, modes, pair: bool) -> list[dict]:
         for md in modes:
             near = scan.nearest_band(s["omega"], [b for b in band_list if b["mode"] == md["name"]])
             row = {**s, "N": None if near is None else int(near["N"]), "mode": md["name"]}
-            row.pop("memory", None)
+            row.pop("memory", None)   # the roll of this mode's nearest band, not of the speed's
             if near is not None and "memory" in near:
                 row["memory"] = near["memory"]
             out.append(row)
@@ -207,7 +207,7 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
         if c is not None and c["fine"] is not None and math.isfinite(c["fine"]["sigma"]) and math.isfinite(a["sigma"]):
             key = scan.band_key(s)
             mesh_term[key] = max(mesh_term.get(key, 0.0), abs(c["fine"]["sigma"] - a["sigma"]))
-    rows = []
+    rows, nip1 = [], one_nip(model)
     for s, a, c in views:
         use, mesh = a, plan["mesh"]
         dt_change = mesh_change = math.nan
@@ -219,7 +219,6 @@ def _rows(plan, speeds, fits, checks, model) -> list[dict]:
                 dt_change = abs(c["half"]["sigma"] - a["sigma"])
         else:
             mesh_change = mesh_term.get(scan.band_key(s), math.nan)
-        nip1 = one_nip(model)
         bias = plan["damping"][mesh].core_bias(use["freq_hz"] if math.isfinite(use["freq_hz"]) else
                                                 nip1.natural_frequency, nip1.spring, nip1.k_n)
         u = rules.uncertainty(use["sigma_err"], dt_change, mesh_change, bias) if math.isfinite(use["sigma_err"]) \
