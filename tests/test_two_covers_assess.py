@@ -178,3 +178,14 @@ def test_bad_two_cover_input_is_one_line_and_nothing_written(tmp_path, capsys, m
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and field in err and err.startswith("error:"), err
     assert not out.exists()
+
+
+def test_the_figure_draws_the_maps_bands_only():
+    """The figure's bands are the map's, N = round(Im s/ω) ≤ its largest: an upper cover's band N = 9 is drawn, a
+    mating cover's M = 15 is not one of them, nor is a band beyond the map (an explicit mode far above the
+    predictor's)."""
+    from types import SimpleNamespace
+    from fenics_barring.assessment import report
+    m = SimpleNamespace(orders=np.arange(1, 21), core_polygon=np.array([9, 10]))
+    rows = [{"N": 9, "memory": "upper"}, {"N": 15, "memory": "mating"}, {"N": 226}, {"N": None}]
+    assert report._bands_shown(m, rows) == [9, 10]

@@ -25,10 +25,12 @@ CLASS_STYLE = {"grows": dict(marker="o", mfc="tab:red", color="tab:red"),
 
 
 def _bands_shown(m, rows) -> list[int]:
-    """The bands the predictor's core root visits over the range and those of the explicit speeds (the map's bands
-    N = round(Im s/ω): of two covered rolls the upper cover's, not the mating cover's M)."""
-    return sorted({int(n) for n in m.core_polygon if n > 0} |
-                  {int(r["N"]) for r in rows if r["N"] is not None and r.get("memory") != "mating"})
+    """The bands the predictor's core root visits over the range and those of the explicit speeds that the map holds
+    (its bands N = round(Im s/ω) ≤ its largest: an explicit mode far above the predictor's can have bands beyond
+    it; of two covered rolls the upper cover's N, not the mating cover's M)."""
+    shown = {int(n) for n in m.core_polygon if n > 0} | {int(r["N"]) for r in rows
+                                                          if r["N"] is not None and r.get("memory") != "mating"}
+    return sorted(n for n in shown if n <= len(m.orders))
 
 
 def plot_assessment(out_stem: Path, result: dict, m, forced, formats=("png", "pdf")) -> list[Path]:
