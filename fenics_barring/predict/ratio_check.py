@@ -7,7 +7,7 @@ One check is a diameter ratio D_l/D_u and a speed ω (rad/s) of a case with a co
   R_l = ratio · R_u, its cover's thickness kept, as :meth:`TwoCovers.from_case` does) made the kicked run of
   ``assess`` (:func:`fenics_barring.assessment.runs.explicit_base`: both covers on round 64-sector meshes, the
   load on in 5 ms, a 1.5 N s kick on the upper core at 15 ms, constant speed, ``END_TIME`` of record), stepped by
-  the :class:`~fenics_barring.solver.Solver` on one rank (the ``run`` command holds one cover); its
+  the :class:`~fenics_barring.solver.Solver` on one rank, in-process; its
   ``timeseries.h5`` and ``summary.json`` are a run directory's, so the growth rate is the assessment's own
   (:func:`fenics_barring.assessment.runs.growth`: σ of the upper core's displacement over [0.02 s, end] with its
   standard error and the change over a window ending at 3/4 of the record, in quadrature);
