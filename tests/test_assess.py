@@ -267,6 +267,7 @@ def test_the_highest_modes_are_damped_by_the_slower_of_shear_and_p_wave():
     (["--case", "no-such-case"], "no-such-case"),
     (["--set", "solver.bulk_viscosity=[-0.1, 1.2]"], "bulk_viscosity"),
     (["--end-time", "0.01"], "--end-time"),
+    (["--end-time", "0.04"], "0.0401"),     # its last record falls before 40 ms: short of the fit's 20 ms
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, args, field):
     out = tmp_path / "out"

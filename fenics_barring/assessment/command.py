@@ -49,9 +49,9 @@ def prepare(case_ref: str, overrides, omegas, end_time: float = runs.END_TIME, s
     from fenics_barring.material import dilatational_speed, Prony
     from fenics_barring.mesh import PRESETS
     case = config.load_case(case_ref, overrides)
-    if not end_time >= 0.04:
-        raise InputError(f"--end-time {end_time:g} s must be >= 0.04 s (the fit of the vibration after the kick at "
-                         "15 ms needs [20 ms, 40 ms] at least)")
+    if not end_time >= runs.MIN_END_TIME:
+        raise InputError(f"--end-time {end_time:g} s must be >= {runs.MIN_END_TIME:g} s (the fit of the vibration "
+                         f"after the kick at 15 ms needs 20 ms of record from {runs.FIT_START:g} s)")
     if not 0 < step <= scan.MAX_STEP:
         raise InputError(f"--scan-step {step:g} rad/s must be in (0, {scan.MAX_STEP:g}]")
     if not halfwidth >= 0:

@@ -33,6 +33,11 @@ FIT_START = 0.02
 #: σ is estimated a second time over the window ending at this fraction of the record: its change is part of
 #: σ's uncertainty (the over-viscous cover at 146 rad/s: +1.68 over 0.3 s, +1.58 over 0.23 s, +1.81 over 0.4 s)
 WINDOW_CHECK = 0.75
+#: the runs' record interval (s)
+RECORD_INTERVAL = 1e-4
+#: the shortest run (s): 20 ms of record from FIT_START (the estimator's least window) to the last record, which
+#: falls up to one record interval before the run's end
+MIN_END_TIME = FIT_START + 0.02 + RECORD_INTERVAL
 #: simulated time of every explicit run (s)
 END_TIME = 0.3
 #: simulated time of the forced-response check (s): 1.5 decay times of the paper cover's |σ| ≈ 1.5 1/s, so
@@ -48,7 +53,7 @@ def explicit_base(case, end_time: float) -> list[str]:
                f"mating_roll.mesh.preset={case.mesh.preset}"] if case.mating_roll.covered else [])
     return [f"mesh.sectors={sectors}", *mating, "imperfection.runout=0.0", "imperfection.cover_harmonics=[]",
             "imperfection.lower_eccentricity=0.0", "load.ramp_time=0.005", "load.kick_impulse=1.5",
-            "load.kick_time=0.015", f"end_time={end_time!r}", "output.interval=1e-4", "output.xdmf_interval=0.0",
+            "load.kick_time=0.015", f"end_time={end_time!r}", f"output.interval={RECORD_INTERVAL!r}", "output.xdmf_interval=0.0",
             "output.profile_interval=0.0", "output.profile_times=[]", "output.progress=false"]
 
 
