@@ -23,7 +23,8 @@ from tests.two_covers_mpi import MATE, QUIET, ROLL, ROLLING
 SHAPES = {
     "every-term": ["solver.prony_multirate=false"],
     "one-term": ["material.g=[]", "material.k=[]", "material.tau=[]", "solver.stiffness_damping=5e-8"],
-    "two-covers": [*QUIET, *ROLL, *MATE, *ROLLING],
+    # the paper's multi-rate shape, which the first test compiles: only the nip's kernels are new
+    "two-covers": [*QUIET, *ROLL, *MATE, *(s for s in ROLLING if not s.startswith("solver.prony_multirate"))],
 }
 COARSE = ["mesh.preset=coarse", "output.progress=false"]
 
