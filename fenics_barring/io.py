@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import os
 import sys
 import time
@@ -16,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from fenics_barring import analysis, kernels, kinematics, material
+from fenics_barring import analysis, kinematics, material
 from fenics_barring.errors import on_root
 
 log = logging.getLogger("fenics_barring")
@@ -250,10 +249,7 @@ class MatingRoll(UpperRoll):
     material = property(lambda self: self.pair.material)
 
     def body_displacement(self) -> np.ndarray:
-        th = self.pair.angle_factor * self.solver.theta(self.solver.t)
-        u = np.empty_like(self.cover.X)
-        kernels.body_displacement(self.x, self.cover.X, math.cos(th), math.sin(th), u)
-        return u
+        return self.pair.body_displacement(self.solver.theta(self.solver.t))
 
     def gap(self) -> np.ndarray:
         s = self.solver

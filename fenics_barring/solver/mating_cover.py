@@ -120,6 +120,14 @@ class CoveredRoll:
                               cv.mass, *self._node_sets, cv.X, self.dt, math.cos(th1), math.sin(th1), y_new, False,
                               0.0, 0.0, 1.0, False, math.cos(thm), math.sin(thm), self.out)
 
+    def body_displacement(self, theta: float) -> np.ndarray:
+        """A new (n_local, 2) array of the body-frame displacements u = R(θ_l)ᵀx - X (m) at the upper roll's angle
+        ``theta`` (rad), θ_l = ``angle_factor`` θ."""
+        th = self.angle_factor * theta
+        u = np.empty_like(self.cover.X)
+        kernels.body_displacement(self.x, self.cover.X, math.cos(th), math.sin(th), u)
+        return u
+
     def energies(self, f_body: np.ndarray, th1: float, vp: float, y_new: float) -> tuple[float, float]:
         """(kinetic, stored) energy of the roll at the step's midpoint (J/m, the sum over the ranks), as the upper
         roll's (:meth:`fenics_barring.solver.Solver._record`): its nodes' ½ m |v^{n+½}|² and its core's, Ψ(u^n) +
