@@ -95,8 +95,7 @@ def kicked_run(case, out: Path, ratio: float) -> dict:
     cols = series(solver.records)
     io.write_time_series(out / "timeseries.h5", cols, case)
     summary = summarize(solver, cols, wall)
-    summary.update({"diameter_ratio": float(ratio), "omega_rad_s": float(case.rotation.omega),
-                    "mating_nodes": solver.pair.cover.stats["nodes"]})
+    summary.update({"diameter_ratio": float(ratio), "omega_rad_s": float(case.rotation.omega)})
     io.write_json(out / "summary.json", io.jsonable(summary))
     return summary
 
