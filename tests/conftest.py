@@ -38,8 +38,8 @@ _DEFAULT_RUN_SPECS = pytest.StashKey[dict]()
 _DEFAULT_RUNS = pytest.StashKey["DefaultRuns"]()
 #: whether the background work (the default runs, the demos) has been started
 _BACKGROUND_STARTED = pytest.StashKey[bool]()
-#: whether the kernels of tests/prewarm.py have been compiled
-_PREWARMED = pytest.StashKey[bool]()
+#: whether the kernels of tests/prewarm.py are still to be compiled (a test run with tests under mpirun)
+_PREWARM_DUE = pytest.StashKey[bool]()
 #: an item's place in the test run: FIRST 0, the tests under mpirun (marked ``mpi``) 1, the others 2, the readers
 #: of the background work (the default runs, the demos) 3
 _RANK = pytest.StashKey[int]()
@@ -74,6 +74,7 @@ def pytest_collection_modifyitems(config, items):
             for name in mark.args:
                 specs[name] = item.module.DEFAULT_RUNS[name]
     config.stash[_DEFAULT_RUN_SPECS] = specs
+    config.stash[_PREWARM_DUE] = any(item.stash[_RANK] == 1 for item in items)
 
 
 @pytest.fixture
@@ -207,7 +208,7 @@ def _default_runs(config) -> DefaultRuns:
 def _prewarm(config) -> None:
     """Compile the kernels of tests/prewarm.py's shapes, one process each, side by side (each once: not again by
     every process that reaches them before numba's cache has them); a failure is the test's error."""
-    config.stash[_PREWARMED] = True
+    config.stash[_PREWARM_DUE] = False
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     from tests import prewarm
     procs = {name: subprocess.Popen([sys.executable, "-m", "tests.prewarm", name], cwd=root, stdout=subprocess.PIPE,
@@ -225,8 +226,7 @@ def pytest_runtest_setup(item):
     background work (rank 2 or 3), start the long work that later tests only read: the ``default_runs`` and the
     demos (tests/test_demos.py)."""
     config = item.config
-    if (not config.stash.get(_PREWARMED, False) and item.stash.get(_RANK, 2) >= 1
-            and any(i.stash.get(_RANK, 2) == 1 for i in item.session.items)):
+    if config.stash.get(_PREWARM_DUE, False) and item.stash.get(_RANK, 2) >= 1:
         _prewarm(config)
     if config.stash.get(_BACKGROUND_STARTED, False) or item.stash.get(_RANK, 2) < 2:
         return
