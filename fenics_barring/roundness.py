@@ -24,7 +24,13 @@ not a multiple of the period is round-off.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import json
 import math
+import os
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
@@ -307,15 +313,44 @@ def spectrum(params, E, nu, n_max=N_MAX, half_width=NIP_HALF_WIDTH, samples=None
 
     Serial: call it on one rank (e.g. ``errors.on_root(comm, lambda: spectrum(...))``); it reads the
     cached gmsh file (building it if missing), not the distributed dolfinx mesh. Costs one sparse LU
-    factorisation and one solve per outer node: about a second for the coarse preset.
+    factorisation and one solve per outer node (about a second for the coarse preset), once: the result is
+    stored beside the mesh file (:func:`_stored_spectrum_path`) and read from there by the next call with the same
+    mesh, E, ν, n_max, half-width and samples (and this module's source unchanged). A file that cannot be read is
+    computed again; one that cannot be written is not stored.
     """
     from .mesh import mesh_file
 
-    x, cells, inner, outer = mesh_arrays(mesh_file(params, cache_dir))
+    path = mesh_file(params, cache_dir)
+    stored = _stored_spectrum_path(path, E, nu, n_max, half_width, samples)
+    try:
+        return json.loads(stored.read_text())
+    except (OSError, ValueError):
+        pass
+    x, cells, inner, outer = mesh_arrays(path)
     out = spectrum_of_arrays(x, cells, inner, outer, E, nu, rotational_period(params), n_max, half_width, samples)
     out["sectors"] = int(params.sectors)
     out["structured"] = bool(params.structured)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{stored.stem}-", suffix=".json", dir=stored.parent)
+    except OSError:
+        return out
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(out, fh)
+        os.replace(tmp, stored)  # atomic: a concurrent reader sees the whole file or none
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
     return out
+
+
+def _stored_spectrum_path(mesh_path: Path, E, nu, n_max, half_width, samples) -> Path:
+    """Where :func:`spectrum` stores the spectrum of the mesh file ``mesh_path``: beside it, named by the mesh
+    file's name and a digest of the arguments and of this module's source (JSON floats round-trip exactly)."""
+    key = json.dumps([repr(float(E)), repr(float(nu)), int(n_max), repr(float(half_width)),
+                      None if samples is None else int(samples)])
+    digest = hashlib.sha1(key.encode() + Path(__file__).read_bytes()).hexdigest()[:16]
+    return Path(mesh_path).with_name(f"{Path(mesh_path).stem}.roundness-{digest}.json")
 
 
 def format_table(spec, rows=(1, 2, 3, 5, 9, 10, 15, 20, 25, 30, 40)):

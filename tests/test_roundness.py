@@ -147,6 +147,26 @@ def test_imposed_harmonic_is_found(sector_arrays):
     assert expected > 0 and c9 == pytest.approx(expected, rel=0.05)
 
 
+def test_a_stored_spectrum_is_the_computed_one_and_is_not_computed_again(spectra, cache_dir, monkeypatch):
+    """The second call reads the spectrum stored beside the mesh file: equal to the first, without a solve; another
+    E (or a damaged file) is computed afresh, and C ∝ 1/E."""
+    def no_solve(*args, **kwargs):
+        raise AssertionError("computed again")
+
+    with monkeypatch.context() as m:
+        m.setattr(rd, "nip_compliance", no_solve)
+        assert rd.spectrum(COARSE_SECTORS, E0, NU, cache_dir=cache_dir) == spectra["sectors"]
+        with pytest.raises(AssertionError, match="computed again"):
+            rd.spectrum(COARSE_SECTORS, 2 * E0, NU, cache_dir=cache_dir)
+    stored = rd._stored_spectrum_path(mesh_file(COARSE_SECTORS, cache_dir), E0, NU, rd.N_MAX, rd.NIP_HALF_WIDTH, None)
+    assert json.loads(stored.read_text()) == spectra["sectors"]
+    stored.write_text("{not json")
+    again = rd.spectrum(COARSE_SECTORS, E0, NU, cache_dir=cache_dir)
+    assert again == spectra["sectors"] and json.loads(stored.read_text()) == again
+    stiffer = rd.spectrum(COARSE_SECTORS, 2 * E0, NU, cache_dir=cache_dir)
+    assert stiffer["mean_nip_compliance"] == pytest.approx(0.5 * again["mean_nip_compliance"], rel=1e-9)
+
+
 def test_format_table(spectra):
     text = "\n".join(rd.format_table(spectra["sectors"]))
     assert "nip compliance" in text and "n not a multiple of 64" in text
