@@ -102,6 +102,16 @@ def run_cli(tmp_path):
 
 
 @pytest.fixture(scope="session")
+def tiny_assessment(tmp_path_factory):
+    """The test run's one real assessment, killed and resumed through an MPI pool world
+    (:func:`tests.pool_assessment.killed_and_resumed`): a :class:`~tests.pool_assessment.PoolAssessment`."""
+    if shutil.which("mpirun") is None:
+        pytest.skip("mpirun not found")
+    from tests.pool_assessment import killed_and_resumed
+    return killed_and_resumed(tmp_path_factory.mktemp("pool-assessment"))
+
+
+@pytest.fixture(scope="session")
 def nip_cache(tmp_path_factory):
     """Directory of the static-nip cache of the test run: each FE nip (fenics_barring.nip) is solved once."""
     return tmp_path_factory.mktemp("nip-cache")

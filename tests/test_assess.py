@@ -1,6 +1,7 @@
 """``assess``: the scan's bands and speeds, the classes by size and the verdict, the margins, the numerical
-damping's bias, the forced response against closed forms; the command's bad input; one small end-to-end run;
-the whole pipeline on runs of known rate ("bars" and "no barring")."""
+damping's bias, the forced response against closed forms; the command's bad input; the files and keys of the test
+run's one real assessment (tests/pool_assessment.py) and its rerun; the whole pipeline on runs of known rate ("bars"
+and "no barring")."""
 
 import json
 import math
@@ -16,6 +17,7 @@ from fenics_barring.assessment.forced import forced_response
 from fenics_barring.numerical_damping import (MIN_DECAY_RATE, StiffnessDamping, cover_decay_rate, needs_damping,
                                               prony_decay_rate)
 from fenics_barring.predict import DelayModel
+from tests.pool_assessment import TINY
 
 F_N = 202.4        # an explicit nipped frequency (Hz)
 WINDOW = 0.28      # the fit window of assess (s)
@@ -277,24 +279,11 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, args
     assert not out.exists()
 
 
-#: the tiny assessment without --end-time and --out
-TINY = ["assess", "--case", "default", "--set", "imperfection.cover_harmonics=[]", "--set",
-        "rotation.omega=[0.0, 150.0]", "--omega", "150"]
-
-
-@pytest.fixture(scope="module")
-def tiny_assessment(tmp_path_factory):
-    """The paper cover over 150 rad/s alone, its own speed (no band resonates there), 45-ms explicit runs (a 25-ms fit
-    window) on the round coarse mesh, the deciding speed checked on the medium mesh and at half the step."""
-    out = tmp_path_factory.mktemp("assess") / "a"
-    argv = [*TINY, "--end-time", "0.045", "--workers", "2", "--out", str(out)]
-    assert cli.main(argv) == 0
-    return out, json.loads((out / "assessment.json").read_text())
-
-
 @pytest.mark.slow
 def test_end_to_end_files_and_keys(tiny_assessment):
-    out, a = tiny_assessment
+    """The test run's one real assessment (tests/pool_assessment.py: killed and resumed)."""
+    out, a = tiny_assessment.out, tiny_assessment.assessment
+    assert tiny_assessment.returncode == 0, tiny_assessment.second_log[-3000:]
     assert a["verdict"] in rules.VERDICTS and a["omega_range"] == [150.0, 150.0]
     # no band resonates here: the meshes named are the speeds' own
     assert a["verdict_reason"].endswith("checked on the coarse and medium meshes")
@@ -326,7 +315,7 @@ def test_end_to_end_files_and_keys(tiny_assessment):
 
 @pytest.mark.slow
 def test_a_rerun_resumes_without_running_again(tiny_assessment, capsys):
-    out, a = tiny_assessment
+    out, a = tiny_assessment.out, tiny_assessment.assessment
     runs = sorted((out / "runs").glob("*/summary.json"))
     stamps = [p.stat().st_mtime_ns for p in runs]
     argv = [*TINY, "--end-time", "0.045", "--out", str(out)]
@@ -340,7 +329,7 @@ def test_a_rerun_resumes_without_running_again(tiny_assessment, capsys):
 def test_a_rerun_with_other_options_is_refused(tiny_assessment, capsys):
     """The finished runs of DIR were made with the first request's options: another --end-time (or --set, speeds,
     damping) must not reuse them."""
-    out, a = tiny_assessment
+    out = tiny_assessment.out
     before = (out / "assessment.json").read_text()
     argv = [*TINY, "--end-time", "0.05", "--out", str(out)]
     assert cli.main(argv) == 2
