@@ -41,7 +41,8 @@ _BACKGROUND_STARTED = pytest.StashKey[bool]()
 #: whether the kernels of tests/prewarm.py are still to be compiled (a test run with tests under mpirun)
 _PREWARM_DUE = pytest.StashKey[bool]()
 #: an item's place in the test run: FIRST 0, the tests under mpirun (marked ``mpi``) 1, the others 2, the readers
-#: of the background work (the default runs, the demos) 3
+#: of the background work (the default runs, the demos) 3, the tests of a pool of workers (marked ``pool``, or using
+#: the pool assessment) 4
 _RANK = pytest.StashKey[int]()
 
 
@@ -54,13 +55,16 @@ def _reads_demos(item) -> bool:
 def pytest_collection_modifyitems(config, items):
     """FIRST first; then the tests under mpirun (marked ``mpi``) while nothing else runs: an MPI rank that loses its
     core stalls every rank (docs/performance.md); then the other tests, beside the long work started in the
-    background when the first of them starts (:func:`pytest_runtest_setup`: the default runs and the demos); last,
+    background when the first of them starts (:func:`pytest_runtest_setup`: the default runs and the demos); then
     the tests that read that work: the demos' and those marked ``default_runs(NAME, ...)`` (the module's
-    ``DEFAULT_RUNS[NAME]``: overrides, end time). A module fixture shared by tests of two groups is made once per
-    group."""
+    ``DEFAULT_RUNS[NAME]``: overrides, end time); last, once the background work is done, the tests whose runs go
+    through a pool of workers of their own (marked ``pool``, or reading the pool assessment), which use both cores.
+    A module fixture shared by tests of two groups is made once per group."""
     def rank(item):
         if item.nodeid in FIRST:
             return 0
+        if item.get_closest_marker("pool") or "tiny_assessment" in getattr(item, "fixturenames", ()):
+            return 4
         if item.get_closest_marker("default_runs") or _reads_demos(item):
             return 3
         return 1 if item.get_closest_marker("mpi") else 2
