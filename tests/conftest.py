@@ -30,9 +30,15 @@ MPI_ENV = {
 }
 
 
-#: tests run before all others: on a fresh clone this one's run is the one that compiles the time loop's kernels,
-#: so that it checks numba's compile paths without compiling them a second time (tests/test_checkpoint.py)
-FIRST = ("tests/test_checkpoint.py::test_sigterm_then_restart_is_bit_for_bit_on_two_ranks",)
+#: the background work's processes at a time, the default runs' and the demos' together: with the one-process test
+#: beside them three processes share the two cores (five, with two of each, cost each explicit run ≈ 18 % more CPU
+#: time than two: the caches the kernels are blocked for are shared)
+BACKGROUND_SLOTS = threading.BoundedSemaphore(2)
+
+#: tests run before all others: on a fresh clone this one's run (one process) is the one that compiles the time
+#: loop's kernels, so that it checks numba's compile paths without compiling them a second time
+#: (tests/test_checkpoint.py); tests/prewarm.py's other shapes compile beside it
+FIRST = ("tests/test_checkpoint.py::test_kill9_then_restart_has_no_gap_or_duplicate",)
 #: the runs the test run's tests marked ``default_runs`` (name -> (overrides, end time s)), and their DefaultRuns
 _DEFAULT_RUN_SPECS = pytest.StashKey[dict]()
 _DEFAULT_RUNS = pytest.StashKey["DefaultRuns"]()
@@ -40,9 +46,10 @@ _DEFAULT_RUNS = pytest.StashKey["DefaultRuns"]()
 _BACKGROUND_STARTED = pytest.StashKey[bool]()
 #: whether the kernels of tests/prewarm.py are still to be compiled (a test run with tests under mpirun)
 _PREWARM_DUE = pytest.StashKey[bool]()
+#: tests/prewarm.py's processes under way: shape name -> Popen
+_PREWARM_PROCS = pytest.StashKey[dict]()
 #: an item's place in the test run: FIRST 0, the tests under mpirun (marked ``mpi``) 1, the others 2, the readers
-#: of the background work (the default runs, the demos) 3, the tests of a pool of workers (marked ``pool``, or using
-#: the pool assessment) 4
+#: of the background work (the default runs, the demos) 3
 _RANK = pytest.StashKey[int]()
 
 
@@ -55,16 +62,14 @@ def _reads_demos(item) -> bool:
 def pytest_collection_modifyitems(config, items):
     """FIRST first; then the tests under mpirun (marked ``mpi``) while nothing else runs: an MPI rank that loses its
     core stalls every rank (docs/performance.md); then the other tests, beside the long work started in the
-    background when the first of them starts (:func:`pytest_runtest_setup`: the default runs and the demos); then
+    background when the first of them starts (:func:`pytest_runtest_setup`: the default runs and the demos); last,
     the tests that read that work: the demos' and those marked ``default_runs(NAME, ...)`` (the module's
-    ``DEFAULT_RUNS[NAME]``: overrides, end time); last, once the background work is done, the tests whose runs go
-    through a pool of workers of their own (marked ``pool``, or reading the pool assessment), which use both cores.
-    A module fixture shared by tests of two groups is made once per group."""
+    ``DEFAULT_RUNS[NAME]``: overrides, end time). The tests whose runs go through a pool of workers (the pool
+    assessment's, the sweeps') are among the others: the killed pool job's grace time, when its cores would be idle,
+    goes to the background work. A module fixture shared by tests of two groups is made once per group."""
     def rank(item):
         if item.nodeid in FIRST:
             return 0
-        if item.get_closest_marker("pool") or "tiny_assessment" in getattr(item, "fixturenames", ()):
-            return 4
         if item.get_closest_marker("default_runs") or _reads_demos(item):
             return 3
         return 1 if item.get_closest_marker("mpi") else 2
@@ -122,8 +127,9 @@ def nip_cache(tmp_path_factory):
 
 
 class DefaultRuns:
-    """Runs of the shipped ``default`` case with overrides, each once per test run, serial (one rank each)
-    and ``workers`` at a time, cached by name: :meth:`start` queues a run, calling the object waits for it.
+    """Runs of the shipped ``default`` case with overrides, each once per test run, serial (one rank each), each in
+    one of ``slots`` (shared with the demos: :data:`BACKGROUND_SLOTS`), cached by name: :meth:`start` queues a
+    run, calling the object waits for it.
 
     Every run's energy error must stay below 1e-3 (docs/model.md, "Checks" V8). The runs go on in the background
     while the one-process tests run (:meth:`pump`, started by :func:`pytest_runtest_setup`), so that the machine's
@@ -133,8 +139,8 @@ class DefaultRuns:
     QUIET = ["output.xdmf_interval=0", "output.profile_interval=0", "output.progress=false",
              "output.checkpoint_interval=0"]
 
-    def __init__(self, root, workers=2):
-        self.root, self.workers = root, workers
+    def __init__(self, root, slots=BACKGROUND_SLOTS):
+        self.root, self.slots = root, slots
         self.specs, self.queue, self.running, self.done = {}, [], {}, {}
         self._lock = threading.Lock()
         self._pump = None
@@ -149,7 +155,7 @@ class DefaultRuns:
             self._advance()
 
     def pump(self):
-        """Keep ``workers`` runs going in a background thread until the queue is empty."""
+        """Keep a run going in every free slot, in a background thread, until the queue is empty."""
         def work():
             while True:
                 with self._lock:
@@ -185,7 +191,8 @@ class DefaultRuns:
             proc, log = self.running.pop(n)
             log.close()
             self.done[n] = (proc.returncode, self.root / n)
-        while self.queue and len(self.running) < self.workers:
+            self.slots.release()
+        while self.queue and self.slots.acquire(blocking=False):
             name = self.queue.pop(0)
             sets, end_time = self.specs[name]
             out = self.root / name
@@ -204,6 +211,7 @@ class DefaultRuns:
                 proc.kill()
                 proc.wait()
                 log.close()
+                self.slots.release()
             self.running.clear()
 
 
@@ -219,14 +227,24 @@ def _default_runs(config) -> DefaultRuns:
     return runs
 
 
-def _prewarm(config) -> None:
-    """Compile the kernels of tests/prewarm.py's shapes, one process each, side by side (each once: not again by
-    every process that reaches them before numba's cache has them); a failure is the test's error."""
-    config.stash[_PREWARM_DUE] = False
+def _start_prewarm(config, names) -> None:
+    """Start compiling the kernels of tests/prewarm.py's shapes ``names`` (those not under way), one process each."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    procs = config.stash.setdefault(_PREWARM_PROCS, {})
+    for name in names:
+        if name not in procs:
+            procs[name] = subprocess.Popen([sys.executable, "-m", "tests.prewarm", name], cwd=root,
+                                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _prewarm(config) -> None:
+    """Compile the kernels of every shape of tests/prewarm.py, one process each, side by side (each once: not again
+    by every process that reaches them before numba's cache has them), and wait for them; a failure is the test's
+    error."""
     from tests import prewarm
-    procs = {name: subprocess.Popen([sys.executable, "-m", "tests.prewarm", name], cwd=root, stdout=subprocess.PIPE,
-                                    stderr=subprocess.STDOUT, text=True) for name in prewarm.SHAPES}
+    config.stash[_PREWARM_DUE] = False
+    _start_prewarm(config, prewarm.SHAPES)
+    procs = config.stash[_PREWARM_PROCS]
     output = {name: proc.communicate()[0] for name, proc in procs.items()}
     failed = {name: output[name][-2000:] for name, proc in procs.items() if proc.returncode != 0}
     if failed:
@@ -235,21 +253,26 @@ def _prewarm(config) -> None:
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
-    """Before the first test after FIRST (rank 1 or more, :func:`pytest_collection_modifyitems`) of a test run that
-    has tests under mpirun, compile the kernels of tests/prewarm.py; before the first test that runs beside the
-    background work (rank 2 or 3), start the long work that later tests only read: the ``default_runs`` and the
-    demos (tests/test_demos.py)."""
+    """In a test run that has tests under mpirun: with FIRST (rank 0, :func:`pytest_collection_modifyitems`), start
+    compiling the kernels of tests/prewarm.py's shapes that do not share FIRST's (``prewarm.BESIDE_FIRST``); before
+    the first test after it, the others, and wait for all. Before the first test that runs beside the background
+    work (rank 2 or more), start the long work that later tests only read: the ``default_runs`` and the demos
+    (tests/test_demos.py)."""
     config = item.config
-    if config.stash.get(_PREWARM_DUE, False) and item.stash.get(_RANK, 2) >= 1:
-        _prewarm(config)
+    if config.stash.get(_PREWARM_DUE, False):
+        from tests import prewarm
+        if item.stash.get(_RANK, 2) == 0:
+            _start_prewarm(config, prewarm.BESIDE_FIRST)
+        else:
+            _prewarm(config)
     if config.stash.get(_BACKGROUND_STARTED, False) or item.stash.get(_RANK, 2) < 2:
         return
     config.stash[_BACKGROUND_STARTED] = True
-    if config.stash.get(_DEFAULT_RUN_SPECS, {}):
-        _default_runs(config).pump()
-    if any(_reads_demos(i) for i in item.session.items):
+    if any(_reads_demos(i) for i in item.session.items):  # first: the longest demo takes the first slot
         from tests import test_demos
         test_demos.start(item.session.items, config._tmp_path_factory)
+    if config.stash.get(_DEFAULT_RUN_SPECS, {}):
+        _default_runs(config).pump()
 
 
 def pytest_sessionfinish(session):

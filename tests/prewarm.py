@@ -8,9 +8,10 @@ over-viscous test cover, the medium mesh at half the step) and demo 05's fitted 
 kernels of their common nip (:mod:`fenics_barring.kernels.surfaces`). Each costs about a minute of one core to
 compile, and on a fresh clone every process that reaches a shape before the first has written numba's cache (both
 ranks of a test under mpirun, for one) compiles it again. tests/conftest.py therefore runs this module for the
-every-term, the one-term and the two-cover shapes, side by side, after the first test (which compiles the first
-shape: it checks numba's compile paths) and before the tests under mpirun; the other processes then load the
-kernels from the cache.
+every-term shape (on two covered rolls: with their common nip's kernels), the one-term shape and the two covers in
+the paper's multi-rate shape, one process each: the first two beside the first test (one process, which compiles
+the paper's multi-rate shape: it checks numba's compile paths), the third, which then only loads kernels, after it;
+all before the tests under mpirun, which then load every kernel from the cache.
 
 ``python -m tests.prewarm NAME`` (from the repository's root): the case ``SHAPES[NAME]`` stepped a few steps on the
 coarse mesh, one rank, records included (the energy kernels)."""
@@ -21,11 +22,14 @@ from tests.two_covers_mpi import MATE, QUIET, ROLL, ROLLING
 
 #: the shapes prewarmed: name -> overrides of the ``default`` case
 SHAPES = {
-    "every-term": ["solver.prony_multirate=false"],
+    # two covered rolls with the paper's cover updated every step: the every-term kernels and the two covers' nip
+    "every-term": [*QUIET, *ROLL, *MATE, *ROLLING],
     "one-term": ["material.g=[]", "material.k=[]", "material.tau=[]", "solver.stiffness_damping=5e-8"],
-    # the paper's multi-rate shape, which the first test compiles: only the nip's kernels are new
+    # the paper's multi-rate shape, which the first test compiles, on two covered rolls: loaded from the cache
     "two-covers": [*QUIET, *ROLL, *MATE, *(s for s in ROLLING if not s.startswith("solver.prony_multirate"))],
 }
+#: the shapes compiled beside the first test: those that share none of its kernels' shapes
+BESIDE_FIRST = ("every-term", "one-term")
 COARSE = ["mesh.preset=coarse", "output.progress=false"]
 
 

@@ -146,19 +146,14 @@ def _kernels_uncompiled() -> bool:
 @pytest.mark.mpi
 @pytest.mark.slow
 def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
-    """Also across numba's compile paths: the interrupted run compiles the kernels in-process, its
-    restart and the reference load them from numba's cache (with FMA contraction these differed at
-    round-off). The run compiles into the package's cache when that holds none (a fresh clone: this
-    test runs first, tests/conftest.py), else into an empty cache of its own, which its restart reads."""
     out = tmp_path / "run"
-    fresh = _env() if _kernels_uncompiled() else _env(NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
-    proc = subprocess.Popen(_command(["run", *CASE, "--out", out], nranks=2), env=fresh, stdout=subprocess.PIPE,
+    proc = subprocess.Popen(_command(["run", *CASE, "--out", out], nranks=2), env=_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     # interrupt once the time loop has written its profile at t = 0.01 s: by then every kernel is
-    # compiled (the slow Prony pass first runs at step 17), so the ranks reach their next record,
+    # loaded (the slow Prony pass first runs at step 17), so the ranks reach their next record,
     # and checkpoint, well within the second after which mpirun kills ranks that ignore a SIGTERM
     _wait_for(lambda: _profile_times(out).max(initial=0.0) >= 0.01 - 1e-9, proc)
-    time.sleep(0.1)  # the fast step runs the 0.05 s case in about a second on an idle machine
+    time.sleep(0.1)  # the fast step runs the 0.05 s case in a few seconds on an idle machine
     os.killpg(proc.pid, signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode != 0, "the run finished before the signal"
@@ -167,9 +162,9 @@ def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
     t_stop = float(re.search(r"at t = ([0-9.e-]+) s", stderr).group(1))
     assert 0 < t_stop < 0.05
     # a plain run into the interrupted directory is refused; --restart continues it
-    res = _run(["run", *CASE, "--out", out], nranks=2, env=fresh)
+    res = _run(["run", *CASE, "--out", out], nranks=2)
     assert res.returncode == 2 and "holds an interrupted run" in res.stderr
-    res = _run(["run", "--restart", out, "--no-plots"], nranks=2, env=fresh)
+    res = _run(["run", "--restart", out, "--no-plots"], nranks=2)
     assert res.returncode == 0, res.stderr
     assert "restarted from" in res.stdout
     _assert_same(_state(out), _state(reference(2)))
@@ -177,9 +172,14 @@ def test_sigterm_then_restart_is_bit_for_bit_on_two_ranks(reference, tmp_path):
 
 @pytest.mark.slow
 def test_kill9_then_restart_has_no_gap_or_duplicate(reference, tmp_path):
+    """Also across numba's compile paths: the killed run compiles the kernels in-process, its restart and the
+    reference load them from numba's cache (with FMA contraction these differed at round-off). The run compiles
+    into the package's cache when that holds none (a fresh clone: this test runs first, tests/conftest.py), else
+    into an empty cache of its own, which its restart reads."""
     out = tmp_path / "run"
+    env = _env() if _kernels_uncompiled() else _env(NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
     proc = subprocess.Popen(_command(["run", *CASE, "--set", "output.checkpoint_interval=0.5", "--out", out]),
-                            env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     _wait_for(lambda: (out / "checkpoint.h5").exists(), proc)
     time.sleep(0.7)
     os.killpg(proc.pid, signal.SIGKILL)
@@ -192,7 +192,7 @@ def test_kill9_then_restart_has_no_gap_or_duplicate(reference, tmp_path):
     for h5_file, path in re.findall(r">([^<>]+\.h5):(/[^<>]+)</DataItem>", index):
         with h5py.File(out / h5_file) as h5:
             assert np.all(np.isfinite(h5[path][()]))
-    res = _run(["run", "--restart", out, "--no-plots"])
+    res = _run(["run", "--restart", out, "--no-plots"], env=env)
     assert res.returncode == 0, res.stderr
     with h5py.File(out / "timeseries.h5") as h5:
         t = h5["t"][()]

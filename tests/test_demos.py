@@ -6,8 +6,9 @@ system's ``python3`` kernel spec runs /usr/bin/python3, which lacks the venv's p
 kernel spec ``fenics-barring`` (the name the notebooks ask for) pointing to ``sys.executable``
 is put first on JUPYTER_PATH for the rest of the test run. Without nbclient/ipykernel the script is run with
 the same interpreter instead. Each demo writes under FB_DEMO_OUT (here a temporary directory of
-its own); the demos run two at a time (each on one rank, coarse mesh), in the background from the
-test run's first one-process test on (tests/conftest.py), and their tests read them last.
+its own); the demos run in the background from the test run's first one-process test on, each on one rank
+(coarse mesh) in a slot of the background work (tests/conftest.py, shared with the default runs), and their tests
+read them last.
 """
 
 import json
@@ -19,6 +20,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from tests.conftest import BACKGROUND_SLOTS
 
 jupytext = pytest.importorskip("jupytext")
 nbformat = pytest.importorskip("nbformat")
@@ -88,7 +91,7 @@ def _venv_kernel(root) -> str | None:
     return KERNEL
 
 
-#: the order the demos start in, two at a time: the longest first (demo 05 compiles the kernels of its fitted cover
+#: the order the demos start in: the longest first (demo 05 compiles the kernels of its fitted cover
 #: and runs an assessment), the others, on the default case's kernels, beside it
 ORDER = ("05_cover_from_dma", "02_default_run", "04_speed_sweep", "01_static_nip", "03_nip_waves", "06_mating_roll",
          "07_diameter_ratio")
@@ -101,21 +104,29 @@ def _selected_demos(items) -> list[str]:
     return sorted(names, key=lambda name: (ORDER.index(name) if name in ORDER else len(ORDER), name))
 
 
-async def _notebooks(jobs: dict, kernel: str, workers: int) -> dict:
-    """Execute the notebooks ``jobs`` (name -> (output directory, working directory)), ``workers`` at a
-    time (each kernel a process of its own); name -> the executed notebook, or the exception it raised."""
+async def _notebooks(jobs: dict, kernel: str, slots) -> dict:
+    """Execute the notebooks ``jobs`` (name -> (output directory, working directory)), each in one of ``slots`` (a
+    threading semaphore; each kernel a process of its own); name -> the executed notebook, or the exception it
+    raised."""
     import asyncio
+    import contextlib
 
     from nbclient import NotebookClient
 
-    gate = asyncio.Semaphore(workers)
+    @contextlib.asynccontextmanager
+    async def gate():
+        await asyncio.to_thread(slots.acquire)
+        try:
+            yield
+        finally:
+            slots.release()
 
     async def one(name, out, cwd):
         nb = jupytext.read(DEMOS_DIR / f"{name}.py")
         nb.metadata["kernelspec"] = {"name": kernel, "display_name": kernel, "language": "python"}
         client = NotebookClient(nb, kernel_name=kernel, timeout=900, startup_timeout=300,
                                 resources={"metadata": {"path": str(cwd)}})
-        async with gate:
+        async with gate():
             try:
                 await client.async_execute(env={**os.environ, "FB_DEMO_OUT": str(out)})
             except Exception as err:  # reported by the demo's own test
@@ -128,13 +139,13 @@ async def _notebooks(jobs: dict, kernel: str, workers: int) -> dict:
     return dict(zip(jobs, done))
 
 
-def _scripts(jobs: dict, workers: int) -> dict:
-    """Run the demo scripts ``jobs`` (as :func:`_notebooks`) with this interpreter; name -> None, or the
-    AssertionError with the end of the output of a failed one."""
+def _scripts(jobs: dict, slots) -> dict:
+    """Run the demo scripts ``jobs`` (as :func:`_notebooks`) with this interpreter, each in one of ``slots``; name ->
+    None, or the AssertionError with the end of the output of a failed one."""
     env = dict(os.environ, MPLBACKEND="Agg")
     pending, running, results = list(jobs), {}, {}
     while pending or running:
-        while pending and len(running) < workers:
+        while pending and slots.acquire(blocking=not running):
             name = pending.pop(0)
             out, cwd = jobs[name]
             running[name] = subprocess.Popen([sys.executable, str(DEMOS_DIR / f"{name}.py")], cwd=cwd,
@@ -143,6 +154,7 @@ def _scripts(jobs: dict, workers: int) -> dict:
         name = next(iter(running))
         proc = running.pop(name)
         output = proc.communicate(timeout=900)[0]
+        slots.release()
         results[name] = None if proc.returncode == 0 else AssertionError(output[-3000:])
     return results
 
@@ -152,8 +164,8 @@ _RUNS: dict = {}
 
 
 def start(items, tmp_path_factory) -> None:
-    """Start every demo whose test is among ``items``, two at a time, in a background thread (tests/conftest.py
-    calls this before the test run's first one-process test): each runs on one rank, so two use the two cores."""
+    """Start every demo whose test is among ``items`` in a background thread (tests/conftest.py calls this before the
+    test run's first one-process test), each on one rank in a slot of the background work."""
     import asyncio
     from concurrent.futures import ThreadPoolExecutor
 
@@ -169,8 +181,8 @@ def start(items, tmp_path_factory) -> None:
 
     def run():
         if kernel is None:  # no nbclient/ipykernel: the scripts, with the same interpreter
-            return {name: (jobs[name][0], None, err) for name, err in _scripts(jobs, workers=2).items()}
-        done = asyncio.run(_notebooks(jobs, kernel, workers=2))
+            return {name: (jobs[name][0], None, err) for name, err in _scripts(jobs, BACKGROUND_SLOTS).items()}
+        done = asyncio.run(_notebooks(jobs, kernel, BACKGROUND_SLOTS))
         return {name: (jobs[name][0], None, nb) if isinstance(nb, Exception) else (jobs[name][0], nb, None)
                 for name, nb in done.items()}
 

@@ -29,7 +29,6 @@ def test_rotation_overrides_scale_the_schedule_to_the_speed():
 
 
 @pytest.mark.slow
-@pytest.mark.pool
 def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "fenics_barring", "sweep", "--omega", "140:150:5", "--workers", "2",
@@ -71,7 +70,6 @@ def test_sweep_interrupted_and_resumed_gives_the_full_table(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.pool
 def test_sweep_through_mpi4py_futures(tmp_path):
     """--executor mpi: the runs go through MPIPoolExecutor workers spawned by MPI (not marked ``mpi``: each run is a
     process of its own, the ranks do not step a model together)."""
