@@ -1,6 +1,5 @@
 """Shared test helpers."""
 
-import contextlib
 import logging
 import os
 import shutil
@@ -36,16 +35,6 @@ MPI_ENV = {
 #: time than two: the caches the kernels are blocked for are shared)
 BACKGROUND_SLOTS = threading.BoundedSemaphore(2)
 
-
-def idle_priority(pid: int = 0) -> None:
-    """Put process ``pid`` (0: the calling thread), and the threads and processes it starts from then on, in Linux's
-    SCHED_IDLE class: they run on a core only when no test's process wants it. The background work is started with
-    the tests under mpirun and fills their serial parts (a rank that waits spins; a SCHED_IDLE process does not take
-    its core); beside the one-process tests it takes the core they leave. Elsewhere (no SCHED_IDLE): nothing."""
-    if hasattr(os, "SCHED_IDLE"):
-        with contextlib.suppress(ProcessLookupError):
-            os.sched_setscheduler(pid, os.SCHED_IDLE, os.sched_param(0))
-
 #: tests run before all others: on a fresh clone this one's run (one process) is the one that compiles the time
 #: loop's kernels, so that it checks numba's compile paths without compiling them a second time
 #: (tests/test_checkpoint.py); tests/prewarm.py's other shapes compile beside it
@@ -71,10 +60,9 @@ def _reads_demos(item) -> bool:
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
-    """FIRST first; then the tests under mpirun (marked ``mpi``), with nothing else beside them but the long work
-    started in the background when the first of them starts (:func:`pytest_runtest_setup`: the default runs and the
-    demos) at :func:`idle_priority`, which takes no core a rank spins on (an MPI rank that loses its core stalls
-    every rank: docs/performance.md); then the other tests, beside that work; last,
+    """FIRST first; then the tests under mpirun (marked ``mpi``) while nothing else runs: an MPI rank that loses its
+    core stalls every rank (docs/performance.md); then the other tests, beside the long work started in the
+    background when the first of them starts (:func:`pytest_runtest_setup`: the default runs and the demos); last,
     the tests that read that work: the demos' and those marked ``default_runs(NAME, ...)`` (the module's
     ``DEFAULT_RUNS[NAME]``: overrides, end time). The tests whose runs go through a pool of workers (the pool
     assessment's, the sweeps') are among the others: the killed pool job's grace time, when its cores would be idle,
@@ -214,7 +202,6 @@ class DefaultRuns:
             proc = subprocess.Popen([sys.executable, "-m", "fenics_barring", "run", "--case", "default", *args,
                                      "--out", str(out), "--force", "--no-plots"], stdout=log,
                                     stderr=subprocess.STDOUT)
-            idle_priority(proc.pid)
             self.running[name] = (proc, log)
 
     def close(self):
@@ -268,9 +255,9 @@ def _prewarm(config) -> None:
 def pytest_runtest_setup(item):
     """In a test run that has tests under mpirun: with FIRST (rank 0, :func:`pytest_collection_modifyitems`), start
     compiling the kernels of tests/prewarm.py's shapes that do not share FIRST's (``prewarm.BESIDE_FIRST``); before
-    the first test after it, the others, and wait for all. Then, before the first test after FIRST, start the long
-    work that later tests only read: the demos (tests/test_demos.py) and the ``default_runs``, in
-    :data:`BACKGROUND_SLOTS`, at :func:`idle_priority`."""
+    the first test after it, the others, and wait for all. Before the first test that runs beside the background
+    work (rank 2 or more), start the long work that later tests only read: the ``default_runs`` and the demos
+    (tests/test_demos.py)."""
     config = item.config
     if config.stash.get(_PREWARM_DUE, False):
         from tests import prewarm
@@ -278,7 +265,7 @@ def pytest_runtest_setup(item):
             _start_prewarm(config, prewarm.BESIDE_FIRST)
         else:
             _prewarm(config)
-    if config.stash.get(_BACKGROUND_STARTED, False) or item.stash.get(_RANK, 2) < 1:
+    if config.stash.get(_BACKGROUND_STARTED, False) or item.stash.get(_RANK, 2) < 2:
         return
     config.stash[_BACKGROUND_STARTED] = True
     if any(_reads_demos(i) for i in item.session.items):  # first: the longest demo takes the first slot

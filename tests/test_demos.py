@@ -180,8 +180,6 @@ def start(items, tmp_path_factory) -> None:
         jobs[name] = (root / name / "out", root / name)
 
     def run():
-        from tests.conftest import idle_priority
-        idle_priority()  # this thread, and the kernels and scripts it starts
         if kernel is None:  # no nbclient/ipykernel: the scripts, with the same interpreter
             return {name: (jobs[name][0], None, err) for name, err in _scripts(jobs, BACKGROUND_SLOTS).items()}
         done = asyncio.run(_notebooks(jobs, kernel, BACKGROUND_SLOTS))
