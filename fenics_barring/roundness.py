@@ -28,8 +28,6 @@ import contextlib
 import hashlib
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -330,17 +328,10 @@ def spectrum(params, E, nu, n_max=N_MAX, half_width=NIP_HALF_WIDTH, samples=None
     out = spectrum_of_arrays(x, cells, inner, outer, E, nu, rotational_period(params), n_max, half_width, samples)
     out["sectors"] = int(params.sectors)
     out["structured"] = bool(params.structured)
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{stored.stem}-", suffix=".json", dir=stored.parent)
-    except OSError:
-        return out
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(out, fh)
-        os.replace(tmp, stored)  # atomic: a concurrent reader sees the whole file or none
-    except OSError:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+    from .io import write_json
+
+    with contextlib.suppress(OSError):  # atomic: a concurrent reader sees the whole file or none
+        write_json(stored, out)
     return out
 
 
