@@ -15,6 +15,7 @@ SLURM's default KillWait; mpirun's own 1 s would kill a run while it writes its 
 """
 
 import dataclasses
+import json
 import os
 import shutil
 import signal
@@ -55,7 +56,6 @@ class PoolAssessment:
 
     @property
     def assessment(self) -> dict:
-        import json
         return json.loads((self.out / "assessment.json").read_text())
 
 
